@@ -1,0 +1,75 @@
+"""Argument helpers shared by the commands: case selection, ``--set`` overrides, output
+directories that never overwrite a user's results silently, JSON printing."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dfiglab.params import Case, ParameterError, load_case, parse_override
+
+__all__ = ["add_case_arguments", "case_from_args", "prepare_out_dir", "print_json",
+           "to_jsonable", "fail"]
+
+
+def add_case_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--case", default=None, metavar="FILE",
+                   help="case TOML file (default: the built-in paper case)")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE", help="override a parameter, e.g. --set pll.kp_pu=2.57")
+
+
+def case_from_args(args: argparse.Namespace) -> Case:
+    """The case named by ``--case`` with every ``--set`` applied (raises ParameterError)."""
+    overrides = dict(parse_override(t) for t in args.overrides)
+    return load_case(args.case, overrides)
+
+
+def prepare_out_dir(path: str | Path, force: bool = False, marker: str | None = None) -> Path:
+    """Create ``path``; refuse a non-empty directory unless ``force`` (never lose results)."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"--out {str(out)!r} exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        if marker is None or not (out / marker).exists():
+            raise ParameterError(f"--out {str(out)!r} is not empty; choose another directory "
+                                 f"or pass --force to overwrite dfiglab's files in it")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Plain JSON types; inf/NaN become strings rather than invalid JSON."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        x = float(obj)
+        return x if math.isfinite(x) else str(x)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def print_json(obj: Any) -> None:
+    json.dump(to_jsonable(obj), sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
+def fail(message: str, as_json: bool = False, status: int = 2) -> int:
+    """Print a one-line error (as JSON too with --json) and return the exit status."""
+    if as_json:
+        print_json({"error": message})
+    print(f"dfiglab: error: {message}", file=sys.stderr)
+    return status
