@@ -418,10 +418,33 @@ class Assessment:
     def stable(self) -> bool:
         return self.gnc.stable
 
-    def critical(self, sequence: str = "positive") -> Intersection | None:
-        """The intersection of ``sequence`` with the largest phase difference."""
-        cands = [it for it in self.intersections if it.sequence == sequence]
+    def principal(self, sequence: str = "positive") -> Intersection | None:
+        """The intersection the paper reads (Figs. 7-8, Table II): of ``sequence``, the one
+        with the largest phase difference among those above f_1 in the alpha-beta frame
+        (the paper studies the range above 50 Hz; below it the HPF and PI corners make
+        narrow extra crossings whose phase reading is not a margin)."""
+        f1 = self.case.machine.f1_hz
+
+        def above_f1(it: Intersection) -> bool:
+            # negative sequence at physical f_n sits at alpha-beta 2 f_1 - f_n
+            f_ab = it.f_hz if it.sequence == "positive" else 2 * f1 - it.f_hz
+            return f_ab > f1
+
+        cands = [it for it in self.intersections if it.sequence == sequence and above_f1(it)]
         return max(cands, key=lambda it: it.phase_difference_deg) if cands else None
+
+    @property
+    def margin_deg(self) -> float:
+        """Phase-margin-like 180 deg - phase difference of the principal positive-sequence
+        intersection (NaN when |Z_peq| never meets |Z_g| above f_1)."""
+        it = self.principal("positive")
+        return float("nan") if it is None else 180.0 - it.phase_difference_deg
+
+    @property
+    def siso_stable(self) -> bool:
+        """The eq. (16) verdict: no principal intersection of either sequence above 180 deg."""
+        return not any(it is not None and it.oscillation
+                       for it in (self.principal("positive"), self.principal("negative")))
 
 
 def assess(case: Case, reshaping: str | None = None) -> Assessment:
