@@ -310,10 +310,17 @@ class EquivalentSISO:
     coupling: np.ndarray  # |Z12 Z21|
 
 
-def _siso_terms(case: Case, op: OperatingPoint, f: np.ndarray, reshaping):
+def _siso_terms(case: Case, op: OperatingPoint, f: np.ndarray, reshaping,
+                grid_22: str = "shifted"):
     s_dq = 2j * np.pi * (f - case.machine.f1_hz)
     y = dq_to_sequence(admittance_parts_s(case, s_dq, op, reshaping).full)
     zg = dq_to_sequence(grid_impedance_s(case, s_dq))
+    if grid_22 == "unshifted":
+        # hypothesis test only (docs/reproduction.md): Z_g22 = Z_g(s), not Z_g(s - 2 j w1)
+        zg = zg.copy()
+        zg[:, 1, 1] = zg[:, 0, 0]
+    elif grid_22 != "shifted":
+        raise ValueError(f"grid_22: {grid_22!r} is not 'shifted' or 'unshifted'")
     z = mat2.inv(y)
     z11, z12, z21, z22 = z[:, 0, 0], z[:, 0, 1], z[:, 1, 0], z[:, 1, 1]
     zg11, zg22 = zg[:, 0, 0], zg[:, 1, 1]
@@ -323,11 +330,15 @@ def _siso_terms(case: Case, op: OperatingPoint, f: np.ndarray, reshaping):
 
 
 def equivalent_siso(case: Case, f_hz, op: OperatingPoint | None = None,
-                    reshaping: str | None = None) -> EquivalentSISO:
-    """Equivalent SISO impedances of eq. (16) (and the negative-sequence counterpart)."""
+                    reshaping: str | None = None, grid_22: str = "shifted") -> EquivalentSISO:
+    """Equivalent SISO impedances of eq. (16) (and the negative-sequence counterpart).
+
+    ``grid_22="unshifted"`` uses Z_g22 = Z_g(s) instead of the modified-sequence
+    Z_g(s - 2 j w1); it exists only to test a hypothesis about the paper's numbers.
+    """
     f = np.atleast_1d(np.asarray(f_hz, dtype=float))
     op = operating_point(case) if op is None else op
-    return EquivalentSISO(f, *_siso_terms(case, op, f, reshaping))
+    return EquivalentSISO(f, *_siso_terms(case, op, f, reshaping, grid_22))
 
 
 def _bracketed_roots(fun, a: np.ndarray, b: np.ndarray, ga: np.ndarray, gb: np.ndarray,
@@ -360,7 +371,7 @@ def _bracketed_roots(fun, a: np.ndarray, b: np.ndarray, ga: np.ndarray, gb: np.n
 
 def intersections(case: Case, op: OperatingPoint | None = None, reshaping: str | None = None,
                   f_min_hz: float = 1.0, f_max_hz: float = 5000.0,
-                  points_per_decade: int = 100) -> list[Intersection]:
+                  points_per_decade: int = 100, grid_22: str = "shifted") -> list[Intersection]:
     """All frequencies where |Z_eq| = |Z_geq| for both sequences (eq. (16)), by bracketing.
 
     Positive sequence on f in [f_min, f_max]; negative sequence at physical frequencies
@@ -372,13 +383,16 @@ def intersections(case: Case, op: OperatingPoint | None = None, reshaping: str |
     f1 = case.machine.f1_hz
     n = int(points_per_decade * math.log10(f_max_hz / f_min_hz)) + 1
     grid = np.geomspace(f_min_hz, f_max_hz, n)
+    # the HPF and PI corners put narrow features within a few Hz of f_1: sample densely
+    band = np.linspace(f1 - 3.0, f1 + 3.0, 121)
+    grid = np.union1d(grid, band[(band >= f_min_hz) & (band <= f_max_hz)])
     grid = grid[np.abs(grid - 2 * f1) > 1e-6]
     # both sequences on one alpha-beta axis: positive at f, negative at f' = 2 f1 + |f_phys|
     f_ab = np.concatenate([grid, 2 * f1 + grid])
     seq_neg = np.concatenate([np.zeros(grid.size, bool), np.ones(grid.size, bool)])
 
     def terms(x, neg):
-        z_p, zg_p, z_n, zg_n, _, _ = _siso_terms(case, op, x, reshaping)
+        z_p, zg_p, z_n, zg_n, _, _ = _siso_terms(case, op, x, reshaping, grid_22)
         return np.where(neg, z_n, z_p), np.where(neg, zg_n, zg_p)
 
     zeq, zg = terms(f_ab, seq_neg)

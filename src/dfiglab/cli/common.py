@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from dfiglab.io.jsonable import to_jsonable
 from dfiglab.params import Case, ParameterError, load_case, parse_override
 
 __all__ = ["add_case_arguments", "case_from_args", "prepare_out_dir", "print_json",
@@ -42,24 +40,6 @@ def prepare_out_dir(path: str | Path, force: bool = False, marker: str | None = 
                                  f"or pass --force to overwrite dfiglab's files in it")
     out.mkdir(parents=True, exist_ok=True)
     return out
-
-
-def to_jsonable(obj: Any) -> Any:
-    """Plain JSON types; inf/NaN become strings rather than invalid JSON."""
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        x = float(obj)
-        return x if math.isfinite(x) else str(x)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
 
 
 def print_json(obj: Any) -> None:

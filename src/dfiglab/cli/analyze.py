@@ -1,0 +1,90 @@
+"""``dfiglab analyze``: is this case stable, at which frequency, with what margin?"""
+
+from __future__ import annotations
+
+import argparse
+
+from dfiglab.cli.common import add_case_arguments, case_from_args, fail, print_json
+from dfiglab.constants import RESHAPING_MODES
+from dfiglab.operating import NoOperatingPointError
+from dfiglab.params import ParameterError
+from dfiglab.poles import closed_loop_poles
+from dfiglab.stability import assess
+
+__all__ = ["register", "run", "analysis_dict"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("analyze", help="stability of one case: GNC, eq. (16) intersections, "
+                       "closed-loop poles", description=__doc__)
+    add_case_arguments(p)
+    p.add_argument("--reshaping", choices=RESHAPING_MODES, default=None,
+                   help="reshaping branch (default: the case's reshaping.mode)")
+    p.add_argument("--poles", type=int, default=6, metavar="N",
+                   help="how many least-damped closed-loop poles to report (default 6)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def analysis_dict(case, reshaping: str | None, n_poles: int = 6) -> dict:
+    """Everything ``analyze --json`` prints, as plain data."""
+    a = assess(case, reshaping)
+    poles = closed_loop_poles(case, a.operating_point, a.reshaping)
+    principal = a.principal("positive")
+    return {
+        "case": case.name,
+        "reshaping": a.reshaping,
+        "stable": a.stable,
+        "gnc": {"encirclements": a.gnc.encirclements,
+                "open_loop_rhp_poles": a.gnc.open_loop_rhp_poles,
+                "closed_loop_rhp_poles": a.gnc.closed_loop_rhp_poles,
+                "oscillation_hz": list(a.gnc.oscillation_hz),
+                "closest_approach_hz": list(a.gnc.closest_hz),
+                "closest_distance": list(a.gnc.closest_distance)},
+        "intersections": [it.as_dict() for it in a.intersections],
+        "principal_intersection": None if principal is None else principal.as_dict(),
+        "margin_deg": a.margin_deg,
+        "siso_stable": a.siso_stable,
+        "closed_loop_poles": [p.as_dict() for p in poles.least_damped(n_poles)],
+        "closed_loop_rhp_poles_found": poles.rhp_count,
+        "operating_point": a.operating_point.as_dict(),
+        "parameters": {"pll.kp_pu": case.pll.kp_pu, "grid.scr": case.grid.scr,
+                       "operating.p_ref_pu": case.operating.p_ref_pu,
+                       "operating.q_ref_pu": case.operating.q_ref_pu,
+                       "machine.rotor_frequency_hz": case.machine.rotor_frequency_hz},
+    }
+
+
+def _print_text(d: dict) -> None:
+    op = d["operating_point"]
+    print(f"case {d['case']}, reshaping {d['reshaping']}")
+    print("operating point [p.u.]: " + ", ".join(f"{k} {v:+.4f}" for k, v in op.items()))
+    g = d["gnc"]
+    verdict = "STABLE" if d["stable"] else "UNSTABLE"
+    osc = ", ".join(f"{f:+.1f} Hz" for f in g["oscillation_hz"]) or "none"
+    print(f"GNC (eq. 15): {verdict}: {g['encirclements']} encirclement(s) of -1, "
+          f"{g['open_loop_rhp_poles']} open-loop RHP pole(s); oscillation at {osc}")
+    print("intersections |Z_eq| = |Z_geq| (eq. 16):")
+    for it in d["intersections"]:
+        flag = "  <- phase difference > 180 deg" if it["oscillation"] else ""
+        print(f"  {it['sequence']:>8}  {it['f_hz']:+9.2f} Hz  {it['phase_difference_deg']:7.2f} deg{flag}")
+    if not d["intersections"]:
+        print("  none in 1 Hz .. 5 kHz")
+    print(f"margin (180 deg - principal phase difference): {d['margin_deg']:.2f} deg")
+    print("least-damped closed-loop poles (dq frame, exact delay):")
+    for p in d["closed_loop_poles"]:
+        print(f"  {p['real_per_s']:+9.3f} 1/s  {p['f_hz']:+8.2f} Hz (alpha-beta {p['alphabeta_hz']:+8.2f} Hz)"
+              f"  zeta {p['damping_ratio']:+.4f}")
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        case = case_from_args(args)
+        d = analysis_dict(case, args.reshaping, args.poles)
+    except (ParameterError, NoOperatingPointError) as exc:
+        return fail(str(exc), args.json)
+    if args.json:
+        print_json(d)
+    else:
+        _print_text(d)
+    return 0

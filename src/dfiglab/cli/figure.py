@@ -1,0 +1,36 @@
+"""``dfiglab figure NAME --out DIR``: one figure of the paper with its data."""
+
+from __future__ import annotations
+
+import argparse
+
+from dfiglab.cli.common import add_case_arguments, case_from_args, fail, prepare_out_dir
+from dfiglab.operating import NoOperatingPointError
+from dfiglab.params import ParameterError
+from dfiglab.report import write_fig3
+
+__all__ = ["register", "run"]
+
+FIGURES = {"fig3": write_fig3}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("figure", help="draw one figure of the paper and write its data",
+                       description=__doc__)
+    p.add_argument("name", choices=sorted(FIGURES), help="which figure")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--force", action="store_true", help="overwrite dfiglab files in DIR")
+    add_case_arguments(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        case = case_from_args(args)
+        out = prepare_out_dir(args.out, args.force)
+        written = FIGURES[args.name](out, case)
+    except (ParameterError, NoOperatingPointError) as exc:
+        return fail(str(exc))
+    for v in written.values():
+        print(out / v)
+    return 0

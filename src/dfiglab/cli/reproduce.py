@@ -1,0 +1,51 @@
+"""``dfiglab reproduce --out DIR``: every figure and table of the paper, with
+paper / dfiglab / difference and an HTML page (index.html)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from tqdm import tqdm
+
+from dfiglab.cli.common import add_case_arguments, case_from_args, fail, prepare_out_dir
+from dfiglab.operating import NoOperatingPointError
+from dfiglab.params import ParameterError
+from dfiglab.report import write_reproduction
+
+__all__ = ["register", "run"]
+
+STEPS = 6
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("reproduce", help="reproduce Figs. 3, 6-8 and Table II of the paper",
+                       description=__doc__)
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--force", action="store_true", help="overwrite dfiglab files in DIR")
+    add_case_arguments(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        case = case_from_args(args)
+        out = prepare_out_dir(args.out, args.force, marker="index.html")
+    except (ParameterError, NoOperatingPointError) as exc:
+        return fail(str(exc))
+    with tqdm(total=STEPS, desc="reproduce", unit="step", file=sys.stderr) as bar:
+        def progress(msg: str) -> None:
+            bar.set_postfix_str(msg)
+            bar.update(1)
+        result = write_reproduction(out, case, progress)
+    s = result["summary"]
+    g = s["gnc_kp_2_57"]
+    print(f"K_pPLL 2.57 p.u.: {'stable' if g['stable'] else 'UNSTABLE'}, oscillation at "
+          + ", ".join(f"{f:+.1f} Hz" for f in g["oscillation_hz"]) + " (paper: +114, -14 Hz)")
+    for r in s["section_3b"]:
+        print(f"  {r['source']:<22} {r['method']:<4} paper {r['paper_f_hz']:6.0f} Hz / "
+              f"{r['paper_phase_deg']:6.1f} deg   dfiglab "
+              + (f"{r['f_hz']:6.1f} Hz / {r['phase_deg']:6.1f} deg" if r["f_hz"] is not None
+                 else r["status"]))
+    print(f"wrote {out / 'index.html'} in {s['wall_s']:.1f} s")
+    return 0

@@ -1,0 +1,1 @@
+"""File formats, one module per format, each a symmetric ``write_x``/``read_x`` pair."""
