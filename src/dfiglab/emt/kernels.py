@@ -1,0 +1,276 @@
+"""Numba kernels of the time-domain simulator (plain ``@njit`` functions over arrays).
+
+No objects, no I/O, no Python in the time loop. The layout of the arrays (state ``y``,
+controller state ``ctrl``, parameters ``p``, record columns) is fixed by the integer
+constants below; :mod:`dfiglab.emt.model` packs and unpacks them by name.
+
+Plant (eqs. (1)-(2) of [1]_, large signal) in a frame rotating at the fixed omega_1
+(angle omega_1 t from the alpha axis), complex vectors x = x_d + j x_q, motor convention,
+p.u. with time in seconds::
+
+    d psi_t/dt = v_g - (R_s + R_g) i_s - j w1 psi_t       psi_t = psi_s + l_g i_s
+    d psi_r/dt = v_r - R_r i_r - j w_sl psi_r
+    [psi_t; psi_r] = [[l_s + l_g, l_m], [l_m, l_r]] [i_s; i_r]
+    v_s = v_g - R_g i_s - l_g (d/dt + j w1) i_s           (PCC voltage, no algebraic loop)
+
+References
+----------
+.. [1] X. Xiong et al., "Impedance Reshaping Method of DFIG System Based on Compensating
+   Rotor Current Dynamic to Eliminate PLL Influence."
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+JIT_FLAGS = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+# --- continuous state y -------------------------------------------------------------------
+Y_PSI_TD, Y_PSI_TQ, Y_PSI_RD, Y_PSI_RQ, Y_THETA, Y_XPLL, Y_THETA_SL = range(7)
+N_Y = 7
+
+# --- controller state ctrl ----------------------------------------------------------------
+C_XI_D, C_XI_Q, C_F1, C_F2, C_VA_D, C_VA_Q = range(6)
+N_CTRL = 6
+
+# --- parameters p -------------------------------------------------------------------------
+(P_W1, P_WSL, P_RS, P_RR, P_RG, P_LG, P_C11, P_C12, P_C22, P_VG, P_PHIG, P_KP_PLL, P_KI_PLL,
+ P_KP_I, P_KI_I, P_TS, P_IRD_REF, P_IRQ_REF, P_B0, P_B1, P_B2, P_A1, P_A2, P_G12, P_G22,
+ P_PLL_CONT, P_VLIM, P_ITRIP, P_BOUND, P_NSUB, P_NDELAY, P_T_INJ) = range(32)
+N_P = 32
+
+# --- record columns (sync frame, at the sample instants t_k) ------------------------------
+(R_VSD, R_VSQ, R_ISD, R_ISQ, R_IRD, R_IRQ, R_THETA, R_DW, R_THETA_SL, R_VRD, R_VRQ,
+ R_VSQ_CTRL, R_G12, R_G22) = range(14)
+N_REC = 14
+
+# --- status codes -------------------------------------------------------------------------
+ST_OK, ST_NONFINITE, ST_BOUND, ST_TRIP = 0, 1, 2, 3
+
+
+@njit(**JIT_FLAGS)
+def grid_source(t, p, tone_f, tone_a):
+    """Grid source v_g in the w1 frame: V_g e^{j phi_g} plus, for t >= t_inj, the tones
+    sum_k a_k e^{j (2 pi f_k - w1) t} (f_k signed, stationary frame)."""
+    vd = p[P_VG] * math.cos(p[P_PHIG])
+    vq = p[P_VG] * math.sin(p[P_PHIG])
+    if t >= p[P_T_INJ]:
+        for k in range(tone_f.shape[0]):
+            ang = (2.0 * math.pi * tone_f[k] - p[P_W1]) * t
+            c, s = math.cos(ang), math.sin(ang)
+            vd += tone_a[k, 0] * c - tone_a[k, 1] * s
+            vq += tone_a[k, 0] * s + tone_a[k, 1] * c
+    return vd, vq
+
+
+@njit(**JIT_FLAGS)
+def plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy):
+    """Right-hand side dy/dt of the plant (and of the continuous PLL when selected).
+
+    Returns the PCC voltage (v_sd, v_sq) in the w1 frame at (t, y) as a by-product.
+    """
+    c11, c12, c22 = p[P_C11], p[P_C12], p[P_C22]
+    isd = c11 * y[Y_PSI_TD] + c12 * y[Y_PSI_RD]
+    isq = c11 * y[Y_PSI_TQ] + c12 * y[Y_PSI_RQ]
+    ird = c12 * y[Y_PSI_TD] + c22 * y[Y_PSI_RD]
+    irq = c12 * y[Y_PSI_TQ] + c22 * y[Y_PSI_RQ]
+    vgd, vgq = grid_source(t, p, tone_f, tone_a)
+    w1, wsl = p[P_W1], p[P_WSL]
+    rt = p[P_RS] + p[P_RG]
+    # eq. (1), stator side in series with the grid: total flux behind the source
+    dy[Y_PSI_TD] = vgd - rt * isd + w1 * y[Y_PSI_TQ]
+    dy[Y_PSI_TQ] = vgq - rt * isq - w1 * y[Y_PSI_TD]
+    # eq. (1), rotor side in the w1 frame (slip w_sl = w1 - w_r)
+    dy[Y_PSI_RD] = vr_d - p[P_RR] * ird + wsl * y[Y_PSI_RQ]
+    dy[Y_PSI_RQ] = vr_q - p[P_RR] * irq - wsl * y[Y_PSI_RD]
+    disd = c11 * dy[Y_PSI_TD] + c12 * dy[Y_PSI_RD]
+    disq = c11 * dy[Y_PSI_TQ] + c12 * dy[Y_PSI_RQ]
+    lg, rg = p[P_LG], p[P_RG]
+    vsd = vgd - rg * isd - lg * (disd - w1 * isq)
+    vsq = vgq - rg * isq - lg * (disq + w1 * isd)
+    if p[P_PLL_CONT] > 0.5:
+        # continuous SRF-PLL (eq. (7) large signal): d theta/dt = K_p v_q^c + x, dx/dt = K_i v_q^c
+        th = y[Y_THETA]
+        vq_c = -math.sin(th) * vsd + math.cos(th) * vsq
+        dy[Y_THETA] = p[P_KP_PLL] * vq_c + y[Y_XPLL]
+        dy[Y_XPLL] = p[P_KI_PLL] * vq_c
+    else:
+        dy[Y_THETA] = 0.0
+        dy[Y_XPLL] = 0.0
+    dy[Y_THETA_SL] = wsl
+    return vsd, vsq
+
+
+@njit(**JIT_FLAGS)
+def rk4_interval(t0, h_total, nsub, y, vr_d, vr_q, p, tone_f, tone_a, k1, k2, k3, k4, tmp):
+    """Fixed-step RK4 over [t0, t0 + h_total] in ``nsub`` substeps, v_r held constant."""
+    h = h_total / nsub
+    n = y.shape[0]
+    for m in range(nsub):
+        t = t0 + m * h
+        plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, k1)
+        for i in range(n):
+            tmp[i] = y[i] + 0.5 * h * k1[i]
+        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k2)
+        for i in range(n):
+            tmp[i] = y[i] + 0.5 * h * k2[i]
+        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k3)
+        for i in range(n):
+            tmp[i] = y[i] + h * k3[i]
+        plant_rhs(t + h, tmp, vr_d, vr_q, p, tone_f, tone_a, k4)
+        for i in range(n):
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(**JIT_FLAGS)
+def _wrap(x):
+    return x - 2.0 * math.pi * math.floor((x + math.pi) / (2.0 * math.pi))
+
+
+@njit(**JIT_FLAGS)
+def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
+                rec_k0, rec_k1, rec, info):
+    """Advance the plant and the digital rotor-side controller by ``n_samples`` samples.
+
+    At each sample t_k = k T_s: measure i_r(t_k) and the PCC voltage v_s(t_k^-) (left
+    limit, with the converter voltage of the previous interval); PLL; reshaping branch
+    (eqs. (12)-(14), Tustin); Tustin current PI in the PLL frame (no decoupling terms);
+    the new voltage, frozen in the PLL frame of t_k, is applied n_delay samples later for
+    one sample (integer computation delay + zero-order hold). Then RK4 over one sample.
+
+    ``out[k // dec]`` receives the record row when ``k % dec == 0``; ``rec[k - rec_k0]``
+    receives (v_s alpha, v_s beta, i_s alpha, i_s beta) for ``rec_k0 <= k < rec_k1``.
+    ``info`` <- (status, k, state index). Returns the status (0 = ok).
+    """
+    ts = p[P_TS]
+    nsub = int(p[P_NSUB])
+    ndelay = int(p[P_NDELAY])
+    n_y = y.shape[0]
+    k1 = np.empty(n_y)
+    k2 = np.empty(n_y)
+    k3 = np.empty(n_y)
+    k4 = np.empty(n_y)
+    tmp = np.empty(n_y)
+    kpi, kii = p[P_KP_I], p[P_KI_I]
+    kp_tustin = kpi + 0.5 * kii * ts
+    cont = p[P_PLL_CONT] > 0.5
+    for i in range(n_samples):
+        k = k_start + i
+        t = k * ts
+        # --- measurements at t_k (PCC voltage: left limit, previous converter voltage)
+        vsd, vsq = plant_rhs(t, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a, k1)
+        c11, c12, c22 = p[P_C11], p[P_C12], p[P_C22]
+        isd = c11 * y[Y_PSI_TD] + c12 * y[Y_PSI_RD]
+        isq = c11 * y[Y_PSI_TQ] + c12 * y[Y_PSI_RQ]
+        ird = c12 * y[Y_PSI_TD] + c22 * y[Y_PSI_RD]
+        irq = c12 * y[Y_PSI_TQ] + c22 * y[Y_PSI_RQ]
+        if ird * ird + irq * irq > p[P_ITRIP] * p[P_ITRIP]:
+            info[0] = ST_TRIP
+            info[1] = k
+            info[2] = -1
+            return ST_TRIP
+        th = y[Y_THETA]
+        co, si = math.cos(th), math.sin(th)
+        # --- PLL input (eq. (7)): v_sq in the PLL frame
+        vq_c = -si * vsd + co * vsq
+        dw = p[P_KP_PLL] * vq_c + y[Y_XPLL]   # omega_pll - omega_1 [rad/s]
+        # --- rotor current in the PLL (control) frame
+        ird_c = co * ird + si * irq
+        irq_c = -si * ird + co * irq
+        # --- reshaping branch (Fig. 5): g = k(z) v_sq^c, direct form II transposed
+        g = p[P_B0] * vq_c + ctrl[C_F1]
+        ctrl[C_F1] = p[P_B1] * vq_c - p[P_A1] * g + ctrl[C_F2]
+        ctrl[C_F2] = p[P_B2] * vq_c - p[P_A2] * g
+        g12 = p[P_G12] * g
+        g22 = p[P_G22] * g
+        # --- current PI (Tustin), error = i_ref - (i_r^c + [g12, g22])
+        ed = p[P_IRD_REF] - (ird_c + g12)
+        eq = p[P_IRQ_REF] - (irq_c + g22)
+        ud = kp_tustin * ed + ctrl[C_XI_D]
+        uq = kp_tustin * eq + ctrl[C_XI_Q]
+        umag = math.sqrt(ud * ud + uq * uq)
+        if umag > p[P_VLIM]:
+            # optional converter voltage limit, conditional integration (anti-windup)
+            ud *= p[P_VLIM] / umag
+            uq *= p[P_VLIM] / umag
+        else:
+            ctrl[C_XI_D] += kii * ts * ed
+            ctrl[C_XI_Q] += kii * ts * eq
+        # --- back to the w1 frame with the PLL angle frozen at t_k
+        vrd_new = co * ud - si * uq
+        vrq_new = si * ud + co * uq
+        if ndelay == 0:
+            ctrl[C_VA_D] = vrd_new
+            ctrl[C_VA_Q] = vrq_new
+        else:
+            ctrl[C_VA_D] = buf[0, 0]
+            ctrl[C_VA_Q] = buf[0, 1]
+            for m in range(ndelay - 1):
+                buf[m, 0] = buf[m + 1, 0]
+                buf[m, 1] = buf[m + 1, 1]
+            buf[ndelay - 1, 0] = vrd_new
+            buf[ndelay - 1, 1] = vrq_new
+        # --- records
+        if k % dec == 0:
+            r = k // dec
+            out[r, R_VSD] = vsd
+            out[r, R_VSQ] = vsq
+            out[r, R_ISD] = isd
+            out[r, R_ISQ] = isq
+            out[r, R_IRD] = ird
+            out[r, R_IRQ] = irq
+            out[r, R_THETA] = th
+            out[r, R_DW] = dw
+            out[r, R_THETA_SL] = y[Y_THETA_SL]
+            out[r, R_VRD] = ctrl[C_VA_D]
+            out[r, R_VRQ] = ctrl[C_VA_Q]
+            out[r, R_VSQ_CTRL] = vq_c
+            out[r, R_G12] = g12
+            out[r, R_G22] = g22
+        if rec_k0 <= k < rec_k1:
+            wt = p[P_W1] * t
+            cw, sw = math.cos(wt), math.sin(wt)
+            j = k - rec_k0
+            rec[j, 0] = cw * vsd - sw * vsq
+            rec[j, 1] = sw * vsd + cw * vsq
+            rec[j, 2] = cw * isd - sw * isq
+            rec[j, 3] = sw * isd + cw * isq
+        # --- sampled PLL: forward Euler (the angle of t_{k+1} uses v_sq of t_k)
+        if not cont:
+            y[Y_THETA] = _wrap(th + ts * dw)
+            y[Y_XPLL] += ts * p[P_KI_PLL] * vq_c
+        # --- plant over [t_k, t_k + T_s]
+        rk4_interval(t, ts, nsub, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a,
+                     k1, k2, k3, k4, tmp)
+        if cont:
+            y[Y_THETA] = _wrap(y[Y_THETA])
+        y[Y_THETA_SL] = _wrap(y[Y_THETA_SL])
+        # --- divergence checks
+        for m in range(n_y):
+            if not math.isfinite(y[m]):
+                info[0] = ST_NONFINITE
+                info[1] = k + 1
+                info[2] = m
+                return ST_NONFINITE
+        bound = p[P_BOUND]
+        isd = c11 * y[Y_PSI_TD] + c12 * y[Y_PSI_RD]
+        isq = c11 * y[Y_PSI_TQ] + c12 * y[Y_PSI_RQ]
+        ird = c12 * y[Y_PSI_TD] + c22 * y[Y_PSI_RD]
+        irq = c12 * y[Y_PSI_TQ] + c22 * y[Y_PSI_RQ]
+        if isd * isd + isq * isq > bound * bound:
+            info[0] = ST_BOUND
+            info[1] = k + 1
+            info[2] = 100
+            return ST_BOUND
+        if ird * ird + irq * irq > bound * bound:
+            info[0] = ST_BOUND
+            info[1] = k + 1
+            info[2] = 101
+            return ST_BOUND
+    info[0] = ST_OK
+    info[1] = k_start + n_samples
+    info[2] = -1
+    return ST_OK

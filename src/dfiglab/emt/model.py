@@ -1,0 +1,309 @@
+"""State layout, parameter packing and the data types at the seams of the simulator.
+
+:func:`pack_params` turns a :class:`~dfiglab.params.Case` (plus the operating point that
+gives the current references) into the flat parameter array the kernels read;
+:func:`initial_state` builds the plant and controller states at the analytical operating
+point. Frames: the plant runs in a frame rotating at the fixed omega_1 (the "w1 frame",
+angle omega_1 t from the stationary alpha axis) in which the grid source sits at angle
+``phi_g`` (0 at the start); the controller works in the PLL frame at angle theta relative to
+the w1 frame. See ``docs/simulator.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from scipy.signal import cont2discrete
+
+from dfiglab.emt import kernels as K
+from dfiglab.grid import grid_rl
+from dfiglab.operating import OperatingPoint, operating_point
+from dfiglab.params import Case, ParameterError, with_overrides
+
+__all__ = [
+    "PllOption", "PLL_OPTIONS", "SimOptions", "SimEvent", "Tone", "Injection", "RecordWindow",
+    "TimeSeries", "STATE_NAMES", "simulation_case", "simulation_operating_point",
+    "delay_split", "reshaping_filter", "pack_params", "initial_state", "InitialState",
+]
+
+PllOption = Literal["sampled", "continuous"]
+PLL_OPTIONS: tuple[str, ...] = ("sampled", "continuous")
+
+STATE_NAMES: tuple[str, ...] = ("psi_t_d", "psi_t_q", "psi_r_d", "psi_r_q", "theta_pll",
+                                "x_pll", "theta_slip")
+"""Names of the continuous state ``y`` (index = position); 100/101 in a divergence report
+mean |i_s| / |i_r| beyond the bound."""
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Numerical options of the simulator (not part of the case).
+
+    pll : "sampled" (default: digital SRF-PLL at T_s, forward Euler, about half a sample
+        of extra lag) or "continuous" (analog PLL integrated with the plant, as in the
+        analytical model of eq. (7)).
+    substeps : RK4 substeps per control sample.
+    voltage_limit_pu : optional limit of |v_r^ctrl| [p.u.] with conditional-integration
+        anti-windup (inf = off, the paper's model).
+    current_trip_pu : optional rotor over-current trip [p.u.]: the run stops (inf = off).
+    state_bound_pu : |i_s| or |i_r| beyond this [p.u.] counts as divergence.
+    """
+
+    pll: str = "sampled"
+    substeps: int = 2
+    voltage_limit_pu: float = math.inf
+    current_trip_pu: float = math.inf
+    state_bound_pu: float = 50.0
+
+    def __post_init__(self) -> None:
+        if self.pll not in PLL_OPTIONS:
+            raise ParameterError(f"simulation.pll: {self.pll!r} is not one of "
+                                 f"{', '.join(PLL_OPTIONS)}")
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) \
+                or not 1 <= self.substeps <= 100:
+            raise ParameterError(f"simulation.substeps: expected an integer in [1, 100], "
+                                 f"got {self.substeps!r}")
+        for name in ("voltage_limit_pu", "current_trip_pu", "state_bound_pu"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+                raise ParameterError(f"simulation.{name}: expected a number > 0 (inf = off), "
+                                     f"got {v!r}")
+
+
+@dataclass(frozen=True)
+class SimEvent:
+    """A timed change: dotted-key parameter updates (``set``) and/or an explicit grid
+    source phase step [deg]. Applied at the control sample nearest to ``t_s``."""
+
+    t_s: float
+    set: tuple[tuple[str, Any], ...] = ()
+    grid_phase_step_deg: float = 0.0
+    label: str = ""
+
+    def describe(self) -> str:
+        parts = [f"{k}={v}" for k, v in self.set]
+        if self.grid_phase_step_deg:
+            parts.append(f"grid phase step {self.grid_phase_step_deg:g} deg")
+        return self.label or ", ".join(parts)
+
+
+@dataclass(frozen=True)
+class Tone:
+    """One complex-vector tone a e^{j 2 pi f t} of the stationary frame: ``f_hz`` signed
+    (negative = negative sequence), ``amplitude_pu`` complex [p.u.]."""
+
+    f_hz: float
+    amplitude_pu: complex
+
+
+@dataclass(frozen=True)
+class Injection:
+    """A perturbation added to the grid source voltage from ``t_start_s`` on."""
+
+    tones: tuple[Tone, ...]
+    t_start_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class RecordWindow:
+    """Full-rate recording of PCC voltage and stator current (alpha, beta) in
+    [t_start_s, t_end_s)."""
+
+    t_start_s: float
+    t_end_s: float
+
+
+@dataclass(frozen=True)
+class TimeSeries:
+    """Sampled signals: ``t_s`` (n,) [s], ``values`` (n, k), one name and unit per column."""
+
+    t_s: np.ndarray
+    values: np.ndarray
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        n, k = self.values.shape
+        if self.t_s.shape != (n,):
+            raise ValueError(f"t_s: expected shape ({n},), got {self.t_s.shape}")
+        if len(self.names) != k or len(self.units) != k:
+            raise ValueError(f"names/units: expected {k} entries")
+        if len(set(self.names)) != k:
+            raise ValueError("names: duplicates")
+
+    def column(self, name: str) -> np.ndarray:
+        try:
+            return self.values[:, self.names.index(name)]
+        except ValueError:
+            raise KeyError(f"{name!r} is not a column ({', '.join(self.names)})") from None
+
+    def window(self, t_start_s: float, t_end_s: float) -> TimeSeries:
+        m = (self.t_s >= t_start_s) & (self.t_s < t_end_s)
+        return TimeSeries(self.t_s[m], self.values[m], self.names, self.units)
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """States at the operating point (see :func:`initial_state`)."""
+
+    y: np.ndarray
+    ctrl: np.ndarray
+    buf: np.ndarray
+    op: OperatingPoint
+    theta0_rad: float = field(default=0.0)
+
+
+def simulation_case(case: Case) -> Case:
+    """The case as the simulator sees it: R_s = machine.r_s_pu is always kept, so the
+    analytical operating point is computed with model.include_stator_resistance = true."""
+    if case.model.include_stator_resistance:
+        return case
+    return with_overrides(case, {"model.include_stator_resistance": True})
+
+
+def simulation_operating_point(case: Case) -> OperatingPoint:
+    """Operating point with R_s included consistently (raises NoOperatingPointError)."""
+    return operating_point(simulation_case(case))
+
+
+def delay_split(case: Case) -> int:
+    """Integer computation delay n with delay_samples = n + 1/2 (the half sample is the
+    zero-order hold); other values raise ParameterError."""
+    d = case.converter.delay_samples
+    n = d - 0.5
+    if n < -1e-12 or abs(n - round(n)) > 1e-9:
+        raise ParameterError(
+            f"converter.delay_samples: {d:g} is not supported by the simulator; it models "
+            f"an integer computation delay plus a half-sample hold (0.5, 1.5, 2.5, ...)")
+    return int(round(n))
+
+
+def reshaping_filter(case: Case, op: OperatingPoint, mode: str | None = None
+                     ) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Tustin discretisation of the reshaping kernel k(s) (eqs. (12)-(14)).
+
+    Returns (b[3], a[3] with a[0] = 1, G12 gain, G22 gain) with g12 = -I_rqref k v_sq,
+    g22 = I_rdref k v_sq. gz1: A (K_p s + K_i)/(s^2 + w s/Q + w^2); gz2: K_p/(s + w);
+    none: zero. "ideal" (eq. (11), a double integrator) is analytical only.
+    """
+    mode = case.reshaping.mode if mode is None else mode
+    zero = np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.0, 0.0
+    if mode == "none":
+        return zero
+    kp, ki = case.pll_gains
+    r = case.reshaping
+    w = 2 * math.pi * r.hpf_cutoff_hz
+    if mode == "gz1":       # eq. (12), HPF x double integrator simplified analytically
+        num, den = [r.hpf_gain * kp, r.hpf_gain * ki], [1.0, w / r.hpf_q, w * w]
+    elif mode == "gz2":     # eq. (14)
+        num, den = [kp], [1.0, w]
+    else:
+        raise ParameterError(f"reshaping.mode: {mode!r} is not simulated (only none, gz1, "
+                             f"gz2; the ideal G_z of eq. (11) has an undamped double "
+                             f"integrator)")
+    bd, ad, _ = cont2discrete((num, den), case.converter.sample_time_s, method="bilinear")
+    bd = np.atleast_1d(np.squeeze(bd))
+    ad = np.atleast_1d(np.squeeze(ad))
+    bd = np.pad(bd, (ad.size - bd.size, 0))      # same order: b0 z^n + ... over a0 z^n + ...
+    b = np.zeros(3)
+    a = np.zeros(3)
+    b[:bd.size] = bd
+    a[:ad.size] = ad
+    b, a = b / a[0], a / a[0]
+    return b, a, -op.i_rq0, op.i_rd0
+
+
+def pack_params(case: Case, op: OperatingPoint, options: SimOptions,
+                grid_phase_rad: float = 0.0, injection_start_s: float = math.inf
+                ) -> np.ndarray:
+    """Flat parameter array of the kernels (indices ``kernels.P_*``)."""
+    m = case.machine
+    wb = case.bases.omega_rad_s
+    l_s, l_r, l_m = m.l_s_pu / wb, m.l_r_pu / wb, m.l_m_pu / wb
+    r_g, l_g = grid_rl(case)
+    lt = l_s + l_g
+    det = lt * l_r - l_m * l_m
+    kp_pll, ki_pll = case.pll_gains
+    kp_i, ki_i = case.current_pi_gains
+    b, a, g12, g22 = reshaping_filter(case, op)
+    p = np.zeros(K.N_P)
+    p[K.P_W1] = case.omega1
+    p[K.P_WSL] = 2 * math.pi * m.slip_frequency_hz
+    p[K.P_RS] = m.r_s_pu
+    p[K.P_RR] = m.r_r_pu
+    p[K.P_RG] = r_g
+    p[K.P_LG] = l_g
+    p[K.P_C11] = l_r / det
+    p[K.P_C12] = -l_m / det
+    p[K.P_C22] = lt / det
+    p[K.P_VG] = case.grid.voltage_pu
+    p[K.P_PHIG] = grid_phase_rad
+    p[K.P_KP_PLL] = kp_pll
+    p[K.P_KI_PLL] = ki_pll
+    p[K.P_KP_I] = kp_i
+    p[K.P_KI_I] = ki_i
+    p[K.P_TS] = case.converter.sample_time_s
+    p[K.P_IRD_REF] = op.i_rd0
+    p[K.P_IRQ_REF] = op.i_rq0
+    p[K.P_B0], p[K.P_B1], p[K.P_B2] = b
+    p[K.P_A1], p[K.P_A2] = a[1], a[2]
+    p[K.P_G12] = g12
+    p[K.P_G22] = g22
+    p[K.P_PLL_CONT] = 1.0 if options.pll == "continuous" else 0.0
+    p[K.P_VLIM] = options.voltage_limit_pu
+    p[K.P_ITRIP] = options.current_trip_pu
+    p[K.P_BOUND] = options.state_bound_pu
+    p[K.P_NSUB] = options.substeps
+    p[K.P_NDELAY] = delay_split(case)
+    p[K.P_T_INJ] = injection_start_s
+    return p
+
+
+def currents(p: np.ndarray, y: np.ndarray) -> tuple[complex, complex]:
+    """(i_s, i_r) in the w1 frame from the fluxes of ``y``."""
+    pt = complex(y[K.Y_PSI_TD], y[K.Y_PSI_TQ])
+    pr = complex(y[K.Y_PSI_RD], y[K.Y_PSI_RQ])
+    return p[K.P_C11] * pt + p[K.P_C12] * pr, p[K.P_C12] * pt + p[K.P_C22] * pr
+
+
+def fluxes_from_currents(p: np.ndarray, case: Case, i_s: complex, i_r: complex,
+                         y: np.ndarray) -> None:
+    """Set psi_t, psi_r in ``y`` from currents (used when l_g changes: currents stay
+    continuous)."""
+    m = case.machine
+    wb = case.bases.omega_rad_s
+    l_s, l_r, l_m = m.l_s_pu / wb, m.l_r_pu / wb, m.l_m_pu / wb
+    pt = (l_s + p[K.P_LG]) * i_s + l_m * i_r
+    pr = l_m * i_s + l_r * i_r
+    y[K.Y_PSI_TD], y[K.Y_PSI_TQ] = pt.real, pt.imag
+    y[K.Y_PSI_RD], y[K.Y_PSI_RQ] = pr.real, pr.imag
+
+
+def initial_state(case: Case, p: np.ndarray, op: OperatingPoint) -> InitialState:
+    """Plant and controller states at the analytical operating point ``op``.
+
+    The grid source is at angle 0 of the w1 frame, so the PCC voltage (and the PLL angle)
+    start at theta0 = -op.grid_angle_rad. PI integrators hold the steady rotor voltage
+    (the error is zero), the delay buffer and the applied voltage hold the same voltage in
+    the w1 frame, the PLL integrator and the reshaping filters are zero (v_sq^ctrl = 0).
+    With the converter voltage held in the PLL frame this is also the equilibrium of the
+    sampled system (docs/simulator.md).
+    """
+    theta0 = -op.grid_angle_rad
+    rot = complex(math.cos(theta0), math.sin(theta0))
+    i_s = complex(op.i_sd0, op.i_sq0) * rot
+    i_r = complex(op.i_rd0, op.i_rq0) * rot
+    y = np.zeros(K.N_Y)
+    fluxes_from_currents(p, case, i_s, i_r, y)
+    y[K.Y_THETA] = theta0
+    v_r = complex(op.v_rd0, op.v_rq0)
+    ctrl = np.zeros(K.N_CTRL)
+    ctrl[K.C_XI_D], ctrl[K.C_XI_Q] = v_r.real, v_r.imag
+    v_sync = v_r * rot
+    ctrl[K.C_VA_D], ctrl[K.C_VA_Q] = v_sync.real, v_sync.imag
+    buf = np.zeros((max(1, int(p[K.P_NDELAY])), 2))
+    buf[:, 0], buf[:, 1] = v_sync.real, v_sync.imag
+    return InitialState(y, ctrl, buf, op, theta0)

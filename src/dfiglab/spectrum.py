@@ -1,0 +1,146 @@
+"""Amplitude spectra of simulated (or measured) signals over a time window, with peak lists.
+
+Real signals give a one-sided amplitude spectrum (f >= 0). Three-phase signals are first
+combined into the complex space vector x = x_alpha + j x_beta (amplitude-invariant
+Clarke transform, :func:`space_vector`), whose two-sided spectrum has signed frequencies:
+a positive-sequence component at +f and a negative-sequence one at -f, so the +144 Hz and
+-44 Hz members of an oscillation pair are told apart (the frames of eq. (9) in [1]_).
+
+Windows are amplitude-corrected (divided by their sum), so a tone of peak amplitude A
+shows a peak of A (exactly with "flattop"; within the scalloping loss, reduced by the
+interpolation, with "hann"). Peak frequencies are refined by a parabola through the
+log-magnitude of the three highest bins.
+
+References
+----------
+.. [1] X. Xiong et al., "Impedance Reshaping Method of DFIG System Based on Compensating
+   Rotor Current Dynamic to Eliminate PLL Influence."
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy.signal import get_window
+
+__all__ = ["WindowName", "WINDOWS", "Spectrum", "Peak", "space_vector", "spectrum",
+           "find_peaks", "amplitude_at"]
+
+WindowName = Literal["hann", "flattop"]
+WINDOWS: tuple[str, ...] = ("hann", "flattop")
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """Amplitude spectrum: ``f_hz`` (n,) increasing [Hz], ``amplitude`` (n,) peak amplitude
+    per component [signal units], ``two_sided`` when the signal was complex."""
+
+    f_hz: np.ndarray
+    amplitude: np.ndarray
+    window: str
+    t_start_s: float
+    t_end_s: float
+    two_sided: bool
+
+    def __post_init__(self) -> None:
+        (n,) = self.f_hz.shape
+        if self.amplitude.shape != (n,):
+            raise ValueError("amplitude: expected the shape of f_hz")
+
+    @property
+    def resolution_hz(self) -> float:
+        return float(self.f_hz[1] - self.f_hz[0]) if self.f_hz.size > 1 else float("nan")
+
+
+@dataclass(frozen=True)
+class Peak:
+    """A spectral peak: interpolated frequency [Hz] and amplitude."""
+
+    f_hz: float
+    magnitude: float
+
+
+def space_vector(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Amplitude-invariant Clarke transform: x = 2/3 (a + b e^{j 2pi/3} + c e^{-j 2pi/3})."""
+    alpha = np.exp(2j * np.pi / 3)
+    return (2.0 / 3.0) * (np.asarray(a) + alpha * np.asarray(b) + np.conj(alpha) * np.asarray(c))
+
+
+def spectrum(t_s: np.ndarray, x: np.ndarray, t_start_s: float | None = None,
+             t_end_s: float | None = None, window: str = "hann") -> Spectrum:
+    """Amplitude spectrum of ``x`` (real or complex) sampled at uniform times ``t_s`` [s],
+    over ``t_start_s <= t < t_end_s`` (default: everything).
+
+    Raises ValueError for an unknown window, non-uniform sampling or fewer than 8 samples.
+    """
+    if window not in WINDOWS:
+        raise ValueError(f"window: {window!r} is not one of {', '.join(WINDOWS)}")
+    t = np.asarray(t_s, dtype=float)
+    x = np.asarray(x)
+    if t.ndim != 1 or x.shape != t.shape:
+        raise ValueError("t_s and x: expected 1-D arrays of the same length")
+    lo = t[0] if t_start_s is None else t_start_s
+    hi = np.inf if t_end_s is None else t_end_s
+    m = (t >= lo - 1e-12) & (t < hi - 1e-12)
+    t, x = t[m], x[m]
+    if t.size < 8:
+        raise ValueError(f"window [{lo}, {hi}) s holds {t.size} samples; need at least 8")
+    dt = np.diff(t)
+    if np.ptp(dt) > 1e-6 * dt.mean():
+        raise ValueError("t_s: the samples are not uniformly spaced")
+    step = float(dt.mean())
+    w = get_window(window, t.size, fftbins=True)
+    scale = 1.0 / w.sum()
+    if np.iscomplexobj(x):
+        amp = np.abs(np.fft.fftshift(np.fft.fft(x * w))) * scale
+        f = np.fft.fftshift(np.fft.fftfreq(t.size, step))
+        two_sided = True
+    else:
+        amp = np.abs(np.fft.rfft(x * w)) * scale
+        amp[1:] *= 2.0                              # one-sided: fold the negative half
+        if t.size % 2 == 0:
+            amp[-1] /= 2.0
+        f = np.fft.rfftfreq(t.size, step)
+        two_sided = False
+    return Spectrum(f, amp, window, float(t[0]), float(t[-1] + step), two_sided)
+
+
+def _interpolate(spec: Spectrum, i: int) -> Peak:
+    a = spec.amplitude
+    if 0 < i < a.size - 1 and a[i - 1] > 0 and a[i + 1] > 0:
+        l0, l1, l2 = np.log(a[i - 1]), np.log(a[i]), np.log(a[i + 1])
+        den = l0 - 2 * l1 + l2
+        d = 0.5 * (l0 - l2) / den if den < 0 else 0.0
+        d = float(np.clip(d, -0.5, 0.5))
+        return Peak(float(spec.f_hz[i] + d * spec.resolution_hz),
+                    float(np.exp(l1 - 0.25 * (l0 - l2) * d)))
+    return Peak(float(spec.f_hz[i]), float(a[i]))
+
+
+def find_peaks(spec: Spectrum, max_peaks: int = 10, min_magnitude: float = 0.0,
+               f_range_hz: tuple[float, float] | None = None) -> list[Peak]:
+    """Local maxima of the spectrum, sorted by magnitude (largest first), at most
+    ``max_peaks``, at least ``min_magnitude``, optionally only within ``f_range_hz``."""
+    a = spec.amplitude
+    idx = np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] >= a[2:])) + 1
+    if spec.two_sided is False and a.size > 1 and a[0] > a[1]:
+        idx = np.concatenate([[0], idx])
+    if f_range_hz is not None:
+        idx = idx[(spec.f_hz[idx] >= f_range_hz[0]) & (spec.f_hz[idx] <= f_range_hz[1])]
+    idx = idx[a[idx] >= min_magnitude]
+    idx = idx[np.argsort(a[idx])[::-1]][:max_peaks]
+    return [_interpolate(spec, int(i)) for i in idx]
+
+
+def amplitude_at(spec: Spectrum, f_hz: float, half_width_hz: float) -> Peak:
+    """The largest (interpolated) peak within ``f_hz +- half_width_hz``; if there is no local
+    maximum there, the largest bin."""
+    peaks = find_peaks(spec, max_peaks=1, f_range_hz=(f_hz - half_width_hz,
+                                                      f_hz + half_width_hz))
+    if peaks:
+        return peaks[0]
+    m = np.abs(spec.f_hz - f_hz) <= half_width_hz
+    i = int(np.flatnonzero(m)[np.argmax(spec.amplitude[m])])
+    return Peak(float(spec.f_hz[i]), float(spec.amplitude[i]))
