@@ -134,7 +134,8 @@ def closed_loop_poles(case: Case, op: OperatingPoint | None = None,
         # damp wild steps: never jump more than a grid cell-ish distance at once
         limit = 0.25 * (sig[1] - sig[0] + om[1] - om[0]) + 0.1 * np.abs(z)
         big = np.abs(step) > limit
-        step = np.where(big, step / np.abs(step) * limit, step)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            step = np.where(big, step / np.abs(step) * limit, step)
         z = z - step
         ok = (np.abs(step) < 1e-9 * (1 + np.abs(z))) & (np.abs(f0) < 1e-8 * scale)
         if np.all(ok | ~np.isfinite(z)):

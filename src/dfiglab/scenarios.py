@@ -1,0 +1,236 @@
+"""Simulation scenarios as data (TOML): duration, initial case, timed events, options.
+
+A scenario file::
+
+    name = "fig9"
+    description = "..."
+    duration_s = 4.0
+    decimation = 1                      # optional, default 1
+
+    [initial]
+    case = "paper"                      # built-in name or a case TOML path (relative to
+                                        # the scenario file)
+    overrides = { "pll.kp_pu" = 1.0 }   # optional dotted-key overrides
+
+    [simulation]                        # optional SimOptions
+    pll = "sampled"                     # or "continuous"
+    substeps = 2
+    voltage_limit_pu = inf
+    current_trip_pu = inf
+    state_bound_pu = 50.0
+
+    [[events]]                          # sorted by t_s, 0 <= t_s <= duration_s
+    t_s = 2.0
+    label = "K_pPLL 1 -> 2.57 p.u."     # optional
+    set = { "pll.kp_pu" = 2.57 }        # optional dotted-key parameter changes
+    grid_phase_step_deg = 0.1           # optional explicit disturbance of the source
+
+Every error names the file and the field. The built-ins (Figs. 9-12 of [1]_) live in
+``dfiglab/data/scenarios``.
+
+References
+----------
+.. [1] X. Xiong et al., "Impedance Reshaping Method of DFIG System Based on Compensating
+   Rotor Current Dynamic to Eliminate PLL Influence."
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+from dfiglab.emt.model import SimEvent, SimOptions, delay_split, simulation_operating_point
+from dfiglab.operating import NoOperatingPointError
+from dfiglab.params import Case, ParameterError, load_case, with_overrides
+
+__all__ = ["Scenario", "ScenarioError", "builtin_scenarios", "load_scenario",
+           "scenario_from_dict"]
+
+_TOP_KEYS = ("name", "description", "duration_s", "decimation", "initial", "simulation",
+             "events")
+_INITIAL_KEYS = ("case", "overrides")
+_EVENT_KEYS = ("t_s", "label", "set", "grid_phase_step_deg")
+_FROZEN_KEYS = ("converter.sample_time_s", "converter.delay_samples")
+
+
+class ScenarioError(ParameterError):
+    """An invalid scenario; the message names the source and the bad field."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: the initial case (overrides applied), sorted events, options."""
+
+    name: str
+    description: str
+    duration_s: float
+    case: Case
+    events: tuple[SimEvent, ...]
+    options: SimOptions
+    decimation: int = 1
+    source: str = ""
+
+
+def _pkg_dir():
+    return resources.files("dfiglab") / "data" / "scenarios"
+
+
+def builtin_scenarios() -> dict[str, str]:
+    """{name: description} of the built-in scenarios."""
+    out = {}
+    for entry in sorted(_pkg_dir().iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            data = tomllib.loads(entry.read_text())
+            out[entry.name[:-5]] = str(data.get("description", ""))
+    return out
+
+
+def _number(src: str, key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
+        raise ScenarioError(f"{src}: {key}: expected a number, got {value!r}")
+    return float(value)
+
+
+def _table(src: str, key: str, value: Any) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ScenarioError(f"{src}: {key}: expected a table, got {value!r}")
+    return value
+
+
+def _unknown(src: str, where: str, data: Mapping[str, Any], allowed: tuple[str, ...]) -> None:
+    for k in data:
+        if k not in allowed:
+            raise ScenarioError(f"{src}: {where}{k}: unknown key (allowed: "
+                                f"{', '.join(allowed)})")
+
+
+def _options(src: str, data: Mapping[str, Any]) -> SimOptions:
+    known = {f.name: f for f in fields(SimOptions)}
+    _unknown(src, "simulation.", data, tuple(known))
+    kwargs = {}
+    for k, v in data.items():
+        template = getattr(SimOptions(), k)
+        if isinstance(template, str):
+            if not isinstance(v, str):
+                raise ScenarioError(f"{src}: simulation.{k}: expected a string, got {v!r}")
+        elif isinstance(template, int):
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ScenarioError(f"{src}: simulation.{k}: expected an integer, got {v!r}")
+        else:
+            v = _number(src, f"simulation.{k}", v)
+        kwargs[k] = v
+    try:
+        return SimOptions(**kwargs)
+    except ParameterError as exc:
+        raise ScenarioError(f"{src}: {exc}") from None
+
+
+def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>",
+                       base_dir: Path | None = None) -> Scenario:
+    """Validate a scenario mapping (as read from TOML) and build the :class:`Scenario`.
+
+    Checks: unknown keys, types, 0 <= t_s <= duration_s, events sorted, every ``set``
+    a valid dotted-key change of the case in force at that time, and an operating point
+    after every event (so a bad scenario fails before it runs).
+    """
+    src = source
+    _unknown(src, "", data, _TOP_KEYS)
+    name = data.get("name", Path(source).stem)
+    if not isinstance(name, str):
+        raise ScenarioError(f"{src}: name: expected a string, got {name!r}")
+    desc = data.get("description", "")
+    if not isinstance(desc, str):
+        raise ScenarioError(f"{src}: description: expected a string, got {desc!r}")
+    if "duration_s" not in data:
+        raise ScenarioError(f"{src}: duration_s: missing (simulated time [s])")
+    duration = _number(src, "duration_s", data["duration_s"])
+    if not 0 < duration <= 1e4:
+        raise ScenarioError(f"{src}: duration_s: {duration!r} is out of range, allowed (0, 1e4]")
+    dec = data.get("decimation", 1)
+    if isinstance(dec, bool) or not isinstance(dec, int) or dec < 1:
+        raise ScenarioError(f"{src}: decimation: expected an integer >= 1, got {dec!r}")
+
+    initial = _table(src, "initial", data.get("initial", {}))
+    _unknown(src, "initial.", initial, _INITIAL_KEYS)
+    case_ref = initial.get("case", "paper")
+    if not isinstance(case_ref, str):
+        raise ScenarioError(f"{src}: initial.case: expected a string, got {case_ref!r}")
+    overrides = dict(_table(src, "initial.overrides", initial.get("overrides", {})))
+    path: str | Path = case_ref
+    if case_ref != "paper" and base_dir is not None and not Path(case_ref).is_absolute():
+        path = base_dir / case_ref
+    try:
+        case = load_case(path, overrides)
+    except ParameterError as exc:
+        raise ScenarioError(f"{src}: initial: {exc}") from None
+    options = _options(src, _table(src, "simulation", data.get("simulation", {})))
+
+    raw_events = data.get("events", [])
+    if not isinstance(raw_events, list):
+        raise ScenarioError(f"{src}: events: expected an array of tables ([[events]])")
+    events = []
+    last = -math.inf
+    current = case
+    for i, ev in enumerate(raw_events):
+        where = f"events[{i}]."
+        ev = _table(src, f"events[{i}]", ev)
+        _unknown(src, where, ev, _EVENT_KEYS)
+        if "t_s" not in ev:
+            raise ScenarioError(f"{src}: {where}t_s: missing")
+        t = _number(src, where + "t_s", ev["t_s"])
+        if not 0 <= t <= duration:
+            raise ScenarioError(f"{src}: {where}t_s: {t:g} is outside [0, duration_s = "
+                                f"{duration:g}]")
+        if t < last:
+            raise ScenarioError(f"{src}: {where}t_s: {t:g} is earlier than the previous event "
+                                f"({last:g}); events must be sorted by time")
+        last = t
+        label = ev.get("label", "")
+        if not isinstance(label, str):
+            raise ScenarioError(f"{src}: {where}label: expected a string, got {label!r}")
+        updates = dict(_table(src, where + "set", ev.get("set", {})))
+        for key in updates:
+            if key in _FROZEN_KEYS:
+                raise ScenarioError(f"{src}: {where}set.{key}: cannot change during a run")
+        try:
+            current = with_overrides(current, updates)
+        except ParameterError as exc:
+            raise ScenarioError(f"{src}: {where}set: {exc}") from None
+        if current.reshaping.mode == "ideal":
+            raise ScenarioError(f"{src}: {where}set: reshaping.mode 'ideal' is not simulated "
+                                f"(use none, gz1 or gz2)")
+        step = _number(src, where + "grid_phase_step_deg", ev.get("grid_phase_step_deg", 0.0))
+        events.append(SimEvent(t, tuple(updates.items()), step, label))
+    # every state the scenario visits must have a steady state (R_s included, as simulated)
+    check = case
+    for i, ev in enumerate([None, *events]):
+        if ev is not None:
+            check = with_overrides(check, dict(ev.set))
+        try:
+            simulation_operating_point(check)
+            delay_split(check)
+        except (NoOperatingPointError, ParameterError) as exc:
+            where = "initial" if ev is None else f"events[{i - 1}] (t_s = {ev.t_s:g})"
+            raise ScenarioError(f"{src}: {where}: {exc}") from None
+    return Scenario(name, desc, duration, case, tuple(events), options, dec, source)
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A built-in scenario by name (``fig9`` ...) or a scenario TOML file."""
+    text = str(name_or_path)
+    builtin = _pkg_dir() / f"{text}.toml"
+    if not text.endswith(".toml") and builtin.is_file():
+        return scenario_from_dict(tomllib.loads(builtin.read_text()), f"{text} (built-in)")
+    p = Path(name_or_path)
+    if not p.is_file():
+        names = ", ".join(builtin_scenarios())
+        raise ScenarioError(f"scenario {text!r}: neither a built-in ({names}) nor a file")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
+    return scenario_from_dict(data, str(p), p.parent)
