@@ -44,9 +44,9 @@ EXPLANATIONS: dict[str, str] = {
         "SCR 5 with reshaping: about 505 Hz / 62 deg under our conventions against the paper's "
         "524 Hz / 51.3 deg; the method used for Fig. 8 is not stated."),
     "pq-plus": (
-        "P = -0.95, Q = +0.31 p.u. at SCR 2: no steady state exists with |V_g| = 1 and "
-        "|Z_g| = 0.5 for any X/R, so the paper cannot have solved the grid power flow for "
-        "this row."),
+        "P = -0.95, Q = +0.31 p.u. at SCR 2: no steady state exists with |V_g| = 1 on the "
+        "paper's inductive grid (limit SCR 2.62; only X/R < 3.07 would carry it), so the paper "
+        "cannot have solved the grid power flow for this row."),
 }
 
 
