@@ -6,6 +6,7 @@ A scenario file::
     description = "..."
     duration_s = 4.0
     decimation = 1                      # optional, default 1
+    spectrum_window_s = [2.5, 2.9]      # optional FFT window of the CLI's spectrum.json
 
     [initial]
     case = "paper"                      # built-in name or a case TOML path (relative to
@@ -50,8 +51,8 @@ from dfiglab.params import Case, ParameterError, load_case, with_overrides
 __all__ = ["Scenario", "ScenarioError", "builtin_scenarios", "load_scenario",
            "scenario_from_dict"]
 
-_TOP_KEYS = ("name", "description", "duration_s", "decimation", "initial", "simulation",
-             "events")
+_TOP_KEYS = ("name", "description", "duration_s", "decimation", "spectrum_window_s",
+             "initial", "simulation", "events")
 _INITIAL_KEYS = ("case", "overrides")
 _EVENT_KEYS = ("t_s", "label", "set", "grid_phase_step_deg")
 _FROZEN_KEYS = ("converter.sample_time_s", "converter.delay_samples")
@@ -73,6 +74,7 @@ class Scenario:
     options: SimOptions
     decimation: int = 1
     source: str = ""
+    spectrum_window_s: tuple[float, float] | None = None
 
 
 def _pkg_dir():
@@ -154,6 +156,15 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>",
     if isinstance(dec, bool) or not isinstance(dec, int) or dec < 1:
         raise ScenarioError(f"{src}: decimation: expected an integer >= 1, got {dec!r}")
 
+    window = data.get("spectrum_window_s")
+    if window is not None:
+        if (not isinstance(window, list) or len(window) != 2
+                or not 0 <= _number(src, "spectrum_window_s", window[0])
+                < _number(src, "spectrum_window_s", window[1]) <= duration):
+            raise ScenarioError(f"{src}: spectrum_window_s: expected [start, end] with "
+                                f"0 <= start < end <= duration_s, got {window!r}")
+        window = (float(window[0]), float(window[1]))
+
     initial = _table(src, "initial", data.get("initial", {}))
     _unknown(src, "initial.", initial, _INITIAL_KEYS)
     case_ref = initial.get("case", "paper")
@@ -216,7 +227,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>",
         except (NoOperatingPointError, ParameterError) as exc:
             where = "initial" if ev is None else f"events[{i - 1}] (t_s = {ev.t_s:g})"
             raise ScenarioError(f"{src}: {where}: {exc}") from None
-    return Scenario(name, desc, duration, case, tuple(events), options, dec, source)
+    return Scenario(name, desc, duration, case, tuple(events), options, dec, source, window)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

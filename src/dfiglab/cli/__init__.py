@@ -16,7 +16,8 @@ from dfiglab import __version__
 
 __all__ = ["main", "COMMANDS"]
 
-COMMANDS: tuple[str, ...] = ("analyze", "figure", "reproduce", "sweep", "map", "boundary")
+COMMANDS: tuple[str, ...] = ("analyze", "figure", "reproduce", "simulate",
+                             "sweep", "map", "boundary")
 """Command modules, in the order ``dfiglab --help`` lists them."""
 
 

@@ -39,8 +39,8 @@ N_CTRL = 6
 # --- parameters p -------------------------------------------------------------------------
 (P_W1, P_WSL, P_RS, P_RR, P_RG, P_LG, P_C11, P_C12, P_C22, P_VG, P_PHIG, P_KP_PLL, P_KI_PLL,
  P_KP_I, P_KI_I, P_TS, P_IRD_REF, P_IRQ_REF, P_B0, P_B1, P_B2, P_A1, P_A2, P_G12, P_G22,
- P_PLL_CONT, P_VLIM, P_ITRIP, P_BOUND, P_NSUB, P_NDELAY, P_T_INJ) = range(32)
-N_P = 32
+ P_PLL_CONT, P_VLIM, P_ITRIP, P_BOUND, P_NSUB, P_NDELAY, P_T_INJ, P_VGD, P_VGQ) = range(34)
+N_P = 34
 
 # --- record columns (sync frame, at the sample instants t_k) ------------------------------
 (R_VSD, R_VSQ, R_ISD, R_ISQ, R_IRD, R_IRQ, R_THETA, R_DW, R_THETA_SL, R_VRD, R_VRQ,
@@ -53,10 +53,11 @@ ST_OK, ST_NONFINITE, ST_BOUND, ST_TRIP = 0, 1, 2, 3
 
 @njit(**JIT_FLAGS)
 def grid_source(t, p, tone_f, tone_a):
-    """Grid source v_g in the w1 frame: V_g e^{j phi_g} plus, for t >= t_inj, the tones
-    sum_k a_k e^{j (2 pi f_k - w1) t} (f_k signed, stationary frame)."""
-    vd = p[P_VG] * math.cos(p[P_PHIG])
-    vq = p[P_VG] * math.sin(p[P_PHIG])
+    """Grid source v_g in the w1 frame: V_g e^{j phi_g} (precomputed as P_VGD, P_VGQ) plus,
+    for t >= t_inj, the tones sum_k a_k e^{j (2 pi f_k - w1) t} (f_k signed, stationary
+    frame)."""
+    vd = p[P_VGD]
+    vq = p[P_VGQ]
     if t >= p[P_T_INJ]:
         for k in range(tone_f.shape[0]):
             ang = (2.0 * math.pi * tone_f[k] - p[P_W1]) * t

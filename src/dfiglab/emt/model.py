@@ -241,6 +241,8 @@ def pack_params(case: Case, op: OperatingPoint, options: SimOptions,
     p[K.P_C22] = lt / det
     p[K.P_VG] = case.grid.voltage_pu
     p[K.P_PHIG] = grid_phase_rad
+    p[K.P_VGD] = case.grid.voltage_pu * math.cos(grid_phase_rad)
+    p[K.P_VGQ] = case.grid.voltage_pu * math.sin(grid_phase_rad)
     p[K.P_KP_PLL] = kp_pll
     p[K.P_KI_PLL] = ki_pll
     p[K.P_KP_I] = kp_i

@@ -265,12 +265,12 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=round(n * ts, 6), unit="s", desc="simulate",
-                   bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s sim [{elapsed}]")
+        bar = tqdm(total=n, unit="s", unit_scale=ts, desc="simulate",
+                   bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s simulated [{elapsed}]")
     status = K.ST_OK
     wall = 0.0
     try:
-        for k0, k1 in zip(bounds[:-1], bounds[1:]):
+        for k0, k1 in zip(bounds[:-1], bounds[1:], strict=True):
             for ev in ev_k.get(k0, ()):
                 case, p, phi_g = _apply_event(ev, case, options, p, y, ctrl, phi_g, t_inj)
                 applied.append((k0 * ts, ev.describe()))
@@ -279,7 +279,7 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
                                    out, rk0, rk1, rec, info)
             wall += time.perf_counter() - t0
             if bar is not None:
-                bar.update(round((k1 - k0) * ts, 6))
+                bar.update(k1 - k0)
             if status != K.ST_OK:
                 break
     finally:

@@ -1,0 +1,131 @@
+"""``dfiglab simulate SCENARIO --out DIR``: run a time-domain scenario (built-in name such as
+``fig9`` or a scenario TOML file) and write waveforms (CSV + NPZ), a Fig. 9(a)-style plot,
+spectrum.json and summary.json. ``dfiglab simulate --list`` names the built-ins."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from dfiglab.cli.common import fail, prepare_out_dir, print_json, to_jsonable
+from dfiglab.params import ParameterError
+
+__all__ = ["register", "run"]
+
+SUMMARY = "summary.json"
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("simulate", help="time-domain simulation of a scenario",
+                              description=__doc__)
+    p.add_argument("scenario", nargs="?", help="built-in name (fig9 ...) or scenario file")
+    p.add_argument("--list", action="store_true", help="list the built-in scenarios")
+    p.add_argument("--out", metavar="DIR", help="output directory")
+    p.add_argument("--force", action="store_true", help="write into a non-empty --out")
+    p.add_argument("--decimation", type=int, default=None, metavar="N",
+                   help="keep every N-th control sample (default: the scenario's, 1)")
+    p.add_argument("--pll", choices=("sampled", "continuous"), default=None,
+                   help="PLL implementation (default: the scenario's, sampled)")
+    p.add_argument("--fft", nargs=2, type=float, default=None, metavar=("T0", "T1"),
+                   help="spectrum window [s] (default: the scenario's, else the last 0.4 s)")
+    p.add_argument("--window", choices=("hann", "flattop"), default="hann",
+                   help="FFT window (amplitude-corrected)")
+    p.add_argument("--no-plot", action="store_true", help="skip the PNG plot")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def _spectrum_json(ts, t0: float, t1: float, window: str) -> dict:
+    from dfiglab.spectrum import find_peaks, space_vector, spectrum
+    x = space_vector(ts.column("v_sa"), ts.column("v_sb"), ts.column("v_sc"))
+    spec = spectrum(ts.t_s, x, t0, t1, window)
+    peaks = find_peaks(spec, max_peaks=12, min_magnitude=1e-9)
+    return {"signal": "stator (PCC) voltage space vector v_alpha + j v_beta [p.u.]; signed "
+                      "frequencies: + positive, - negative sequence",
+            "window": window, "t_start_s": spec.t_start_s, "t_end_s": spec.t_end_s,
+            "resolution_hz": spec.resolution_hz,
+            "peaks": [{"f_hz": pk.f_hz, "magnitude_pu": pk.magnitude} for pk in peaks]}
+
+
+def run(args: argparse.Namespace) -> int:
+    t_cmd = time.perf_counter()
+    from dfiglab.scenarios import builtin_scenarios, load_scenario
+    if args.list:
+        items = builtin_scenarios()
+        if args.json:
+            print_json(items)
+        else:
+            for name, desc in items.items():
+                print(f"{name:8s} {desc}")
+        return 0
+    if not args.scenario:
+        return fail("simulate: give a scenario (built-in name or file) or --list", args.json)
+    if not args.out:
+        return fail("simulate: --out DIR is required", args.json)
+    try:
+        scenario = load_scenario(args.scenario)
+        out = prepare_out_dir(args.out, args.force, marker=SUMMARY)
+        options = scenario.options if args.pll is None else replace(scenario.options,
+                                                                    pll=args.pll)
+        dec = scenario.decimation if args.decimation is None else args.decimation
+        if dec < 1:
+            raise ParameterError(f"--decimation: expected an integer >= 1, got {dec}")
+    except ParameterError as exc:
+        return fail(str(exc), args.json)
+
+    from dfiglab.emt.simulate import SimulationDivergedError, simulate_scenario
+    from dfiglab.io.timeseries import write_timeseries_csv, write_timeseries_npz
+    status = 0
+    try:
+        result = simulate_scenario(scenario, decimation=dec, options=options,
+                                   progress=not args.no_progress)
+    except SimulationDivergedError as exc:
+        result = exc.result
+        status = 1
+    except ParameterError as exc:
+        return fail(str(exc), args.json)
+
+    ts = result.timeseries
+    meta = {"scenario": scenario.name, "source": scenario.source, "pll": result.pll,
+            "r_s_pu": result.r_s_pu, "sample_time_s": result.sample_time_s,
+            "decimation": result.decimation, "frame": "abc stationary; dq columns in the "
+            "PLL frame; motor convention"}
+    files = {"csv": write_timeseries_csv(ts, out / "waveforms.csv", meta).name,
+             "npz": write_timeseries_npz(ts, out / "waveforms.npz", meta).name}
+    if ts.t_s.size:
+        t_end = float(ts.t_s[-1]) + result.sample_time_s * result.decimation
+        if args.fft is not None:
+            t0, t1 = args.fft
+        elif scenario.spectrum_window_s is not None:
+            t0, t1 = scenario.spectrum_window_s
+        else:
+            t0, t1 = max(0.0, t_end - 0.4), t_end
+        try:
+            spec = _spectrum_json(ts, t0, min(t1, t_end), args.window)
+            (out / "spectrum.json").write_text(json.dumps(to_jsonable(spec), indent=2))
+            files["spectrum"] = "spectrum.json"
+        except ValueError as exc:          # window outside what was computed
+            spec = {"error": str(exc)}
+    if not args.no_plot and ts.t_s.size:
+        from dfiglab.plots.timeseries import plot_timeseries
+        fig = plot_timeseries(ts, result.events_applied,
+                              title=f"{scenario.name}: {scenario.description} "
+                                    f"(PLL {result.pll}, R_s {result.r_s_pu:g} p.u.)")
+        fig.savefig(out / "waveforms.png", dpi=110)
+        files["plot"] = "waveforms.png"
+    summary = {"scenario": scenario.name, **result.summary(), "files": files,
+               "command_s": time.perf_counter() - t_cmd}
+    (out / SUMMARY).write_text(json.dumps(to_jsonable(summary), indent=2))
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{scenario.name}: simulated {result.simulated_s:g} s in {result.wall_s:.3f} s "
+              f"({summary['realtime_factor']:.0f}x real time), PLL {result.pll}; "
+              f"wrote {', '.join(files.values())} to {out}")
+    if status:
+        return fail(result.message, False, status=1)
+    return 0

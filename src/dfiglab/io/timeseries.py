@@ -1,0 +1,87 @@
+"""TimeSeries files: CSV (header ``name [unit]``, ``#`` metadata lines) and compact NPZ.
+
+Symmetric pairs: ``write_timeseries_csv``/``read_timeseries_csv`` and
+``write_timeseries_npz``/``read_timeseries_npz``; the readers return
+``(TimeSeries, metadata)`` with the metadata dict that was written (JSON-serialisable).
+COMTRADE is not written: no maintained PyPI package writes it (``comtrade`` on PyPI
+reads only), see docs/simulator.md.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dfiglab.emt.model import TimeSeries
+from dfiglab.io.jsonable import to_jsonable
+
+__all__ = ["write_timeseries_csv", "read_timeseries_csv", "write_timeseries_npz",
+           "read_timeseries_npz"]
+
+_META_PREFIX = "# meta: "
+
+
+def write_timeseries_csv(ts: TimeSeries, path: str | Path,
+                         metadata: dict[str, Any] | None = None) -> Path:
+    """Write ``t_s`` and all columns as CSV (17 significant digits, lossless)."""
+    path = Path(path)
+    header = ",".join(["t [s]"] + [f"{n} [{u}]" for n, u in zip(ts.names, ts.units,
+                                                                  strict=True)])
+    data = np.column_stack([ts.t_s, ts.values])
+    with path.open("w", newline="") as fh:
+        fh.write(_META_PREFIX + json.dumps(to_jsonable(metadata or {})) + "\n")
+        fh.write(header + "\n")
+        np.savetxt(fh, data, delimiter=",", fmt="%.17g")
+    return path
+
+
+def _split_header(col: str) -> tuple[str, str]:
+    name, sep, rest = col.strip().rpartition(" [")
+    if not sep or not rest.endswith("]"):
+        raise ValueError(f"CSV header column {col!r}: expected 'name [unit]'")
+    return name, rest[:-1]
+
+
+def read_timeseries_csv(path: str | Path) -> tuple[TimeSeries, dict[str, Any]]:
+    """Read a file written by :func:`write_timeseries_csv`."""
+    path = Path(path)
+    with path.open() as fh:
+        first = fh.readline()
+        meta: dict[str, Any] = {}
+        if first.startswith(_META_PREFIX):
+            meta = json.loads(first[len(_META_PREFIX):])
+            header = fh.readline()
+        else:
+            header = first
+        cols = [_split_header(c) for c in header.strip().split(",")]
+        data = np.loadtxt(fh, delimiter=",", ndmin=2)
+    if cols[0][0] != "t":
+        raise ValueError(f"{path}: the first column must be 't [s]'")
+    if data.size == 0:
+        data = np.zeros((0, len(cols)))
+    names = tuple(n for n, _ in cols[1:])
+    units = tuple(u for _, u in cols[1:])
+    return TimeSeries(data[:, 0].copy(), data[:, 1:].copy(), names, units), meta
+
+
+def write_timeseries_npz(ts: TimeSeries, path: str | Path,
+                         metadata: dict[str, Any] | None = None) -> Path:
+    """Write a compressed NPZ (float64 arrays, names/units/metadata as JSON strings)."""
+    path = Path(path)
+    np.savez_compressed(path, t_s=ts.t_s, values=ts.values,
+                        names=np.array(json.dumps(list(ts.names))),
+                        units=np.array(json.dumps(list(ts.units))),
+                        metadata=np.array(json.dumps(to_jsonable(metadata or {}))))
+    return path
+
+
+def read_timeseries_npz(path: str | Path) -> tuple[TimeSeries, dict[str, Any]]:
+    """Read a file written by :func:`write_timeseries_npz` (no pickle)."""
+    with np.load(Path(path), allow_pickle=False) as z:
+        ts = TimeSeries(z["t_s"], z["values"], tuple(json.loads(str(z["names"]))),
+                        tuple(json.loads(str(z["units"]))))
+        meta = json.loads(str(z["metadata"]))
+    return ts, meta
