@@ -189,8 +189,8 @@ def _check_singular(case: Case, s: np.ndarray) -> None:
     if case.model.include_stator_resistance:
         return
     w1 = case.omega1
-    bad = np.isclose(s, 1j * w1, rtol=0, atol=1e-9) | np.isclose(s, -1j * w1, rtol=0, atol=1e-9)
-    if np.any(bad):
+    if np.any(np.abs(np.abs(s) - w1) < 1e-9) and np.any(
+            (np.abs(s - 1j * w1) < 1e-9) | (np.abs(s + 1j * w1) < 1e-9)):
         raise SingularFrequencyError(
             "the model has poles at dq +-f_1 (alpha-beta 0 and 2 f_1) when R_s is "
             "neglected; do not evaluate exactly there")

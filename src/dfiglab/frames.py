@@ -26,11 +26,19 @@ def dq_to_sequence(m_dq: np.ndarray) -> np.ndarray:
 
     Evaluated on the dq axis at f - f_1, this is eq. (9) of [1]_:
     ``Y_ab(s) = 1/2 [[1, j], [1, -j]] Y_dq(s - j w1) [[1, 1], [-j, j]]``.
+    Written out element by element: for M = [[a, b], [c, d]],
+    ``T M T^-1 = 1/2 [[a + d + j(c - b), a - d + j(b + c)], [a - d - j(b + c), a + d - j(c - b)]]``.
     """
-    return mat2.mul(mat2.mul(T_SEQUENCE, m_dq), _T_INV)
+    a, b, c, d = m_dq[..., 0, 0], m_dq[..., 0, 1], m_dq[..., 1, 0], m_dq[..., 1, 1]
+    ad, amd, cmb, bpc = 0.5 * (a + d), 0.5 * (a - d), 0.5j * (c - b), 0.5j * (b + c)
+    out = np.empty(np.shape(m_dq), dtype=complex)
+    out[..., 0, 0] = ad + cmb
+    out[..., 0, 1] = amd + bpc
+    out[..., 1, 0] = amd - bpc
+    out[..., 1, 1] = ad - cmb
+    return out
 
 
 def sequence_to_dq(m_seq: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`dq_to_sequence`."""
+    """Inverse of :func:`dq_to_sequence` (T^{-1} M T)."""
     return mat2.mul(mat2.mul(_T_INV, m_seq), T_SEQUENCE)
-

@@ -16,7 +16,8 @@ def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Matrix product of two broadcastable (..., 2, 2) stacks."""
     a00, a01, a10, a11 = a[..., 0, 0], a[..., 0, 1], a[..., 1, 0], a[..., 1, 1]
     b00, b01, b10, b11 = b[..., 0, 0], b[..., 0, 1], b[..., 1, 0], b[..., 1, 1]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b))
+    shape = a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape)
+    out = np.empty(shape, dtype=complex)
     out[..., 0, 0] = a00 * b00 + a01 * b10
     out[..., 0, 1] = a00 * b01 + a01 * b11
     out[..., 1, 0] = a10 * b00 + a11 * b10

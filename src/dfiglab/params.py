@@ -21,6 +21,7 @@ References
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, field, fields, replace
@@ -304,8 +305,8 @@ class Case:
         for section in _SECTIONS:
             getattr(self, section).validate(section)
 
-    # --- derived quantities (never stored) ---
-    @property
+    # --- derived quantities (computed once per immutable case, never given) ---
+    @functools.cached_property
     def bases(self) -> Bases:
         m = self.machine
         v_b = m.rated_voltage_v * math.sqrt(2.0 / 3.0)
@@ -317,14 +318,14 @@ class Case:
         """omega_1 [rad/s]."""
         return 2.0 * math.pi * self.machine.f1_hz
 
-    @property
+    @functools.cached_property
     def current_pi_gains(self) -> tuple[float, float]:
         """(K_p [p.u./p.u.], K_i [p.u./p.u./s]) of G_i, stator-referred."""
         cc = self.current_control
         scale = self.machine.turns_ratio**2 if cc.gain_basis == "rotor_actual" else 1.0
         return cc.kp_printed * scale, cc.ki_printed * scale
 
-    @property
+    @functools.cached_property
     def pll_gains(self) -> tuple[float, float]:
         """(K_pPLL [rad/s per p.u. V], K_iPLL [rad/s^2 per p.u. V]) of eq. (7)."""
         p = self.pll

@@ -50,11 +50,14 @@ def wrap_phase_deg(x):
 
 
 def default_axis_hz(f_min_hz: float = 0.05, f_max_hz: float = F_MAX_HZ,
-                    points_per_decade: int = 60) -> np.ndarray:
-    """Symmetric log-spaced axis -f_max..-f_min, f_min..f_max [Hz] (the GNC refines it)."""
+                    points_per_decade: int = 30, f1_hz: float = 50.0) -> np.ndarray:
+    """Symmetric log-spaced axis -f_max..-f_min, f_min..f_max [Hz] plus a dense band of
+    +-3 Hz around f_1 (dq s = 0, where the PI integrator and the 1 Hz reshaping HPF put
+    narrow features). The GNC refines it further where the loci turn fast."""
     n = max(2, int(round(points_per_decade * math.log10(f_max_hz / f_min_hz))) + 1)
     pos = np.geomspace(f_min_hz, f_max_hz, n)
-    return np.concatenate([-pos[::-1], pos])
+    band = np.linspace(f1_hz - 3.0, f1_hz + 3.0, 31)
+    return np.union1d(np.concatenate([-pos[::-1], pos]), band)
 
 
 def _loop_dq_to_ab(case: Case, op: OperatingPoint, s_ab: np.ndarray, reshaping) -> np.ndarray:
@@ -342,7 +345,7 @@ def equivalent_siso(case: Case, f_hz, op: OperatingPoint | None = None,
 
 
 def _bracketed_roots(fun, a: np.ndarray, b: np.ndarray, ga: np.ndarray, gb: np.ndarray,
-                     xtol: float = 1e-7, max_iter: int = 60) -> np.ndarray:
+                     xtol: float = 1e-8, max_iter: int = 40) -> np.ndarray:
     """Roots of ``fun`` in every bracket [a, b] at once (Illinois regula falsi, vectorised).
 
     ``fun`` maps an array of x to an array of values; each iteration is one evaluation of
@@ -371,7 +374,7 @@ def _bracketed_roots(fun, a: np.ndarray, b: np.ndarray, ga: np.ndarray, gb: np.n
 
 def intersections(case: Case, op: OperatingPoint | None = None, reshaping: str | None = None,
                   f_min_hz: float = 1.0, f_max_hz: float = 5000.0,
-                  points_per_decade: int = 100, grid_22: str = "shifted") -> list[Intersection]:
+                  points_per_decade: int = 50, grid_22: str = "shifted") -> list[Intersection]:
     """All frequencies where |Z_eq| = |Z_geq| for both sequences (eq. (16)), by bracketing.
 
     Positive sequence on f in [f_min, f_max]; negative sequence at physical frequencies
@@ -384,7 +387,7 @@ def intersections(case: Case, op: OperatingPoint | None = None, reshaping: str |
     n = int(points_per_decade * math.log10(f_max_hz / f_min_hz)) + 1
     grid = np.geomspace(f_min_hz, f_max_hz, n)
     # the HPF and PI corners put narrow features within a few Hz of f_1: sample densely
-    band = np.linspace(f1 - 3.0, f1 + 3.0, 121)
+    band = np.linspace(f1 - 3.0, f1 + 3.0, 61)
     grid = np.union1d(grid, band[(band >= f_min_hz) & (band <= f_max_hz)])
     grid = grid[np.abs(grid - 2 * f1) > 1e-6]
     # both sequences on one alpha-beta axis: positive at f, negative at f' = 2 f1 + |f_phys|

@@ -1,0 +1,5 @@
+import sys
+
+from dfiglab.cli import main
+
+sys.exit(main())
