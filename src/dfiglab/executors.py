@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import math
+import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
@@ -357,7 +358,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, executor=None, batch_size: int |
                                      f"{res.attempts} attempts: {res.error}")
                         bar.write(f"dfiglab: batch {b.start}-{b.stop} failed after "
                                   f"{res.attempts} attempts; its points are recorded as "
-                                  f"errors: {res.error}")
+                                  f"errors: {res.error}", file=sys.stderr)
                     elif res.attempts > 1:
                         retried.append((b.start, b.stop, res.attempts))
                     store.write_part(table, b.start, b.stop)

@@ -1,0 +1,104 @@
+"""Stability map figure and Table II view (dfiglab.plots.maps), and the sweep/map/boundary
+commands."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from matplotlib.figure import Figure
+
+from dfiglab.boundary import stability_boundary
+from dfiglab.cli import main
+from dfiglab.executors import run_sweep
+from dfiglab.io.parquet import read_sweep
+from dfiglab.plots.maps import stability_map_figure, table_view_csv, table_view_markdown
+from dfiglab.sweeps import compare_published, load_spec, make_spec
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.fixture(scope="module")
+def small_map(tmp_path_factory):
+    spec = make_spec([{"key": "reshaping.mode", "values": ["none", "gz1"]},
+                      {"key": "pll.kp_pu", "range": {"start": 1.0, "stop": 5.0, "num": 5}},
+                      {"key": "grid.scr", "range": {"start": 1.9, "stop": 4.0, "num": 4,
+                                                    "scale": "log"}}])
+    out = tmp_path_factory.mktemp("map") / "map.parquet"
+    run_sweep(spec, out, batch_size=10, progress=False)
+    return spec, out
+
+
+def test_map_figure(small_map):
+    spec, out = small_map
+    table, _ = read_sweep(out)
+    bnd = stability_boundary(spec.case, "grid.scr", [2.0, 2.5], "pll.kp_pu", 0.5, 6.0,
+                             tol=0.1, n_scan=4)
+    fig = stability_map_figure(table, boundary={"none": bnd})
+    assert isinstance(fig, Figure) and len(fig.axes) == 3     # 2 panels + colour bar
+    # not a grid (scattered points) works too
+    rnd = make_spec([{"key": "pll.kp_pu", "random": {"distribution": "uniform", "low": 1,
+                                                     "high": 4, "n": 6, "seed": 3}},
+                     {"key": "grid.scr", "random": {"distribution": "uniform", "low": 1.9,
+                                                    "high": 4, "n": 6, "seed": 3}}],
+                    combine="zip")
+    out2 = out.with_name("rnd.parquet")
+    run_sweep(rnd, out2, progress=False)
+    assert isinstance(stability_map_figure(read_sweep(out2)[0]), Figure)
+    with pytest.raises(KeyError, match="no such column"):
+        stability_map_figure(table, x="grid.x_over_r")
+
+
+def test_table_view(tmp_path):
+    spec = load_spec(EXAMPLES / "table2_sweep.toml")
+    out = tmp_path / "t2.parquet"
+    run_sweep(spec, out, progress=False)
+    table, _ = read_sweep(out)
+    rows = compare_published(table.to_pylist(), spec.case)
+    md = table_view_markdown(rows)
+    assert md.count("\n") == 16 and "| gz1 | fr40 | 216 | 78.8 |" in md
+    csv_text = table_view_csv(rows)
+    assert csv_text.splitlines()[0].startswith("method,case,")
+    assert len(csv_text.splitlines()) == 15
+
+
+def test_cli_sweep_map_table(tmp_path, capsys):
+    out = tmp_path / "t2.parquet"
+    assert main(["sweep", str(EXAMPLES / "table2_sweep.toml"), "--out", str(out), "--serial",
+                 "--no-progress", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["n_computed"] == 14 and summary["status_counts"]["no_operating_point"] == 2
+    assert main(["map", str(out), "--table", str(tmp_path / "t2.md"), "--out",
+                 str(tmp_path / "t2.png"), "--x", "operating.p_ref_pu", "--y",
+                 "operating.q_ref_pu"]) == 0
+    assert (tmp_path / "t2.png").stat().st_size > 0
+    assert "| gz2 | leakage-20 | 196 |" in (tmp_path / "t2.md").read_text()
+    # resume: nothing left to do
+    assert main(["sweep", str(EXAMPLES / "table2_sweep.toml"), "--out", str(out), "--serial",
+                 "--no-progress"]) == 0
+    assert "14 already done, 0 computed" in capsys.readouterr().out
+
+
+def test_cli_errors_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad_sweep.toml"
+    bad.write_text('[[axes]]\nkey = "pll.kp"\nvalues = [1.0]\n')
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "x.parquet"), "--serial"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "axes[0] (pll.kp): pll.kp: unknown key" in err[0]
+    assert main(["map", str(tmp_path / "none.parquet"), "--out", "x.png"]) == 2
+    assert "no sweep file" in capsys.readouterr().err
+    assert main(["sweep", str(EXAMPLES / "table2_sweep.toml"), "--out",
+                 str(tmp_path / "y.parquet"), "--serial", "--scheduler", "tcp://x:1"]) == 2
+    assert main(["boundary", "--param", "grid.scrr", "--values", "2", "--critical",
+                 "pll.kp_pu", "--range", "0.5", "10"]) == 2
+    assert "grid.scrr: unknown key" in capsys.readouterr().err
+
+
+def test_cli_boundary(capsys):
+    assert main(["boundary", "--param", "grid.scr", "--values", "1.9", "2", "--critical",
+                 "pll.kp_pu", "--range", "0.5", "10", "--tol", "0.02", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    first, second = d["points"]
+    assert first["status"] == "no_operating_point"
+    assert second["status"] == "found" and abs(second["critical"] - 2.56) < 0.04
