@@ -110,11 +110,11 @@ def write_reproduction(out: Path, case: Case = PAPER_CASE,
     for tag, kp in (("a", 2.57), ("b", 5.0)):
         c = _kp(case, kp)
         curves = {m: equivalent_siso(c, f, reshaping=m) for m in ("none", "gz1", "gz2")}
-        marks = {m: intersections(c, reshaping=m) for m in curves}
+        marks = {m: [assess(c, m).principal("positive")] for m in curves}
         files[f"fig7{tag}"] = _save(plot_equivalent_siso(
             curves, marks, title=f"Equivalent SISO impedance, K_pPLL = {kp} p.u. (paper Fig. 7{tag})"),
             out / f"fig7{tag}.png")
-        fig7[tag] = {m: [it.as_dict() for it in marks[m]] for m in marks}
+        fig7[tag] = {m: [it.as_dict() for it in intersections(c, reshaping=m)] for m in marks}
     fig8 = {}
     for mode in ("gz1", "gz2"):
         curves, marks = {}, {}
@@ -122,8 +122,9 @@ def write_reproduction(out: Path, case: Case = PAPER_CASE,
             c = with_overrides(_kp(case, 2.57), {"grid.scr": scr})
             label = f"SCR {scr:g}"
             curves[label] = equivalent_siso(c, f, reshaping=mode)
-            marks[label] = intersections(c, reshaping=mode)
-            fig8.setdefault(mode, {})[label] = [it.as_dict() for it in marks[label]]
+            a = assess(c, mode)
+            marks[label] = [it for it in [a.principal("positive")] if it is not None]
+            fig8.setdefault(mode, {})[label] = [it.as_dict() for it in a.intersections]
         files[f"fig8_{mode}"] = _save(plot_equivalent_siso(
             curves, marks, show_z11=False,
             title=f"Equivalent SISO impedance with {mode.upper()} for SCR 2, 5, 10 (paper Fig. 8)"),

@@ -37,6 +37,7 @@ def plot_fig3(parts: Mapping[str, FrequencyResponse], scan: FrequencyResponse | 
         for name, resp in parts.items():
             keep = (resp.f_hz >= f_range_hz[0]) & (resp.f_hz <= f_range_hz[1])
             v = resp.element(e)[keep]
+            v = np.where(np.abs(v) > 1e-12, v, np.nan)   # Y_SISO's zero off-diagonals: not drawn
             style = PART_STYLE.get(name, {"label": name})
             with np.errstate(divide="ignore"):
                 ax_m.semilogx(resp.f_hz[keep], 20 * np.log10(np.abs(v)), **style)
@@ -79,7 +80,7 @@ def plot_equivalent_siso(curves: Mapping[str, EquivalentSISO],
     f = first.f_hz[keep]
     ax_m.semilogx(f, 20 * np.log10(np.abs(first.z_pgeq[keep])), "k-", lw=2, label=r"$Z_{pgeq}$ (grid)")
     ax_p.semilogx(f, np.degrees(np.angle(first.z_pgeq[keep])), "k-", lw=2)
-    for (label, eq), color in zip(curves.items(), colors):
+    for idx, ((label, eq), color) in enumerate(zip(curves.items(), colors)):
         k = (eq.f_hz >= f_range_hz[0]) & (eq.f_hz <= f_range_hz[1])
         ax_m.semilogx(eq.f_hz[k], 20 * np.log10(np.abs(eq.z_peq[k])), color=color,
                       label=rf"$Z_{{peq}}$ {label}")
@@ -88,13 +89,15 @@ def plot_equivalent_siso(curves: Mapping[str, EquivalentSISO],
             ax_m.semilogx(eq.f_hz[k], 20 * np.log10(np.abs(eq.z11[k])), color=color, ls=":",
                           lw=1, label=rf"$Z_{{11}}$ {label}")
         for it in (marks or {}).get(label, []):
-            if it.sequence != "positive" or not (f_range_hz[0] <= it.f_hz <= f_range_hz[1]):
+            if it is None or it.sequence != "positive" or not (f_range_hz[0] <= it.f_hz <= f_range_hz[1]):
                 continue
             y = 20 * np.log10(np.abs(np.interp(it.f_hz, eq.f_hz, np.abs(eq.z_pgeq))))
             ax_m.plot(it.f_hz, y, "o", color=color, mfc="white")
-            ax_m.annotate(f"{it.f_hz:.0f} Hz / {it.phase_difference_deg:.1f} deg",
-                          (it.f_hz, y), xytext=(5, 8), textcoords="offset points",
-                          fontsize=8, color=color)
+            # stagger the labels of different curves so crossings close together stay legible
+            ax_m.annotate(f"{label}: {it.f_hz:.0f} Hz / {it.phase_difference_deg:.1f} deg",
+                          (it.f_hz, y), xytext=(10, -40 - 14 * idx), textcoords="offset points",
+                          fontsize=8, color=color,
+                          arrowprops=dict(arrowstyle="-", color=color, lw=0.6))
     ax_p.axhline(-90, color="gray", lw=0.8, ls="--")
     ax_p.axhline(90, color="gray", lw=0.8, ls="--")
     ax_m.set_ylabel("magnitude [dB p.u.]")
