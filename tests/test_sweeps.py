@@ -247,3 +247,21 @@ def test_evaluate_case_error_status():
     row = evaluate_case(bad)
     assert row["status"] == "no_operating_point" and row["gnc_stable"] is None
     assert math.isnan(row["margin_deg"])
+
+
+def test_emt_confirmation_of_a_sample():
+    pytest.importorskip("dfiglab.emt.simulate")
+    spec = make_spec([{"key": "pll.kp_pu", "values": [1.0, 2.0, 3.0]}],
+                     emt={"sample": 2, "duration_s": 1.0})
+    assert spec.emt.stride(3) == 2
+    rows = evaluate_chunk(spec, spec.points(0, 3))
+    simulated = [r["emt_simulated"] for r in rows]
+    assert simulated == [True, None, True]
+    assert rows[0]["emt_stable"] is True and rows[0]["gnc_stable"] is True
+    # K_pPLL = 3 is unstable by the GNC and diverges in the time domain
+    assert rows[2]["gnc_stable"] is False
+    assert rows[2]["emt_diverged"] is True and rows[2]["emt_stable"] is False
+    with pytest.raises(SweepSpecError, match="emt.samples: unknown field"):
+        make_spec([{"key": "pll.kp_pu", "values": [1.0]}], emt={"samples": 2})
+    with pytest.raises(SweepSpecError, match="emt.pll"):
+        make_spec([{"key": "pll.kp_pu", "values": [1.0]}], emt={"sample": 1, "pll": "x"})

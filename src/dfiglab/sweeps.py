@@ -54,7 +54,8 @@ __all__ = [
     "SweepSpecError", "ValuesAxis", "RangeAxis", "RandomAxis", "SweepSpec",
     "make_spec", "spec_from_dict", "load_spec", "spec_to_dict", "spec_hash",
     "PointChunk", "iter_chunks", "point_case", "evaluate_case", "evaluate_chunk",
-    "RESULT_COLUMNS", "STATUSES", "DISTRIBUTIONS", "published_values", "compare_published",
+    "RESULT_COLUMNS", "STATUSES", "EmtCheck", "emt_confirm", "DISTRIBUTIONS",
+    "published_values", "compare_published",
 ]
 
 Combine = Literal["product", "zip"]
@@ -232,6 +233,32 @@ Axis = ValuesAxis | RangeAxis | RandomAxis
 
 # --- the specification --------------------------------------------------------------------
 @dataclass(frozen=True)
+class EmtCheck:
+    """Time-domain confirmation of a sample of points with
+    :func:`dfiglab.emt.simulate.simulate_case`: ``sample`` points evenly strided over the
+    point index (every ``ceil(n_points / sample)``-th, starting at 0), each simulated for
+    ``duration_s`` [s] from its operating point with a grid phase step of
+    ``phase_step_deg`` [deg] at ``step_at_s`` [s], PLL option ``pll``
+    (``"sampled"`` | ``"continuous"``). The simulator always includes R_s."""
+
+    sample: int = 0
+    duration_s: float = 1.0
+    phase_step_deg: float = 2.0
+    step_at_s: float = 0.1
+    pll: str = "continuous"
+
+    def stride(self, n_points: int) -> int:
+        return max(1, math.ceil(n_points / self.sample)) if self.sample else 0
+
+    def selected(self, index: int, n_points: int) -> bool:
+        k = self.stride(n_points)
+        return bool(k) and index % k == 0
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
 class SweepSpec:
     """A validated sweep: ``case`` (the base case with ``overrides`` applied), the axes,
     and how they combine. Build with :func:`make_spec`, :func:`spec_from_dict` or
@@ -245,6 +272,7 @@ class SweepSpec:
     overrides: tuple[tuple[str, Any], ...] = ()
     name: str = "sweep"
     description: str = ""
+    emt: EmtCheck = field(default_factory=EmtCheck)
     source_text: str | None = field(default=None, compare=False, repr=False)
 
     @property
@@ -321,7 +349,8 @@ def point_case(spec: SweepSpec, overrides: Mapping[str, Any]) -> Case:
 
 
 # --- building and validating ----------------------------------------------------------------
-_TOP_KEYS = ("name", "description", "base", "combine", "overrides", "axes")
+_TOP_KEYS = ("name", "description", "base", "combine", "overrides", "axes", "emt")
+_EMT_KEYS = ("sample", "duration_s", "phase_step_deg", "step_at_s", "pll")
 _AXIS_KEYS = ("key", "values", "range", "random", "group")
 _RANGE_KEYS = ("start", "stop", "num", "scale")
 _RANDOM_KEYS = ("distribution", "n", "seed", "low", "high", "mean", "std")
@@ -448,7 +477,8 @@ def _validate_axes(axes: Sequence[Axis], combine: str) -> None:
 def make_spec(axes: Sequence[Axis | Mapping[str, Any]], base: Case | str = "paper",
               overrides: Mapping[str, Any] | None = None, combine: Combine = "product",
               name: str = "sweep", description: str = "",
-              base_dir: str | Path | None = None) -> SweepSpec:
+              base_dir: str | Path | None = None,
+              emt: EmtCheck | Mapping[str, Any] | None = None) -> SweepSpec:
     """Build and validate a sweep in Python.
 
     Parameters
@@ -463,6 +493,8 @@ def make_spec(axes: Sequence[Axis | Mapping[str, Any]], base: Case | str = "pape
         Fixed dotted-key overrides applied to the base case.
     combine : {"product", "zip"}
         How groups of axes combine (axes sharing ``group`` are always zipped).
+    emt : EmtCheck or mapping, optional
+        Time-domain confirmation of a sample of points (default: none).
 
     Raises
     ------
@@ -506,7 +538,31 @@ def make_spec(axes: Sequence[Axis | Mapping[str, Any]], base: Case | str = "pape
     if not isinstance(description, str):
         raise SweepSpecError(f"description: expected a string, got {description!r}")
     return SweepSpec(case, tuple(built), combine, label, tuple(overrides.items()), name,
-                     description)
+                     description, _emt_from(emt))
+
+
+def _emt_from(data: EmtCheck | Mapping[str, Any] | None) -> EmtCheck:
+    if data is None:
+        return EmtCheck()
+    if isinstance(data, EmtCheck):
+        data = data.to_dict()
+    if not isinstance(data, Mapping):
+        raise SweepSpecError(f"emt: expected a table, got {data!r}")
+    unknown = [k for k in data if k not in _EMT_KEYS]
+    if unknown:
+        raise SweepSpecError(f"emt.{unknown[0]}: unknown field (allowed: {', '.join(_EMT_KEYS)})")
+    sample = data.get("sample", 0)
+    if isinstance(sample, bool) or not isinstance(sample, int) or sample < 0:
+        raise SweepSpecError(f"emt.sample: expected an integer >= 0, got {sample!r}")
+    duration = _number("emt.duration_s", data.get("duration_s", 1.0), positive=True)
+    step = _number("emt.phase_step_deg", data.get("phase_step_deg", 2.0))
+    at = _number("emt.step_at_s", data.get("step_at_s", 0.1))
+    if not 0 <= at < duration / 2:
+        raise SweepSpecError(f"emt.step_at_s: must be in [0, duration_s / 2), got {at:g}")
+    pll = data.get("pll", "continuous")
+    if pll not in ("sampled", "continuous"):
+        raise SweepSpecError(f"emt.pll: {pll!r} is not one of sampled, continuous")
+    return EmtCheck(sample, duration, step, at, pll)
 
 
 def spec_from_dict(data: Mapping[str, Any], base_dir: str | Path | None = None,
@@ -531,10 +587,10 @@ def spec_from_dict(data: Mapping[str, Any], base_dir: str | Path | None = None,
             raise SweepSpecError(f"base: {exc}") from None
     spec = make_spec(data["axes"], base=base, overrides=overrides,
                      combine=data.get("combine", "product"), name=data.get("name", "sweep"),
-                     description=data.get("description", ""), base_dir=base_dir)
+                     description=data.get("description", ""), base_dir=base_dir,
+                     emt=data.get("emt"))
     if source_text is not None:
-        spec = SweepSpec(spec.case, spec.axes, spec.combine, spec.base, spec.overrides,
-                         spec.name, spec.description, source_text)
+        spec = dataclasses.replace(spec, source_text=source_text)
     return spec
 
 
@@ -559,7 +615,7 @@ def spec_to_dict(spec: SweepSpec) -> dict[str, Any]:
         "name": spec.name, "description": spec.description,
         "base": case_to_dict(spec.case), "combine": spec.combine,
         "overrides": {k: v for k, v in spec.overrides},
-        "axes": [ax.to_dict() for ax in spec.axes],
+        "axes": [ax.to_dict() for ax in spec.axes], "emt": spec.emt.to_dict(),
     }
 
 
@@ -568,6 +624,8 @@ def spec_hash(spec: SweepSpec) -> str:
     (name, description and the base's label do not count)."""
     d = spec_to_dict(spec)
     core = {"case": d["base"], "combine": d["combine"], "axes": d["axes"]}
+    if spec.emt.sample:
+        core["emt"] = d["emt"]
     core["case"].pop("name", None)
     return hashlib.sha256(json.dumps(core, sort_keys=True, default=str).encode()).hexdigest()
 
@@ -591,6 +649,12 @@ RESULT_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("margin_deg", "float64", "180 deg - positive principal phase difference [deg]"),
     ("siso_stable", "bool", "eq. (16) verdict"),
     ("eval_time_s", "float64", "wall time of this point's evaluation [s]"),
+    ("emt_simulated", "bool", "true if this point was simulated (emt.sample)"),
+    ("emt_stable", "bool", "time-domain verdict: no divergence and a decaying response"),
+    ("emt_diverged", "bool", "the simulation diverged (bound exceeded / NaN)"),
+    ("emt_growth_per_s", "float64", "growth rate of the i_r deviation envelope [1/s]"),
+    ("emt_dq_hz", "float64", "dominant oscillation frequency of i_rd (control dq) [Hz]"),
+    ("emt_message", "string", "simulator message or error"),
 )
 """Result columns: (name, Arrow type, meaning [unit]). Undefined values are null (bool,
 int) or NaN (float); see ``docs/sweeps.md``."""
@@ -605,6 +669,8 @@ def _empty_result(status: str, error: str | None) -> dict[str, Any]:
         "positive_f_hz": nan, "positive_phase_difference_deg": nan,
         "negative_f_hz": nan, "negative_phase_difference_deg": nan,
         "margin_deg": nan, "siso_stable": None, "eval_time_s": nan,
+        "emt_simulated": None, "emt_stable": None, "emt_diverged": None,
+        "emt_growth_per_s": nan, "emt_dq_hz": nan, "emt_message": None,
     }
 
 
@@ -664,6 +730,8 @@ def evaluate_chunk(spec: SweepSpec, chunk: PointChunk, evaluate=evaluate_case
             res = evaluate(case)
             mode = case.reshaping.mode
             ov = {k: _effective(case, k, v) for k, v in ov.items()}
+            if spec.emt.selected(row["point_index"], spec.n_points) and res["status"] == "ok":
+                res = {**res, **emt_confirm(case, spec.emt)}
         row.update(ov)
         row["reshaping.mode"] = mode
         row.update(res)
@@ -674,6 +742,71 @@ def evaluate_chunk(spec: SweepSpec, chunk: PointChunk, evaluate=evaluate_case
 def _effective(case: Case, key: str, raw: Any) -> Any:
     section, _, fname = key.partition(".")
     return getattr(getattr(case, section), fname, raw)
+
+
+def emt_confirm(case: Case, check: EmtCheck) -> dict[str, Any]:
+    """Simulate ``case`` (:func:`dfiglab.emt.simulate.simulate_case`) after a small grid
+    phase step and read off a time-domain verdict.
+
+    The envelope of the rotor-current deviation |i_r - mean| is measured (peak-to-peak) in
+    a window of a fifth of the run just after the step and in the last fifth; the growth
+    rate is ln(late / early) / (time between them) [1/s]; stable means no divergence and a
+    negative growth rate. The dominant frequency is the largest FFT peak of i_rd after
+    the step, above 2 Hz and outside 47-53 Hz (the stator-flux DC mode, undamped but for
+    R_s, shows at f_1 in dq), taken while the deviation is below 1 p.u. (before a
+    divergence blows up); control dq frame: the paper's +114 / -14 Hz pair is 64 Hz here.
+    Crude: a window of ~1 s gives about 1 Hz resolution.
+    """
+    nan = float("nan")
+    out = {"emt_simulated": True, "emt_stable": None, "emt_diverged": None,
+           "emt_growth_per_s": nan, "emt_dq_hz": nan, "emt_message": None}
+    try:
+        from dfiglab.emt.model import SimEvent, SimOptions
+        from dfiglab.emt.simulate import simulate_case
+    except ImportError as exc:  # pragma: no cover - simulator missing
+        out["emt_message"] = f"simulator unavailable: {exc}"
+        return out
+    try:
+        res = simulate_case(case, check.duration_s,
+                            events=(SimEvent(check.step_at_s,
+                                             grid_phase_step_deg=check.phase_step_deg),),
+                            options=SimOptions(pll=check.pll), raise_on_divergence=False)
+    except Exception as exc:  # noqa: BLE001 - recorded with the point
+        out["emt_message"] = f"{type(exc).__name__}: {exc}"
+        return out
+    ts = res.timeseries
+    t = ts.t_s
+    ird, irq = ts.column("i_rd"), ts.column("i_rq")
+    dev = np.abs((ird + 1j * irq) - complex(ird[0], irq[0]))
+    small = np.cumprod(dev < 1.0).astype(bool)
+    after = (t >= check.step_at_s + 0.02) & small
+    if after.sum() > 16:
+        x = ird[after] - ird[after].mean()
+        spec_ = np.abs(np.fft.rfft(x * np.hanning(x.size)))
+        f = np.fft.rfftfreq(x.size, t[1] - t[0])
+        band = (f > 2.0) & (np.abs(f - case.machine.f1_hz) > 3.0)
+        if band.any() and np.isfinite(spec_[band]).all():
+            out["emt_dq_hz"] = float(f[band][np.argmax(spec_[band])])
+    out["emt_diverged"] = bool(res.diverged)
+    out["emt_message"] = res.message or None
+    if res.diverged:
+        out["emt_stable"] = False
+        return out
+    w = (check.duration_s - check.step_at_s) / 5
+    t1 = check.step_at_s + 0.02
+    early = (t >= t1) & (t < t1 + w)
+    late = t >= check.duration_s - w
+    ir = ird + 1j * irq
+
+    def ptp(m):
+        return float(np.max(np.abs(ir[m] - ir[m].mean()))) if m.any() else nan
+
+    a, b = ptp(early), ptp(late)
+    if a > 0 and b > 0:
+        growth = math.log(b / a) / (check.duration_s - w / 2 - (t1 + w / 2))
+        out["emt_growth_per_s"] = growth
+        out["emt_stable"] = bool(growth < 0)
+    return out
 
 
 def parameter_types(spec: SweepSpec) -> dict[str, type]:
