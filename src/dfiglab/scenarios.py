@@ -39,10 +39,11 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from dfiglab.emt.model import SimEvent, SimOptions, delay_split, simulation_operating_point
 from dfiglab.operating import NoOperatingPointError

@@ -7,9 +7,8 @@ a positive-sequence component at +f and a negative-sequence one at -f, so the +1
 -44 Hz members of an oscillation pair are told apart (the frames of eq. (9) in [1]_).
 
 Windows are amplitude-corrected (divided by their sum), so a tone of peak amplitude A
-shows a peak of A (exactly with "flattop"; within the scalloping loss, reduced by the
-interpolation, with "hann"). Peak frequencies are refined by a parabola through the
-log-magnitude of the three highest bins.
+shows a peak of A (flat-top: to about 0.01 dB; Hann: after the exact two-bin interpolation,
+see :func:`find_peaks`). Peak frequencies are interpolated between bins.
 
 References
 ----------
@@ -108,14 +107,29 @@ def spectrum(t_s: np.ndarray, x: np.ndarray, t_start_s: float | None = None,
 
 
 def _interpolate(spec: Spectrum, i: int) -> Peak:
+    """Refine a peak at bin ``i``.
+
+    hann: the exact two-bin interpolation for a single tone under a Hann window: with the
+    ratio r of the larger neighbour to the peak bin, the offset is d = (2 r - 1)/(r + 1)
+    bins and the amplitude is a_i pi d (1 - d^2)/sin(pi d).
+    flattop: frequency from a parabola through the log-magnitudes of the three bins; the
+    amplitude is the peak bin (the window is flat to about 0.01 dB over a bin).
+    """
     a = spec.amplitude
-    if 0 < i < a.size - 1 and a[i - 1] > 0 and a[i + 1] > 0:
+    if not (0 < i < a.size - 1) or a[i] <= 0:
+        return Peak(float(spec.f_hz[i]), float(a[i]))
+    df = spec.resolution_hz
+    if spec.window == "hann":
+        side = 1 if a[i + 1] >= a[i - 1] else -1
+        r = a[i + side] / a[i]
+        d = float(np.clip((2 * r - 1) / (r + 1), 0.0, 0.5))
+        gain = np.pi * d * (1 - d * d) / np.sin(np.pi * d) if d > 1e-9 else 1.0
+        return Peak(float(spec.f_hz[i] + side * d * df), float(a[i] * gain))
+    if a[i - 1] > 0 and a[i + 1] > 0:
         l0, l1, l2 = np.log(a[i - 1]), np.log(a[i]), np.log(a[i + 1])
         den = l0 - 2 * l1 + l2
-        d = 0.5 * (l0 - l2) / den if den < 0 else 0.0
-        d = float(np.clip(d, -0.5, 0.5))
-        return Peak(float(spec.f_hz[i] + d * spec.resolution_hz),
-                    float(np.exp(l1 - 0.25 * (l0 - l2) * d)))
+        d = float(np.clip(0.5 * (l0 - l2) / den, -0.5, 0.5)) if den < 0 else 0.0
+        return Peak(float(spec.f_hz[i] + d * df), float(a[i]))
     return Peak(float(spec.f_hz[i]), float(a[i]))
 
 

@@ -8,7 +8,6 @@ import argparse
 import json
 import time
 from dataclasses import replace
-from pathlib import Path
 
 from dfiglab.cli.common import fail, prepare_out_dir, print_json, to_jsonable
 from dfiglab.params import ParameterError

@@ -5,10 +5,18 @@ the seam data types, ``simulate`` the Python API. See ``docs/simulator.md``.
 """
 
 from dfiglab.emt.model import (
-    Injection, RecordWindow, SimEvent, SimOptions, TimeSeries, Tone,
+    Injection,
+    RecordWindow,
+    SimEvent,
+    SimOptions,
+    TimeSeries,
+    Tone,
 )
 from dfiglab.emt.simulate import (
-    SimulationDivergedError, SimulationResult, StationaryRecord, simulate_case,
+    SimulationDivergedError,
+    SimulationResult,
+    StationaryRecord,
+    simulate_case,
     simulate_scenario,
 )
 

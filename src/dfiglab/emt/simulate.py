@@ -13,15 +13,26 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from dfiglab.emt import kernels as K
 from dfiglab.emt.model import (
-    STATE_NAMES, Injection, RecordWindow, SimEvent, SimOptions, TimeSeries, currents,
-    delay_split, fluxes_from_currents, initial_state, pack_params, simulation_case,
+    STATE_NAMES,
+    Injection,
+    RecordWindow,
+    SimEvent,
+    SimOptions,
+    TimeSeries,
+    currents,
+    delay_split,
+    fluxes_from_currents,
+    initial_state,
+    pack_params,
+    simulation_case,
     simulation_operating_point,
 )
 from dfiglab.operating import NoOperatingPointError, OperatingPoint
@@ -118,10 +129,11 @@ def _tone_arrays(injection: Injection | None) -> tuple[np.ndarray, np.ndarray, f
     return f, a, float(injection.t_start_s)
 
 
-def equilibrium_offset(case: Case, options: SimOptions = SimOptions()) -> float:
+def equilibrium_offset(case: Case, options: SimOptions | None = None) -> float:
     """Max change of any plant/controller state [p.u.] over one control sample started at
     the analytical operating point (0 up to round-off when it is the discrete equilibrium).
     theta_slip, which advances by design, is excluded."""
+    options = SimOptions() if options is None else options
     case = simulation_case(case)
     op = simulation_operating_point(case)
     p = pack_params(case, op, options)
@@ -193,7 +205,7 @@ def _apply_event(ev: SimEvent, case: Case, options: SimOptions, p: np.ndarray,
 
 def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] = (),
                   injection: Injection | None = None, record: RecordWindow | None = None,
-                  options: SimOptions = SimOptions(), decimation: int = 1,
+                  options: SimOptions | None = None, decimation: int = 1,
                   progress: bool = False, chunk_s: float = 0.1,
                   raise_on_divergence: bool = True) -> SimulationResult:
     """Simulate ``case`` from its analytical operating point for ``duration_s`` [s].
@@ -213,8 +225,9 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
         added to the grid source from ``injection.t_start_s`` on.
     record : RecordWindow, optional
         Also return v_s and i_s in the stationary frame at every sample in the window.
-    options : SimOptions
-        PLL option (sampled/continuous), RK4 substeps, optional limits.
+    options : SimOptions, optional
+        PLL option (sampled/continuous), RK4 substeps, optional limits (default
+        ``SimOptions()``: sampled PLL, 2 substeps, no limits).
     decimation : int
         Keep every ``decimation``-th sample in :attr:`SimulationResult.timeseries`.
     progress : bool
@@ -227,6 +240,7 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
         raise ParameterError(f"decimation: expected an integer >= 1, got {decimation!r}")
     if not duration_s > 0 or not math.isfinite(duration_s):
         raise ParameterError(f"duration_s: expected a positive number, got {duration_s!r}")
+    options = SimOptions() if options is None else options
     case = simulation_case(case)
     delay_split(case)
     ts = case.converter.sample_time_s
@@ -295,7 +309,7 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
             message = (f"rotor over-current trip at t = {t_fail:.5f} s "
                        f"(|i_r| > {options.current_trip_pu:g} p.u.)")
         elif status == K.ST_BOUND:
-            which = {100: "|i_s|", 101: "|i_r|"}.get(idx, STATE_NAMES[idx] if idx >= 0 else "?")
+            which = {100: "|i_s|", 101: "|i_r|"}.get(idx) or STATE_NAMES[idx]
             message = (f"diverged at t = {t_fail:.5f} s: {which} exceeds the bound "
                        f"{options.state_bound_pu:g} p.u.")
         else:
