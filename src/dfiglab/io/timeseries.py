@@ -3,8 +3,8 @@
 Symmetric pairs: ``write_timeseries_csv``/``read_timeseries_csv`` and
 ``write_timeseries_npz``/``read_timeseries_npz``; the readers return
 ``(TimeSeries, metadata)`` with the metadata dict that was written (JSON-serialisable).
-COMTRADE is not written: no maintained PyPI package writes it (``comtrade`` on PyPI
-reads only), see docs/simulator.md.
+COMTRADE is not written: the ``comtrade`` package on PyPI is a reader, see
+docs/simulator.md.
 """
 
 from __future__ import annotations
