@@ -62,7 +62,7 @@ def solve_ivp_time(slice_s: float = 0.05) -> float:
     for k in range(n):
         t = k * ts
         vsd, vsq = K.plant_rhs(t, y, va[0], va[1], p, tf, ta, dy)
-        c11, c12, c22 = p[K.P_C11], p[K.P_C12], p[K.P_C22]
+        c12, c22 = p[K.P_C12], p[K.P_C22]
         ird = c12 * y[0] + c22 * y[2]
         irq = c12 * y[1] + c22 * y[3]
         th = y[K.Y_THETA]
