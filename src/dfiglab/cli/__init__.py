@@ -16,7 +16,7 @@ from dfiglab import __version__
 
 __all__ = ["main", "COMMANDS"]
 
-COMMANDS: tuple[str, ...] = ("analyze", "figure", "reproduce", "simulate",
+COMMANDS: tuple[str, ...] = ("analyze", "figure", "reproduce", "simulate", "scan",
                              "sweep", "map", "boundary")
 """Command modules, in the order ``dfiglab --help`` lists them."""
 

@@ -1,0 +1,133 @@
+"""``dfiglab scan --out DIR``: measure the DFIG's alpha-beta admittance by voltage injection
+on the time-domain engine, in parallel on Dask, and compare it with the analytical model."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+
+import numpy as np
+from tqdm import tqdm
+
+from dfiglab import __version__
+from dfiglab.cli.common import (add_case_arguments, case_from_args, fail, prepare_out_dir,
+                                print_json)
+from dfiglab.executors import make_executor
+from dfiglab.io.frequency_response import write_frequency_response_csv
+from dfiglab.io.jsonable import to_jsonable
+from dfiglab.operating import NoOperatingPointError
+from dfiglab.params import ParameterError, case_to_dict
+from dfiglab.scan import (ScanSpec, default_scan_frequencies, frequency_scan, model_for_scan,
+                          scan_errors)
+
+__all__ = ["register", "run"]
+
+CONVENTIONS = {
+    "frame": "alphabeta (modified sequence, eq. (9)): channel 1 = positive-sequence component "
+             "at f, channel 2 = conj of the component at 2 f1 - f, both in the dq frame "
+             "aligned with the steady PCC voltage",
+    "quantity": "admittance i_s / v_s at the PCC, p.u., motor convention (current into the "
+                "machine)",
+    "injection": "series voltage tones in the grid source, two linearly independent runs "
+                 "per frequency (at f and at 2 f1 - f)",
+}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("scan", help="frequency scan by injection on the time-domain engine",
+                       description=__doc__)
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--force", action="store_true", help="overwrite dfiglab files in DIR")
+    add_case_arguments(p)
+    p.add_argument("--points", type=int, default=60, help="log-spaced points (default 60)")
+    p.add_argument("--f-min", type=float, default=1.0, help="lowest frequency [Hz]")
+    p.add_argument("--f-max", type=float, default=1000.0, help="highest frequency [Hz]")
+    p.add_argument("--freqs", type=float, nargs="+", default=None, metavar="HZ",
+                   help="explicit scan frequencies [Hz] (multiples of --resolution)")
+    p.add_argument("--amplitude", type=float, default=0.005, help="tone amplitude [p.u.]")
+    p.add_argument("--resolution", type=float, default=1.0,
+                   help="frequency grid [Hz]; the window is 1/resolution s (default 1)")
+    p.add_argument("--settle", type=float, default=0.6, help="settling time [s]")
+    p.add_argument("--tones-per-run", type=int, default=6, help="multi-tone injection")
+    p.add_argument("--pll", choices=("continuous", "sampled"), default="continuous",
+                   help="simulator PLL (continuous = like for like with eq. (7))")
+    p.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="existing Dask scheduler tcp://HOST:PORT (default: local cluster)")
+    p.add_argument("--workers", type=int, default=2, help="local cluster workers")
+    p.add_argument("--serial", action="store_true", help="run in this process, no Dask")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        case = case_from_args(args)
+        f = (np.asarray(args.freqs, float) if args.freqs else
+             default_scan_frequencies(args.points, args.f_min, args.f_max, args.resolution,
+                                      case.machine.f1_hz))
+        spec = ScanSpec(tuple(float(x) for x in f), args.amplitude, args.resolution,
+                        args.settle, args.tones_per_run, args.pll)
+        out = prepare_out_dir(args.out, args.force, marker="scan.json")
+        executor = make_executor(serial=args.serial, scheduler=args.scheduler,
+                                 n_workers=args.workers)
+        with tqdm(total=1, desc="scan runs", unit="run", file=sys.stderr,
+                  disable=args.json) as bar:
+            def progress(done, total):
+                bar.total = total
+                bar.n = done
+                bar.refresh()
+            result = frequency_scan(case, spec, executor, progress)
+    except (ParameterError, NoOperatingPointError) as exc:
+        return fail(str(exc), getattr(args, "json", False))
+    scan = result.response
+    model = model_for_scan(case, scan.f_hz)
+    meta = {"dfiglab_version": __version__, "case": case_to_dict(case),
+            "conventions": CONVENTIONS, "spec": to_jsonable(spec.__dict__)}
+    write_frequency_response_csv(out / "model.csv", model,
+                                 dict(meta, model="analytical eq. (9), R_s included"))
+    errs = scan_errors(scan, model)
+    with (out / "errors.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["f_hz", "element", "model_db", "scan_db", "error_db", "error_deg",
+                    "within_30db_of_largest"])
+        for e in errs:
+            w.writerow([e.f_hz, e.element, f"{e.model_db:.3f}", f"{e.scan_db:.3f}",
+                        f"{e.error_db:.3f}", f"{e.error_deg:.2f}", int(e.relevant)])
+    from dfiglab.admittance import admittance_parts_alphabeta
+    from dfiglab.params import with_overrides
+    from dfiglab.plots.bode import plot_fig3
+
+    f_line = np.geomspace(max(1.0, scan.f_hz.min()), scan.f_hz.max(), 600)
+    f_line = f_line[np.abs(f_line - 2 * case.machine.f1_hz) > 1e-3]
+    lines = admittance_parts_alphabeta(
+        with_overrides(case, {"model.include_stator_resistance": True}), f_line)
+    fig = plot_fig3({"full": lines["full"]}, scan=scan,
+                    f_range_hz=(float(scan.f_hz.min()), float(scan.f_hz.max())))
+    fig.savefig(out / "scan_vs_model.png", dpi=110)
+    rel = [e for e in errs if e.relevant and e.f_hz >= 5.0]
+    summary = {
+        "points": int(scan.n_freq), "runs": result.runs, "failed_runs": list(result.failed),
+        "simulated_s": result.simulated_s, "kernel_wall_s": result.kernel_wall_s,
+        "wall_s": result.wall_s, "executor": getattr(executor, "description", "serial"),
+        "max_error_db": max((abs(e.error_db) for e in rel), default=math.nan),
+        "max_error_deg": max((abs(e.error_deg) for e in rel), default=math.nan),
+        "files": ["scan.csv", "scan.json", "model.csv", "model.json", "errors.csv",
+                  "scan_vs_model.png"],
+    }
+    # scan.json (side file of scan.csv) carries frame, quantity, case, conventions, summary
+    write_frequency_response_csv(out / "scan.csv", scan, to_jsonable(dict(meta, summary=summary)))
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{summary['points']} points in {result.runs} runs, {result.simulated_s:.1f} s "
+              f"simulated, {result.wall_s:.1f} s wall ({summary['executor']})")
+        print(f"scan vs model (elements within 30 dB of the largest, >= 5 Hz): max "
+              f"{summary['max_error_db']:.2f} dB, {summary['max_error_deg']:.1f} deg")
+        print(f"wrote {out}")
+    if result.failed:
+        for msg in result.failed:
+            print(f"dfiglab: failed: {msg}", file=sys.stderr)
+        return 1
+    return 0

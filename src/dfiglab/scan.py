@@ -1,0 +1,300 @@
+"""Frequency scan by perturbation injection: the DFIG's 2x2 alpha-beta admittance measured on
+the time-domain engine (the "simulation" points of Fig. 3 in [1]_).
+
+Method (modified-sequence convention of eq. (9), docs/scan.md):
+
+* For a scan frequency f_p (stationary frame), the two channels are the positive-sequence
+  component at f_p and the conjugate of the component at the coupled frequency
+  f_c = 2 f_1 - f_p (e.g. 114 Hz <-> -14 Hz).
+* Run A adds a small voltage tone at f_p to the grid source (a series source at the PCC
+  side of the grid impedance), run B a tone at f_c. After the transient settles, the PCC
+  voltage and stator current are Fourier-analysed over a window that holds an integer
+  number of periods of f_p, f_c and f_1 (the window is 1/resolution; every frequency is on
+  the resolution grid).
+* With x = [X(f_p); conj(X(f_c))] for each run, Y = [i_A i_B] [v_A v_B]^-1.
+* Several scan frequencies share a run (multi-tone) when none of their f_p, f_c coincide,
+  so the run count is 2 x (points / tones_per_run).
+
+The analytical model to compare with must use the same R_s as the simulator:
+``model.include_stator_resistance = true`` (the simulator always keeps R_s).
+
+References
+----------
+.. [1] X. Xiong et al., "Impedance Reshaping Method of DFIG System Based on Compensating
+   Rotor Current Dynamic to Eliminate PLL Influence."
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dfiglab.admittance import admittance_alphabeta
+from dfiglab.emt.model import Injection, RecordWindow, SimOptions, Tone
+from dfiglab.emt.simulate import simulate_case
+from dfiglab.params import Case, ParameterError, with_overrides
+from dfiglab.response import FrequencyResponse
+
+__all__ = ["ScanSpec", "ScanRun", "ScanResult", "default_scan_frequencies", "plan_runs",
+           "run_injection", "assemble", "frequency_scan", "model_for_scan", "scan_errors",
+           "ElementError"]
+
+
+def default_scan_frequencies(n: int = 60, f_min_hz: float = 1.0, f_max_hz: float = 1000.0,
+                             resolution_hz: float = 1.0, f1_hz: float = 50.0) -> np.ndarray:
+    """~n log-spaced scan frequencies on the resolution grid, 1 Hz .. 1 kHz, both sides of
+    f_1, skipping f_1 itself and 2 f_1 (where f_c = 0 and the paper's model has a pole)."""
+    def grid(m: int) -> np.ndarray:
+        f = np.unique(np.round(np.geomspace(f_min_hz, f_max_hz, m) / resolution_hz)
+                      * resolution_hz)
+        bad = (np.abs(f - f1_hz) < 1e-9) | (np.abs(f - 2 * f1_hz) < 1e-9) | (f <= 0)
+        return f[~bad]
+
+    # rounding to the resolution grid merges low log-spaced points: ask for more until
+    # n distinct ones remain (or the grid has no more between f_min and f_max)
+    m, f = n, grid(n)
+    while f.size < n and m < 20 * n:
+        m += max(1, n // 10)
+        f = grid(m)
+    return f
+
+
+@dataclass(frozen=True)
+class ScanSpec:
+    """What to scan and how.
+
+    f_hz : scan frequencies (stationary frame) [Hz], each a multiple of ``resolution_hz``.
+    amplitude_pu : amplitude of each injected tone [p.u. of rated voltage].
+    resolution_hz : frequency grid; the measurement window is 1/resolution_hz [s].
+    settle_s : simulated time before the window (transient of the injection).
+    tones_per_run : scan frequencies sharing one run (multi-tone).
+    pll : simulator PLL option ("continuous" is like for like with eq. (7)).
+    """
+
+    f_hz: tuple[float, ...] = field(default_factory=lambda: tuple(default_scan_frequencies()))
+    amplitude_pu: float = 0.005
+    resolution_hz: float = 1.0
+    settle_s: float = 0.6
+    tones_per_run: int = 6
+    pll: str = "continuous"
+
+    def __post_init__(self) -> None:
+        f = np.asarray(self.f_hz, float)
+        if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)):
+            raise ParameterError("scan.f_hz: expected a non-empty list of finite frequencies")
+        if not 0 < self.amplitude_pu <= 0.1:
+            raise ParameterError(f"scan.amplitude_pu: {self.amplitude_pu!r} is out of range, "
+                                 "allowed (0, 0.1]")
+        if not 0 < self.resolution_hz <= 10:
+            raise ParameterError(f"scan.resolution_hz: {self.resolution_hz!r} is out of range, "
+                                 "allowed (0, 10]")
+        if not 0 <= self.settle_s <= 10:
+            raise ParameterError(f"scan.settle_s: {self.settle_s!r} is out of range, allowed [0, 10]")
+        if not isinstance(self.tones_per_run, int) or not 1 <= self.tones_per_run <= 50:
+            raise ParameterError("scan.tones_per_run: expected an integer in [1, 50]")
+        off = np.abs(f / self.resolution_hz - np.round(f / self.resolution_hz))
+        if np.any(off > 1e-9):
+            raise ParameterError(f"scan.f_hz: every frequency must be a multiple of "
+                                 f"resolution_hz = {self.resolution_hz:g} Hz (integer periods "
+                                 "in the window)")
+
+    @property
+    def window_s(self) -> float:
+        return 1.0 / self.resolution_hz
+
+
+@dataclass(frozen=True)
+class ScanRun:
+    """One simulation: tones at ``inject_hz`` (one per scan point), measured at the scan
+    points ``points_hz`` (each at f_p and f_c). ``side`` is "A" (inject f_p) or "B" (f_c)."""
+
+    index: int
+    side: str
+    points_hz: tuple[float, ...]
+    inject_hz: tuple[float, ...]
+
+
+def plan_runs(spec: ScanSpec, f1_hz: float) -> list[ScanRun]:
+    """Group scan points into multi-tone runs whose frequencies do not interfere.
+
+    In a group no two of the 2k frequencies {f_p, 2 f_1 - f_p} coincide, and none is f_1
+    (the fundamental) or 0; the group is then run twice (sides A and B).
+    """
+    groups: list[list[float]] = []
+    used: list[set[float]] = []
+    for fp in spec.f_hz:
+        pair = {round(fp, 9), round(2 * f1_hz - fp, 9)}
+        for g, u in zip(groups, used):
+            if len(g) < spec.tones_per_run and not (u & pair):
+                g.append(fp)
+                u |= pair
+                break
+        else:
+            groups.append([fp])
+            used.append(set(pair))
+    runs = []
+    for k, g in enumerate(groups):
+        runs.append(ScanRun(2 * k, "A", tuple(g), tuple(g)))
+        runs.append(ScanRun(2 * k + 1, "B", tuple(g), tuple(2 * f1_hz - f for f in g)))
+    return runs
+
+
+def _phasors(x: np.ndarray, t: np.ndarray, f_hz: np.ndarray) -> np.ndarray:
+    """Complex amplitude of each signed frequency over the window: X(f) = mean(x e^{-j 2 pi f t}),
+    exact for integer periods of every f (plain Fourier)."""
+    return (np.exp(-2j * np.pi * np.outer(f_hz, t)) @ x) / t.size
+
+
+def _phasors_ls(x: np.ndarray, t: np.ndarray, f_hz: np.ndarray, slow_order: int = 2) -> np.ndarray:
+    """Least-squares amplitudes of the tones ``f_hz`` plus a slow polynomial of degree
+    ``slow_order`` in t (the decaying stator-flux "DC offset" mode, tau ~ 1.5 s, that the
+    injection start excites). With integer periods and no slow term this equals
+    :func:`_phasors`; the polynomial keeps that transient from leaking into the low-frequency
+    bins (it is not orthogonal to them over a finite window)."""
+    tau = (t - t.mean()) / (t[-1] - t[0])
+    basis = np.column_stack([np.exp(2j * np.pi * np.outer(t, f_hz))]
+                            + [tau[:, None] ** k for k in range(slow_order + 1)])
+    coef, *_ = np.linalg.lstsq(basis, x, rcond=None)
+    return coef[:len(f_hz)]
+
+
+def run_injection(case: Case, spec: ScanSpec, run: ScanRun) -> dict:
+    """Simulate one run and return the phasors of v_s and i_s at f_p and f_c of each point
+    (the unit of work that goes to a Dask worker)."""
+    f1 = case.machine.f1_hz
+    # equal phases would add up to a large crest: spread them (Schroeder-like)
+    n = len(run.inject_hz)
+    phases = np.pi * np.arange(n) ** 2 / max(n, 1)
+    tones = tuple(Tone(float(f), complex(spec.amplitude_pu * np.exp(1j * ph)))
+                  for f, ph in zip(run.inject_hz, phases))
+    t_end = spec.settle_s + spec.window_s
+    res = simulate_case(case, t_end, injection=Injection(tones, 0.0),
+                        record=RecordWindow(spec.settle_s, t_end),
+                        options=SimOptions(pll=spec.pll), decimation=1000)
+    st = res.stationary
+    fp = np.asarray(run.points_hz)
+    fc = 2 * f1 - fp
+    freqs = np.concatenate([[f1], fp, fc])     # all distinct by construction (plan_runs)
+    v = _phasors_ls(st.v_s, st.t_s, freqs)
+    i = _phasors_ls(st.i_s, st.t_s, freqs)
+    k = fp.size
+    # the model's dq frame is aligned with the steady PCC voltage: its angle at t = 0
+    theta0 = float(np.angle(v[0]))
+    return {"index": run.index, "side": run.side, "points_hz": fp.tolist(), "theta0": theta0,
+            "v_p": v[1:1 + k], "v_c": v[1 + k:], "i_p": i[1:1 + k], "i_c": i[1 + k:],
+            "simulated_s": res.simulated_s, "wall_s": res.wall_s}
+
+
+def assemble(outcomes: list[dict]) -> FrequencyResponse:
+    """Solve Y [v_A v_B] = [i_A i_B] per scan frequency from the runs' phasors.
+
+    The channels of eq. (9) are taken in the model's dq frame, which is aligned with the
+    steady-state PCC voltage (angle theta0 at t = 0 in the stationary frame):
+    ``[X(f_p) e^{-j theta0}; conj(X(2 f_1 - f_p)) e^{+j theta0}]``. Without this rotation
+    the off-diagonal elements pick up e^{+-2 j theta0}.
+    """
+    by_point: dict[float, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
+    for o in outcomes:
+        rot = np.array([np.exp(-1j * o["theta0"]), np.exp(1j * o["theta0"])])
+        for k, f in enumerate(o["points_hz"]):
+            v = rot * np.array([o["v_p"][k], np.conj(o["v_c"][k])])
+            i = rot * np.array([o["i_p"][k], np.conj(o["i_c"][k])])
+            by_point.setdefault(float(f), {})[o["side"]] = (v, i)
+    f = np.array(sorted(by_point))
+    vals = np.empty((f.size, 2, 2), complex)
+    for n_, fk in enumerate(f):
+        sides = by_point[fk]
+        if set(sides) != {"A", "B"}:
+            raise ValueError(f"scan point {fk} Hz lacks run {({'A', 'B'} - set(sides)).pop()}")
+        V = np.column_stack([sides["A"][0], sides["B"][0]])
+        current = np.column_stack([sides["A"][1], sides["B"][1]])
+        vals[n_] = current @ np.linalg.inv(V)
+    return FrequencyResponse(f, vals, "alphabeta", "admittance", "scan")
+
+
+@dataclass(frozen=True)
+class ScanResult:
+    """The measured admittance, the runs, failures, and the effort."""
+
+    response: FrequencyResponse
+    runs: int
+    failed: tuple[str, ...]
+    simulated_s: float
+    kernel_wall_s: float
+    wall_s: float
+
+
+def frequency_scan(case: Case, spec: ScanSpec = ScanSpec(), executor=None,
+                   progress: Callable[[int, int], None] | None = None) -> ScanResult:
+    """Run every injection (on ``executor``, default serial) and assemble Y_ab.
+
+    A run that fails is retried by the executor; one that still fails is reported in
+    ``failed`` and its points are left out of the response (never silently: the CLI prints
+    them and exits non-zero).
+    """
+    from dfiglab.executors import SerialExecutor
+
+    t0 = time.perf_counter()
+    runs = plan_runs(spec, case.machine.f1_hz)
+    ex = executor or SerialExecutor()
+    outcomes, failed, bad_points = [], [], set()
+    done = 0
+    with ex:
+        for out in ex.map_unordered(run_injection, runs, case, spec):
+            done += 1
+            if out.error is not None:
+                bad_points |= set(out.task.points_hz)
+                failed.append(f"run {out.task.index} ({out.task.side}, points "
+                              f"{', '.join(f'{f:g}' for f in out.task.points_hz)} Hz): {out.error}")
+            else:
+                outcomes.append(out.result)
+            if progress:
+                progress(done, len(runs))
+    ok = [o for o in outcomes if not (set(o["points_hz"]) & bad_points)]
+    resp = assemble(ok) if ok else FrequencyResponse(np.zeros(0), np.zeros((0, 2, 2)),
+                                                     "alphabeta", "admittance", "scan")
+    return ScanResult(resp, len(runs), tuple(failed), sum(o["simulated_s"] for o in outcomes),
+                      sum(o["wall_s"] for o in outcomes), time.perf_counter() - t0)
+
+
+def model_for_scan(case: Case, f_hz) -> FrequencyResponse:
+    """The analytical Y_ab (eq. (9)) with the simulator's R_s, on the scan frequencies."""
+    c = with_overrides(case, {"model.include_stator_resistance": True})
+    return admittance_alphabeta(c, f_hz)
+
+
+@dataclass(frozen=True)
+class ElementError:
+    """Scan vs model for one element at one frequency."""
+
+    f_hz: float
+    element: str
+    model_db: float
+    scan_db: float
+    error_db: float
+    error_deg: float
+    relevant: bool     # within 30 dB of the largest element at this frequency
+
+
+def scan_errors(scan: FrequencyResponse, model: FrequencyResponse,
+                relevance_db: float = 30.0) -> list[ElementError]:
+    """Per element and frequency: magnitude error [dB] and phase error [deg]."""
+    if not np.array_equal(scan.f_hz, model.f_hz):
+        raise ValueError("scan and model are on different frequencies")
+    out = []
+    mdb = model.magnitude_db()
+    largest = mdb.reshape(mdb.shape[0], -1).max(axis=1)
+    for k, f in enumerate(scan.f_hz):
+        for e in ("11", "12", "21", "22"):
+            i, j = int(e[0]) - 1, int(e[1]) - 1
+            m, s = model.values[k, i, j], scan.values[k, i, j]
+            edb = 20 * math.log10(abs(s) / abs(m)) if abs(m) > 0 and abs(s) > 0 else math.inf
+            edeg = math.degrees(np.angle(s / m)) if abs(m) > 0 else math.nan
+            out.append(ElementError(float(f), e, float(mdb[k, i, j]),
+                                    20 * math.log10(abs(s)) if abs(s) > 0 else -math.inf,
+                                    edb, edeg, bool(mdb[k, i, j] >= largest[k] - relevance_db)))
+    return out
