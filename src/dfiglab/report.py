@@ -159,6 +159,7 @@ def write_reproduction(out: Path, case: Case = PAPER_CASE,
         "fig7": fig7,
         "fig8": fig8,
         "hypotheses": _hypotheses(case),
+        "boundary_mode": _boundary_mode(case),
         "wall_s": None,
     }
     summary["wall_s"] = time.perf_counter() - t0
@@ -199,6 +200,31 @@ def _hypotheses(case: Case) -> list[dict]:
                                       "dfiglab": [best.f_hz, best.phase_difference_deg] if best
                                       else [None, None], "stable": None})
         out.append(entry)
+    return out
+
+
+BOUNDARY_VARIANTS: tuple[dict, ...] = (
+    {}, {"converter.delay_samples": 0.5}, {"converter.delay_samples": 1.0},
+    {"converter.delay_samples": 2.0}, {"machine.rotor_frequency_hz": 40.0},
+    {"machine.rotor_frequency_hz": 60.0}, {"grid.scr": 2.1}, {"pll.ki_pu": 0.2},
+    {"model.include_stator_resistance": True},
+    {"current_control.kp_printed": 8.0, "current_control.ki_printed": 800.0},
+    {"current_control.kp_printed": 10.0, "current_control.ki_printed": 1000.0},
+    {"current_control.kp_printed": 25.0, "current_control.ki_printed": 2500.0},
+)
+"""Conventions and parameters varied to see where the critical mode can sit."""
+
+
+def _boundary_mode(case: Case) -> list[dict]:
+    """Critical K_pPLL and the GNC oscillation frequencies just past it, per variant."""
+    out = []
+    for over in BOUNDARY_VARIANTS:
+        base = with_overrides(case, over)
+        kc = critical_kp(base, "none", bracket=(0.2, 30.0), tol=1e-3)
+        osc = [] if math.isnan(kc) else list(
+            assess(with_overrides(base, {"pll.kp_pu": kc * 1.01}), "none").gnc.oscillation_hz)
+        out.append({"variant": over or "baseline", "critical_kp_pll_pu": kc,
+                    "oscillation_hz_at_1.01_critical": osc})
     return out
 
 
