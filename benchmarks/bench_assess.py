@@ -26,9 +26,9 @@ def main() -> None:
     for kp, mode in ((1.0, "none"), (2.57, "none"), (2.57, "gz1"), (2.57, "gz2")):
         c = with_overrides(PAPER_CASE, {"pll.kp_pu": kp})
         assess(c, mode)                                   # warm the open-loop cache
-        best, med = best_of(lambda: assess(c, mode))
-        print(f"assess K_pPLL={kp:<4} {mode:<4}: best {best * 1e3:6.2f} ms, median {med * 1e3:6.2f} ms"
-              " (goal < 5 ms)")
+        best, med = best_of(lambda c=c, mode=mode: assess(c, mode))
+        print(f"assess K_pPLL={kp:<4} {mode:<4}: best {best * 1e3:6.2f} ms, "
+              f"median {med * 1e3:6.2f} ms (goal < 5 ms)")
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "dfiglab.cli", "reproduce", "--out", d, "--force"],

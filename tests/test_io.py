@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from dfiglab.admittance import admittance_parts_alphabeta
-from dfiglab.io.frequency_response import (read_frequency_response_csv,
-                                           write_frequency_response_csv)
+from dfiglab.io.frequency_response import read_frequency_response_csv, write_frequency_response_csv
 from dfiglab.response import FrequencyResponse
 
 

@@ -4,11 +4,19 @@ import numpy as np
 import pytest
 
 from dfiglab.operating import NoOperatingPointError, operating_point
-from dfiglab.params import PAPER_CASE, with_overrides
+from dfiglab.params import with_overrides
 from dfiglab.poles import characteristic, closed_loop_poles
-from dfiglab.stability import (_siso_terms, assess, default_axis_hz, equivalent_siso,
-                               generalized_nyquist, intersections, loop_gain_alphabeta,
-                               track_eigenvalues, wrap_phase_deg)
+from dfiglab.stability import (
+    _siso_terms,
+    assess,
+    default_axis_hz,
+    equivalent_siso,
+    generalized_nyquist,
+    intersections,
+    loop_gain_alphabeta,
+    track_eigenvalues,
+    wrap_phase_deg,
+)
 
 
 def test_wrap_phase():

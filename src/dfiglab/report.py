@@ -20,8 +20,13 @@ from dfiglab.io.jsonable import to_jsonable
 from dfiglab.params import PAPER_CASE, Case, case_to_dict, with_overrides
 from dfiglab.plots.bode import plot_equivalent_siso, plot_fig3
 from dfiglab.plots.nyquist import plot_nyquist, plot_nyquist_3d
-from dfiglab.reproduction import (compare, compare_all, critical_kp, frequency_axis_fig3,
-                                  published_values)
+from dfiglab.reproduction import (
+    compare,
+    compare_all,
+    critical_kp,
+    frequency_axis_fig3,
+    published_values,
+)
 from dfiglab.stability import assess, equivalent_siso, intersections
 
 __all__ = ["write_fig3", "write_reproduction", "EXPLANATIONS"]
@@ -242,7 +247,8 @@ def _html(rows, summary: dict, files: dict) -> str:
                 + f"<td>{_fmt(r.paper_f_hz, 0)}</td><td>{_fmt(r.paper_phase_deg)}</td>"
                 + f"<td>{_fmt(r.f_hz)}</td><td>{_fmt(r.phase_deg)}</td>"
                 + f"<td>{_fmt(r.df_hz)}</td><td>{_fmt(r.dphase_deg)}</td>"
-                + f"<td><a href='{_docs_link(key)}' title='{html.escape(EXPLANATIONS[key])}'>{key}</a></td></tr>")
+                + f"<td><a href='{_docs_link(key)}' "
+                f"title='{html.escape(EXPLANATIONS[key])}'>{key}</a></td></tr>")
         return (f"<h2>{title}</h2><table><thead><tr><th>source</th><th>method</th><th>case</th>"
                 "<th>paper f [Hz]</th><th>paper phase [deg]</th><th>dfiglab f [Hz]</th>"
                 "<th>dfiglab phase [deg]</th><th>&Delta;f [Hz]</th><th>&Delta;phase [deg]</th>"

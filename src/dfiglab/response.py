@@ -73,7 +73,7 @@ class FrequencyResponse:
             raise ValueError(f"element: {name!r} is not one of {ELEMENTS}")
         return self.values[:, int(name[0]) - 1, int(name[1]) - 1]
 
-    def inverse(self) -> "FrequencyResponse":
+    def inverse(self) -> FrequencyResponse:
         """Matrix inverse at every frequency (admittance <-> impedance)."""
         inv = {"admittance": "impedance", "impedance": "admittance"}
         if self.quantity not in inv:
@@ -81,12 +81,12 @@ class FrequencyResponse:
         return FrequencyResponse(self.f_hz, np.linalg.inv(self.values), self.frame,
                                  inv[self.quantity], self.label)
 
-    def __add__(self, other: "FrequencyResponse") -> "FrequencyResponse":
+    def __add__(self, other: FrequencyResponse) -> FrequencyResponse:
         self._check_compatible(other)
         return FrequencyResponse(self.f_hz, self.values + other.values, self.frame,
                                  self.quantity, self.label)
 
-    def _check_compatible(self, other: "FrequencyResponse") -> None:
+    def _check_compatible(self, other: FrequencyResponse) -> None:
         if (self.frame, self.quantity) != (other.frame, other.quantity):
             raise ValueError("responses differ in frame or quantity")
         if self.f_hz.shape != other.f_hz.shape or not np.array_equal(self.f_hz, other.f_hz):

@@ -12,15 +12,19 @@ import numpy as np
 from tqdm import tqdm
 
 from dfiglab import __version__
-from dfiglab.cli.common import (add_case_arguments, case_from_args, fail, prepare_out_dir,
-                                print_json)
+from dfiglab.cli.common import add_case_arguments, case_from_args, fail, prepare_out_dir, print_json
 from dfiglab.executors import make_executor
 from dfiglab.io.frequency_response import write_frequency_response_csv
 from dfiglab.io.jsonable import to_jsonable
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import ParameterError, case_to_dict
-from dfiglab.scan import (ScanSpec, default_scan_frequencies, frequency_scan, model_for_scan,
-                          scan_errors)
+from dfiglab.scan import (
+    ScanSpec,
+    default_scan_frequencies,
+    frequency_scan,
+    model_for_scan,
+    scan_errors,
+)
 
 __all__ = ["register", "run"]
 
