@@ -345,29 +345,31 @@ def equivalent_siso(case: Case, f_hz, op: OperatingPoint | None = None,
 
 
 def _bracketed_roots(fun, a: np.ndarray, b: np.ndarray, ga: np.ndarray, gb: np.ndarray,
-                     xtol: float = 1e-8, max_iter: int = 40) -> np.ndarray:
-    """Roots of ``fun`` in every bracket [a, b] at once (Illinois regula falsi, vectorised).
+                     xtol: float = 1e-9, max_iter: int = 40) -> np.ndarray:
+    """Roots of ``fun`` in every bracket [a, b] at once: safeguarded Newton, vectorised.
 
-    ``fun`` maps an array of x to an array of values; each iteration is one evaluation of
-    the model on all brackets together, so there is no Python loop over frequency points.
+    Each iteration evaluates ``fun`` once on all brackets together at x and x + h (the
+    derivative by a forward difference), keeps the bracket that holds the sign change, and
+    falls back to bisection when the Newton step would leave it. No Python loop over
+    frequency points; converges in 3-4 iterations from a regula-falsi start.
     """
     a, b, ga, gb = (np.array(v, dtype=float) for v in (a, b, ga, gb))
-    side = np.zeros(a.shape, dtype=int)
-    x = a.copy()
+    x = (a * gb - b * ga) / (gb - ga)
+    n = x.size
     for _ in range(max_iter):
-        x = (a * gb - b * ga) / (gb - ga)
-        gx = fun(x)
+        h = 1e-7 * np.maximum(1.0, np.abs(x))
+        g2 = fun(np.concatenate([x, x + h]))
+        gx, dg = g2[:n], (g2[n:] - g2[:n]) / h
         left = np.sign(gx) == np.sign(ga)
-        # Illinois: halve the stale end's value when the same side is kept twice
-        a = np.where(left, x, a)
-        ga_new = np.where(left, gx, ga)
-        gb = np.where(left & (side == 1), gb / 2, gb)
-        b = np.where(~left, x, b)
-        gb = np.where(~left, gx, gb)
-        ga_new = np.where(~left & (side == -1), ga_new / 2, ga_new)
-        ga = ga_new
-        side = np.where(left, 1, -1)
-        if np.all((np.abs(b - a) < xtol * np.maximum(1.0, np.abs(x))) | (gx == 0)):
+        a, ga = np.where(left, x, a), np.where(left, gx, ga)
+        b, gb = np.where(left, b, x), np.where(left, gb, gx)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = x - gx / dg
+        inside = np.isfinite(newton) & (newton > a) & (newton < b)
+        x_new = np.where(inside, newton, 0.5 * (a + b))
+        done = np.abs(x_new - x) < xtol * np.maximum(1.0, np.abs(x))
+        x = x_new
+        if np.all(done | (gx == 0)):
             break
     return x
 
@@ -410,7 +412,7 @@ def intersections(case: Case, op: OperatingPoint | None = None, reshaping: str |
     neg = seq_neg[idx]
 
     def gfun(x):
-        a, b = terms(x, neg)
+        a, b = terms(x, np.resize(neg, x.size))
         return np.log(np.abs(a)) - np.log(np.abs(b))
 
     x = _bracketed_roots(gfun, f_ab[idx], f_ab[idx + 1], g[idx], g[idx + 1])
