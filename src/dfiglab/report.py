@@ -135,6 +135,9 @@ def write_reproduction(out: Path, case: Case = PAPER_CASE,
             title=f"Equivalent SISO impedance with {mode.upper()} for SCR 2, 5, 10 (paper Fig. 8)"),
             out / f"fig8_{mode}.png")
 
+    step("Fig. 9 (time domain)")
+    fig9 = _fig9_time_domain(out, files)
+
     step("Table II and headline numbers")
     rows = compare_all(case)
     table2 = [r for r in rows if r.source == "Table II"]
@@ -160,6 +163,7 @@ def write_reproduction(out: Path, case: Case = PAPER_CASE,
                         "oscillation_hz": list(g257.gnc.oscillation_hz),
                         "encirclements": g257.gnc.encirclements, "stable": g257.stable},
         "gnc_kp_1": {"encirclements": g1.gnc.encirclements, "stable": g1.stable},
+        "fig9b_time_domain": fig9,
         "critical_kp_pll_pu": kp_crit,
         "fig7": fig7,
         "fig8": fig8,
@@ -174,6 +178,30 @@ def write_reproduction(out: Path, case: Case = PAPER_CASE,
     (out / "index.html").write_text(_html(rows, summary, files))
     files["index"] = "index.html"
     return {"files": files, "summary": summary}
+
+
+def _fig9_time_domain(out: Path, files: dict) -> dict:
+    """Fig. 9 in the time domain: FFT of the PCC voltage over 2.5-2.9 s for the continuous
+    (like for like with eq. (7)) and the sampled PLL, and the waveform plot."""
+    from dfiglab.emt import SimOptions, simulate_scenario
+    from dfiglab.plots.timeseries import plot_timeseries
+    from dfiglab.scenarios import load_scenario
+    from dfiglab.spectrum import find_peaks, space_vector, spectrum
+
+    scenario = load_scenario("fig9")
+    result = {"paper_hz": [114.0, -14.0], "window_s": [2.5, 2.9]}
+    for pll in ("continuous", "sampled"):
+        r = simulate_scenario(scenario, options=SimOptions(pll=pll))
+        ts = r.timeseries
+        x = space_vector(ts.column("v_sa"), ts.column("v_sb"), ts.column("v_sc"))
+        peaks = [p for p in find_peaks(spectrum(ts.t_s, x, 2.5, 2.9), 12)
+                 if abs(p.f_hz - 50.0) > 5.0][:2]
+        result[pll] = {"peaks_hz": sorted(p.f_hz for p in peaks),
+                       "magnitudes_pu": [p.magnitude for p in sorted(peaks, key=lambda p: p.f_hz)],
+                       "wall_s": r.wall_s}
+        if pll == "sampled":
+            files["fig9a"] = _save(plot_timeseries(ts, r.events_applied), out / "fig9a.png")
+    return result
 
 
 def _hypotheses(case: Case) -> list[dict]:
@@ -237,6 +265,17 @@ def _fmt(x: float, nd: int = 1) -> str:
     return "&ndash;" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{nd}f}"
 
 
+def _fig9_table(d: dict) -> str:
+    rows = "".join(
+        f"<tr><td>{pll} PLL, R<sub>s</sub> kept</td><td>+114 / &minus;14</td>"
+        f"<td>{d[pll]['peaks_hz'][1]:+.1f} / {d[pll]['peaks_hz'][0]:+.1f}</td>"
+        f"<td><a href='{_docs_link('time-domain-verdict')}'>time-domain-verdict</a></td></tr>"
+        for pll in ("continuous", "sampled") if len(d[pll]["peaks_hz"]) == 2)
+    return ("<h2>Fig. 9(b): FFT of the stator voltage, 2.5-2.9 s (time-domain simulation)</h2>"
+            "<table><thead><tr><th>simulator</th><th>paper [Hz]</th><th>dfiglab [Hz]</th>"
+            f"<th>why</th></tr></thead><tbody>{rows}</tbody></table>")
+
+
 def _html(rows, summary: dict, files: dict) -> str:
     def table(rs, title):
         body = []
@@ -262,7 +301,9 @@ def _html(rows, summary: dict, files: dict) -> str:
             ("fig7a", "Fig. 7(a): equivalent SISO, K<sub>pPLL</sub> = 2.57 p.u."),
             ("fig7b", "Fig. 7(b): equivalent SISO, K<sub>pPLL</sub> = 5 p.u."),
             ("fig8_gz1", "Fig. 8: SCR 2, 5, 10 with G<sub>z1</sub>"),
-            ("fig8_gz2", "Fig. 8: SCR 2, 5, 10 with G<sub>z2</sub>")]
+            ("fig8_gz2", "Fig. 8: SCR 2, 5, 10 with G<sub>z2</sub>"),
+            ("fig9a", "Fig. 9(a): time domain, K<sub>pPLL</sub> 1 &rarr; 2.57 p.u. at 2 s, "
+                      "G<sub>z1</sub> at 3 s, G<sub>z2</sub> at 3.5 s (sampled PLL)")]
     fig_html = "".join(f"<figure><img src='{files[k]}' alt='{html.escape(k)}'><figcaption>{cap}"
                        "</figcaption></figure>" for k, cap in figs if k in files)
     expl = "".join(f"<dt id='{k}'>{k}</dt><dd>{html.escape(v)} "
@@ -290,6 +331,7 @@ dt {{ font-weight: bold; margin-top: 0.6em; }}
 oscillation at {osc}; the paper: +114 Hz and &minus;14 Hz). Critical K<sub>pPLL</sub> without
 reshaping: {_fmt(kp, 3)} p.u. Conventions: docs/conventions.md.</p>
 {table(head, "Section III-B and Fig. 8 headline numbers")}
+{_fig9_table(summary["fig9b_time_domain"])}
 {table(t2, "Table II (robustness, K<sub>pPLL</sub> = 2.57 p.u. assumed, SCR 2)")}
 <h2>Figures</h2>{fig_html}
 <h2>Why numbers differ</h2><dl>{expl}</dl>

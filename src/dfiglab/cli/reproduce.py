@@ -15,7 +15,7 @@ from dfiglab.report import write_reproduction
 
 __all__ = ["register", "run"]
 
-STEPS = 6
+STEPS = 7
 
 
 def register(sub: argparse._SubParsersAction) -> None:
