@@ -64,7 +64,8 @@ def _loop_dq_to_ab(case: Case, op: OperatingPoint, s_ab: np.ndarray, reshaping) 
     """L_ab = Y_ab Z_g,ab at alpha-beta complex frequencies s_ab [rad/s]."""
     s_dq = s_ab - 1j * case.omega1
     parts = admittance_parts_s(case, s_dq, op, reshaping)
-    return mat2.mul(dq_to_sequence(parts.full), dq_to_sequence(grid_impedance_s(case, s_dq)))
+    # T (Y Z) T^-1 = (T Y T^-1)(T Z T^-1): one frame transform of the product
+    return dq_to_sequence(mat2.mul(parts.full, grid_impedance_s(case, s_dq)))
 
 
 def loop_gain_alphabeta(case: Case, f_hz, op: OperatingPoint | None = None,
@@ -163,9 +164,12 @@ def _refine(f: np.ndarray, seg: np.ndarray, values_fn, tol_rad: float, max_passe
             break
         k = np.nonzero(bad)[0]
         n_new = np.minimum(np.ceil(turn[k] / tol_rad).astype(int), 16)
-        mid = np.concatenate([f[i] + (f[i + 1] - f[i]) * np.arange(1, n) / n
-                              for i, n in zip(k, n_new)])
-        mseg = np.repeat(seg[k], n_new - 1)
+        # n_new - 1 equally spaced points inside each bad interval, built without a loop
+        reps = n_new - 1
+        owner = np.repeat(np.arange(k.size), reps)
+        rank = np.arange(owner.size) - np.repeat(np.cumsum(reps) - reps, reps) + 1
+        mid = f[k][owner] + (f[k + 1] - f[k])[owner] * rank / n_new[owner]
+        mseg = seg[k][owner]
         order = np.argsort(np.concatenate([f, mid]), kind="stable")
         f = np.concatenate([f, mid])[order]
         seg = np.concatenate([seg, mseg])[order]
