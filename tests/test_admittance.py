@@ -220,3 +220,34 @@ def test_pi_pole_is_regular(paper):
     # alpha-beta 50 Hz is dq s = 0, the PI integrator: W-formulation keeps it finite
     y = admittance_alphabeta(paper, [50.0]).values
     assert np.all(np.isfinite(y))
+
+
+def test_hold_model_sampled_is_opt_in_and_folds_the_images():
+    # converter.hold_model: "delay" (default) is exp(-1.5 s T_s) unchanged; "sampled"
+    # multiplies it by x/sinh(x), x = s T_s/2, i.e. the exact sum over the hold's images
+    # ZOH(s + j k w_s)/(s + j k w_s) = T_s/(e^{s T_s} - 1) relative to exp(-s T_s/2)/s
+    from dfiglab.admittance import delay
+    from dfiglab.params import ParameterError
+    assert PAPER_CASE.converter.hold_model == "delay"
+    ts = PAPER_CASE.converter.sample_time_s
+    s = 2j * np.pi * np.array([-950.0, -45.0, 0.0, 30.0, 950.0])
+    np.testing.assert_allclose(delay(PAPER_CASE, s), np.exp(-1.5 * ts * s), rtol=1e-15)
+    c = with_overrides(PAPER_CASE, {"converter.hold_model": "sampled"})
+    gd = delay(c, s)
+    assert np.isfinite(gd).all() and abs(gd[2] - 1) < 1e-15
+    sum_images = sum((1 - np.exp(-(s[[0, 1, 3, 4]] + 2j * np.pi * k / ts) * ts))
+                     / (ts * (s[[0, 1, 3, 4]] + 2j * np.pi * k / ts) ** 2)
+                     for k in range(-20000, 20001))
+    exact = ts / (np.exp(s[[0, 1, 3, 4]] * ts) - 1)
+    np.testing.assert_allclose(sum_images, exact, rtol=1e-3)
+    np.testing.assert_allclose(gd[[0, 1, 3, 4]] / np.exp(-1.5 * ts * s[[0, 1, 3, 4]]),
+                               exact * s[[0, 1, 3, 4]] * np.exp(0.5 * ts * s[[0, 1, 3, 4]]),
+                               rtol=1e-12)
+    # 1.5 % more loop gain at 1 kHz (dq 950 Hz), nothing at low frequency
+    assert 1.01 < abs(gd[0]) < 1.02 and abs(abs(gd[1]) - 1) < 1e-4
+    y0 = admittance_alphabeta(PAPER_CASE, [30.0, 1000.0]).values
+    y1 = admittance_alphabeta(c, [30.0, 1000.0]).values
+    assert np.abs(y1[0] - y0[0]).max() < 1e-3 * np.abs(y0[0]).max()
+    assert np.abs(y1[1] - y0[1]).max() > 1e-3 * np.abs(y0[1]).max()
+    with pytest.raises(ParameterError, match="converter.hold_model.*delay, sampled"):
+        with_overrides(PAPER_CASE, {"converter.hold_model": "zoh"})

@@ -40,23 +40,55 @@ def test_scan_matches_model_to_1_khz_with_fast_sampling():
     assert db < TOL_DB and deg < TOL_DEG, (db, deg)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "at T_s = 0.1 ms the sampled current loop (images at f_s - f fed back through the "
-    "rotor) changes the elements by 1.5 dB at 488 Hz and up to ~4 dB / 25 deg at 1 kHz (the "
-    "PLL coupling elements most); the continuous model of eq. (8) with exp(-1.5 s T_s) "
-    "does not have it (see docs/scan.md and the fast-sampling test)"))
 def test_scan_matches_model_500_hz_to_1_khz_paper_sampling():
+    # was a strict xfail (1.5 dB at 488 Hz, 4.4 dB / 27 deg on Y12/Y21 at 1 kHz): that was
+    # the PCC voltage sampled at one side of the hold steps (see the regression test
+    # below); with the continuous PCC voltage the continuous model of eq. (8) holds to
+    # 0.15 dB / 1 deg at 1 kHz
     _, db, deg = _check(PAPER_CASE, (488.0, 698.0, 1000.0), tones_per_run=3)
     assert db < TOL_DB and deg < TOL_DEG, (db, deg)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "at 5 Hz (2 Hz: 18 deg) Y11 and Y21 sit next to the stator-flux pole at alpha-beta 0 Hz "
-    "(+16 dB); the simulated response is ~6 deg off in phase there, like an extra damping of "
-    "~3 1/s of that mode, with or without R_s and PLL; not yet explained (docs/scan.md)"))
-def test_scan_matches_model_at_5_hz():
-    _, db, deg = _check(PAPER_CASE, (5.0,))
+def test_sampled_hold_model_closes_the_residual_to_1_khz():
+    # opt-in converter.hold_model = "sampled" (G_d x (sT/2)/sinh(sT/2), the hold's images
+    # folded back by the synchronous samplers): 0.15 dB / 1 deg -> ~0.01 dB / 0.1 deg
+    freqs = (488.0, 698.0, 1000.0)
+    r = frequency_scan(PAPER_CASE, ScanSpec(f_hz=freqs, tones_per_run=3))
+    worst = {}
+    for hold in ("delay", "sampled"):
+        c = with_overrides(PAPER_CASE, {"converter.hold_model": hold})
+        errs = [e for e in scan_errors(r.response, model_for_scan(c, r.response.f_hz))
+                if e.relevant]
+        worst[hold] = (max(abs(e.error_db) for e in errs), max(abs(e.error_deg) for e in errs))
+    assert worst["delay"][1] > 0.5, worst              # the residual the correction targets
+    assert worst["sampled"][0] < 0.05 and worst["sampled"][1] < 0.3, worst
+
+
+def test_scan_matches_model_at_2_and_5_hz():
+    # was a strict xfail (Y11, Y21 6 deg off at 5 Hz, 18 deg at 2 Hz, next to the stator-flux
+    # pole at alpha-beta 0 Hz): the biased PCC-voltage samples, not the model
+    _, db, deg = _check(PAPER_CASE, (2.0, 5.0))
     assert db < TOL_DB and deg < TOL_DEG, (db, deg)
+
+
+def test_sampled_pcc_voltage_is_biased_by_the_hold_steps():
+    # regression for the cause of the old low-frequency error: the recorded v_s(t_k^-) is
+    # the left limit at each hold update, where v_s steps by -L_g c12 dv_r (0.76 dv_r here);
+    # that part of v_s is half a sample late. At 5 Hz v_r is ~10 x v_s (rotor-frame -50 Hz
+    # vs stator-frame 5 Hz), so the 5 Hz voltage channel is off by ~6 deg at T_s = 0.1 ms,
+    # proportional to T_s (1.2 deg at 20 us with the same 150 us delay), independent of
+    # the PLL and of the delay length
+    def y11_error(case, pcc):
+        r = frequency_scan(case, ScanSpec(f_hz=(5.0,), pcc_voltage=pcc))
+        e = next(e for e in scan_errors(r.response, model_for_scan(case, r.response.f_hz))
+                 if e.element == "11")
+        return e.error_deg
+
+    assert 4.5 < y11_error(PAPER_CASE, "sampled") < 8.0
+    fast = with_overrides(PAPER_CASE, {"converter.sample_time_s": 2e-5,
+                                       "converter.delay_samples": 7.5})
+    assert 0.6 < y11_error(fast, "sampled") < 2.0
+    assert abs(y11_error(PAPER_CASE, "exact")) < 0.5
 
 
 def test_scan_without_pll_has_no_coupling():
@@ -133,6 +165,8 @@ def test_bad_spec():
         ScanSpec(f_hz=(10.5,))
     with pytest.raises(ParameterError, match="amplitude_pu"):
         ScanSpec(amplitude_pu=0.5)
+    with pytest.raises(ParameterError, match="scan.pcc_voltage.*exact, sampled"):
+        ScanSpec(pcc_voltage="left")
 
 
 def test_cli_scan_outputs(tmp_path):

@@ -139,8 +139,19 @@ def _current_pi_inverse(case: Case, s: np.ndarray) -> np.ndarray:
 
 
 def delay(case: Case, s: np.ndarray) -> np.ndarray:
-    """G_d = exp(-delay_samples T_s s): computation delay + PWM hold (docs/conventions.md)."""
-    return np.exp(-case.converter.delay_s * s)
+    """G_d = exp(-delay_samples T_s s): computation delay + PWM hold (docs/conventions.md).
+
+    With ``converter.hold_model = "sampled"`` (opt-in) G_d is multiplied by
+    ``x / sinh(x)``, ``x = s T_s / 2``: the folding of the hold's images back into the
+    synchronously sampled rotor and stator currents, exact for an inductive plant
+    (``sum_k ZOH(s + j k w_s)/(s + j k w_s) = T_s/(e^{s T_s} - 1)``; docs/scan.md).
+    """
+    gd = np.exp(-case.converter.delay_s * s)
+    if case.converter.hold_model == "sampled":
+        x = 0.5 * case.converter.sample_time_s * np.asarray(s, dtype=complex)
+        small = np.abs(x) < 1e-8
+        gd = gd * np.where(small, 1.0, x / np.where(small, 1.0, np.sinh(x)))
+    return gd
 
 
 def h_pll(case: Case, op: OperatingPoint, s: np.ndarray) -> np.ndarray:

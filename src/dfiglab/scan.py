@@ -12,6 +12,13 @@ Method (modified-sequence convention of eq. (9), docs/scan.md):
   number of periods of f_p, f_c and f_1 (the window is 1/resolution; every frequency is on
   the resolution grid).
 * With x = [X(f_p); conj(X(f_c))] for each run, Y = [i_A i_B] [v_A v_B]^-1.
+* The PCC voltage phasor is the Fourier component of the *continuous* PCC voltage,
+  ``V_s(f) = V_g(f) - (R_g + j 2 pi f L_g) I_s(f)`` (the simulator's own grid equation,
+  exact for every f): the recorded samples v_s(t_k^-) sit at one side of the step that
+  every hold update puts on the PCC voltage (through L_g di_s/dt, 0.76 of the rotor-voltage
+  step in the paper case) and are half a sample late for that part, which biased Y11/Y21
+  at 2-5 Hz by 6-18 deg and the elements above 300 Hz by up to 4 dB / 27 deg
+  (``pcc_voltage="sampled"`` keeps the biased estimate for diagnosis; docs/scan.md).
 * Several scan frequencies share a run (multi-tone) when none of their f_p, f_c coincide,
   so the run count is 2 x (points / tones_per_run).
 
@@ -35,13 +42,14 @@ import numpy as np
 
 from dfiglab.admittance import admittance_alphabeta
 from dfiglab.emt.model import Injection, RecordWindow, SimOptions, Tone
+from dfiglab.grid import grid_rl
 from dfiglab.emt.simulate import simulate_case
 from dfiglab.params import Case, ParameterError, with_overrides
 from dfiglab.response import FrequencyResponse
 
 __all__ = ["ScanSpec", "ScanRun", "ScanResult", "default_scan_frequencies", "plan_runs",
            "run_injection", "assemble", "frequency_scan", "model_for_scan", "scan_errors",
-           "ElementError"]
+           "ElementError", "PCC_VOLTAGE_OPTIONS"]
 
 
 def default_scan_frequencies(n: int = 60, f_min_hz: float = 1.0, f_max_hz: float = 1000.0,
@@ -63,6 +71,9 @@ def default_scan_frequencies(n: int = 60, f_min_hz: float = 1.0, f_max_hz: float
     return f
 
 
+PCC_VOLTAGE_OPTIONS: tuple[str, ...] = ("exact", "sampled")
+
+
 @dataclass(frozen=True)
 class ScanSpec:
     """What to scan and how.
@@ -73,6 +84,10 @@ class ScanSpec:
     settle_s : simulated time before the window (transient of the injection).
     tones_per_run : scan frequencies sharing one run (multi-tone).
     pll : simulator PLL option ("continuous" is like for like with eq. (7)).
+    pcc_voltage : "exact" (default): the PCC voltage phasor is V_g(f) - Z_g(f) I_s(f), the
+        Fourier component of the continuous PCC voltage; "sampled": the phasor of the
+        recorded samples v_s(t_k^-) (left limit at the hold steps: biased by half a sample
+        on the converter-driven part of v_s; kept for diagnosis).
     """
 
     f_hz: tuple[float, ...] = field(default_factory=lambda: tuple(default_scan_frequencies()))
@@ -81,8 +96,12 @@ class ScanSpec:
     settle_s: float = 0.6
     tones_per_run: int = 6
     pll: str = "continuous"
+    pcc_voltage: str = "exact"
 
     def __post_init__(self) -> None:
+        if self.pcc_voltage not in PCC_VOLTAGE_OPTIONS:
+            raise ParameterError(f"scan.pcc_voltage: {self.pcc_voltage!r} is not one of "
+                                 f"{', '.join(PCC_VOLTAGE_OPTIONS)}")
         f = np.asarray(self.f_hz, float)
         if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)):
             raise ParameterError("scan.f_hz: expected a non-empty list of finite frequencies")
@@ -179,13 +198,26 @@ def run_injection(case: Case, spec: ScanSpec, run: ScanRun) -> dict:
     fp = np.asarray(run.points_hz)
     fc = 2 * f1 - fp
     freqs = np.concatenate([[f1], fp, fc])     # all distinct by construction (plan_runs)
-    v = _phasors_ls(st.v_s, st.t_s, freqs)
     i = _phasors_ls(st.i_s, st.t_s, freqs)
+    v_sampled = _phasors_ls(st.v_s, st.t_s, freqs)
+    if spec.pcc_voltage == "sampled":
+        v = v_sampled
+    else:
+        # the continuous PCC voltage from the simulator's grid equation (stationary frame):
+        # v_s = v_g - R_g i_s - L_g di_s/dt; the source is V_g (angle 0 at t = 0) at f_1
+        # plus the injected tones
+        r_g, l_g = grid_rl(case)
+        v_g = np.zeros(freqs.size, complex)
+        v_g[0] = case.grid.voltage_pu
+        for tone in tones:
+            v_g[np.isclose(freqs, tone.f_hz, rtol=0, atol=1e-9)] += tone.amplitude_pu
+        v = v_g - (r_g + 2j * np.pi * freqs * l_g) * i
     k = fp.size
     # the model's dq frame is aligned with the steady PCC voltage: its angle at t = 0
     theta0 = float(np.angle(v[0]))
     return {"index": run.index, "side": run.side, "points_hz": fp.tolist(), "theta0": theta0,
             "v_p": v[1:1 + k], "v_c": v[1 + k:], "i_p": i[1:1 + k], "i_c": i[1 + k:],
+            "v_sampled_p": v_sampled[1:1 + k], "v_sampled_c": v_sampled[1 + k:],
             "simulated_s": res.simulated_s, "wall_s": res.wall_s}
 
 
