@@ -3,8 +3,14 @@
 import numpy as np
 import pytest
 
-from dfiglab.admittance import (SingularFrequencyError, admittance_alphabeta, admittance_dq,
-                                admittance_parts_alphabeta, admittance_parts_s, machine_blocks)
+from dfiglab.admittance import (
+    SingularFrequencyError,
+    admittance_alphabeta,
+    admittance_dq,
+    admittance_parts_alphabeta,
+    admittance_parts_s,
+    machine_blocks,
+)
 from dfiglab.frames import dq_to_sequence, sequence_to_dq
 from dfiglab.operating import operating_point
 from dfiglab.params import PAPER_CASE, with_overrides
@@ -169,7 +175,8 @@ def _numerical_linearisation_y_dfig(case, s):
     eps = 1e-6
     A = np.column_stack([(rhs(x0 + eps * e, u0) - rhs(x0 - eps * e, u0)) / (2 * eps) for e in np.eye(4)])
     B = np.column_stack([(rhs(x0, u0 + eps * e) - rhs(x0, u0 - eps * e)) / (2 * eps) for e in np.eye(4)[:2]])
-    C = np.column_stack([(currents(x0 + eps * e) - currents(x0 - eps * e)) / (2 * eps) for e in np.eye(4)])[:2]
+    C = np.column_stack(
+        [(currents(x0 + eps * e) - currents(x0 - eps * e)) / (2 * eps) for e in np.eye(4)])[:2]
     return np.array([C @ np.linalg.solve(sk * np.eye(4) - A, B) for sk in s])
 
 

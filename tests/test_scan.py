@@ -9,8 +9,7 @@ import dfiglab.scan as scan_mod
 from dfiglab.executors import SerialExecutor
 from dfiglab.io.frequency_response import read_frequency_response_csv
 from dfiglab.params import PAPER_CASE, with_overrides
-from dfiglab.scan import (ScanSpec, assemble, frequency_scan, model_for_scan, plan_runs,
-                          scan_errors)
+from dfiglab.scan import ScanSpec, assemble, frequency_scan, model_for_scan, plan_runs, scan_errors
 
 TOL_DB, TOL_DEG = 1.0, 5.0
 

@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dfiglab.constants import ADMITTANCE_PARTS
 from dfiglab import mat2
+from dfiglab.constants import ADMITTANCE_PARTS
 from dfiglab.frames import dq_to_sequence
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.params import Case

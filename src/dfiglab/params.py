@@ -24,9 +24,10 @@ import dataclasses
 import functools
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from dfiglab.constants import CURRENT_GAIN_BASES, PLL_GAIN_BASES, RESHAPING_MODES
 
@@ -347,7 +348,7 @@ class Case:
         scale = self.bases.voltage_v if p.gain_basis == "per_volt" else 1.0
         return p.kp_pu * p.kp_table * scale, p.ki_pu * p.ki_table * scale
 
-    def with_updates(self, updates: Mapping[str, Any]) -> "Case":
+    def with_updates(self, updates: Mapping[str, Any]) -> Case:
         return with_overrides(self, updates)
 
 

@@ -42,8 +42,8 @@ import numpy as np
 
 from dfiglab.admittance import admittance_alphabeta
 from dfiglab.emt.model import Injection, RecordWindow, SimOptions, Tone
-from dfiglab.grid import grid_rl
 from dfiglab.emt.simulate import simulate_case
+from dfiglab.grid import grid_rl
 from dfiglab.params import Case, ParameterError, with_overrides
 from dfiglab.response import FrequencyResponse
 
