@@ -40,7 +40,7 @@ from dfiglab.response import FrequencyResponse
 __all__ = [
     "AdmittanceParts",
     "g1_dq", "g2_dq", "gp_dq", "current_pi", "delay", "h_pll", "pll_matrices",
-    "machine_blocks", "admittance_parts_s", "admittance_dq", "admittance_alphabeta",
+    "machine_blocks", "admittance_parts_s", "admittance_full_s", "admittance_dq", "admittance_alphabeta",
     "admittance_parts_alphabeta", "SingularFrequencyError",
 ]
 
@@ -112,8 +112,11 @@ def machine_blocks(case: Case, s: np.ndarray) -> tuple[np.ndarray, ...]:
     if not case.model.include_stator_resistance:
         g1, g2, gp = g1_dq(case, s), g2_dq(case, s), gp_dq(case, s)
         g12 = mat2.mul(g1, g2)
-        y_ss = g1 / l_s + (l_m / l_s) * mat2.mul(g12, gp)
-        return y_ss, -(l_m / l_s) * gp, -mat2.mul(gp, g12), gp
+        # G1, G2, Gp are all of the symmetric form [[a, b], [-b, a]] and commute:
+        # Gp G2 G1 = G1 G2 Gp, one product serves Y_ss and Y_rs
+        g12p = mat2.mul(g12, gp)
+        y_ss = g1 / l_s + (l_m / l_s) * g12p
+        return y_ss, -(l_m / l_s) * gp, -g12p, gp
     wsl = 2 * np.pi * m.slip_frequency_hz
     d1 = _scalar(s) * I2 + case.omega1 * J
     d2 = _scalar(s) * I2 + wsl * J
@@ -207,6 +210,31 @@ def _check_singular(case: Case, s: np.ndarray) -> None:
             "neglected; do not evaluate exactly there")
 
 
+def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint | None, reshaping: str | None):
+    """Shared pieces of eq. (8): Y_ss, Y_rs, G_d Y_sr W, G_i^-1, G_PLL^i_eff, G_PLL^m."""
+    s = np.atleast_1d(np.asarray(s, dtype=complex))
+    _check_singular(case, s)
+    op = operating_point(case) if op is None else op
+    mode = case.reshaping.mode if reshaping is None else reshaping
+    y_ss, y_sr, y_rs, y_rr = machine_blocks(case, s)
+    gd = _scalar(delay(case, s))
+    gi_inv = _scalar(_current_pi_inverse(case, s))
+    w = mat2.inv(gi_inv * I2 + gd * y_rr)
+    _, gpi, gm = pll_matrices(case, op, s)
+    if mode != "none":
+        gpi = gpi - compensation_dq(case, op, s, mode)
+    return y_ss, y_rs, gd * mat2.mul(y_sr, w), gi_inv, gpi, gm
+
+
+def admittance_full_s(case: Case, s: np.ndarray, op: OperatingPoint | None = None,
+                      reshaping: str | None = None) -> np.ndarray:
+    """Y_dq^dfrc of eq. (8) at complex dq frequencies, without forming the three parts:
+    ``Y = Y_ss + G_d Y_sr W (G_PLL^i_eff + G_i^-1 G_PLL^m - Y_rs)`` (one product instead of
+    three; the stability functions evaluate it many times)."""
+    y_ss, y_rs, ysr_w, gi_inv, gpi, gm = _loop_terms(case, s, op, reshaping)
+    return y_ss + mat2.mul(ysr_w, gpi + gi_inv * gm - y_rs)
+
+
 def admittance_parts_s(case: Case, s: np.ndarray, op: OperatingPoint | None = None,
                        reshaping: str | None = None) -> AdmittanceParts:
     """Y_SISO, Y_i, Y_m of eq. (8) at complex dq frequencies ``s`` [rad/s].
@@ -221,18 +249,7 @@ def admittance_parts_s(case: Case, s: np.ndarray, op: OperatingPoint | None = No
 
     which equal the three terms of eq. (8) when R_s = 0.
     """
-    s = np.atleast_1d(np.asarray(s, dtype=complex))
-    _check_singular(case, s)
-    op = operating_point(case) if op is None else op
-    mode = case.reshaping.mode if reshaping is None else reshaping
-    y_ss, y_sr, y_rs, y_rr = machine_blocks(case, s)
-    gd = _scalar(delay(case, s))
-    gi_inv = _scalar(_current_pi_inverse(case, s))
-    w = mat2.inv(gi_inv * I2 + gd * y_rr)
-    gv, gpi, gm = pll_matrices(case, op, s)
-    if mode != "none":
-        gpi = gpi - compensation_dq(case, op, s, mode)
-    ysr_w = gd * mat2.mul(y_sr, w)
+    y_ss, y_rs, ysr_w, gi_inv, gpi, gm = _loop_terms(case, s, op, reshaping)
     return AdmittanceParts(siso=y_ss - mat2.mul(ysr_w, y_rs), i=mat2.mul(ysr_w, gpi),
                            m=gi_inv * mat2.mul(ysr_w, gm))
 

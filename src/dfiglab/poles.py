@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dfiglab import mat2
-from dfiglab.admittance import SingularFrequencyError, admittance_parts_s
+from dfiglab.admittance import SingularFrequencyError, admittance_full_s
 from dfiglab.grid import grid_impedance_s
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.params import Case
@@ -83,7 +83,7 @@ def characteristic(case: Case, s: np.ndarray, op: OperatingPoint | None = None,
     """F(s) = det(I + Y_dq(s) Z_g,dq(s)) at complex dq frequencies s [rad/s]."""
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     op = operating_point(case) if op is None else op
-    y = admittance_parts_s(case, s, op, reshaping).full
+    y = admittance_full_s(case, s, op, reshaping)
     return mat2.det(np.eye(2) + mat2.mul(y, grid_impedance_s(case, s)))
 
 

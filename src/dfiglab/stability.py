@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dfiglab import mat2
-from dfiglab.admittance import admittance_parts_s
+from dfiglab.admittance import admittance_full_s
 from dfiglab.frames import dq_to_sequence
 from dfiglab.grid import grid_impedance_s
 from dfiglab.operating import OperatingPoint, operating_point
@@ -63,9 +63,9 @@ def default_axis_hz(f_min_hz: float = 0.05, f_max_hz: float = F_MAX_HZ,
 def _loop_dq_to_ab(case: Case, op: OperatingPoint, s_ab: np.ndarray, reshaping) -> np.ndarray:
     """L_ab = Y_ab Z_g,ab at alpha-beta complex frequencies s_ab [rad/s]."""
     s_dq = s_ab - 1j * case.omega1
-    parts = admittance_parts_s(case, s_dq, op, reshaping)
+    y = admittance_full_s(case, s_dq, op, reshaping)
     # T (Y Z) T^-1 = (T Y T^-1)(T Z T^-1): one frame transform of the product
-    return dq_to_sequence(mat2.mul(parts.full, grid_impedance_s(case, s_dq)))
+    return dq_to_sequence(mat2.mul(y, grid_impedance_s(case, s_dq)))
 
 
 def loop_gain_alphabeta(case: Case, f_hz, op: OperatingPoint | None = None,
@@ -320,7 +320,7 @@ class EquivalentSISO:
 def _siso_terms(case: Case, op: OperatingPoint, f: np.ndarray, reshaping,
                 grid_22: str = "shifted"):
     s_dq = 2j * np.pi * (f - case.machine.f1_hz)
-    y = dq_to_sequence(admittance_parts_s(case, s_dq, op, reshaping).full)
+    y = dq_to_sequence(admittance_full_s(case, s_dq, op, reshaping))
     zg = dq_to_sequence(grid_impedance_s(case, s_dq))
     if grid_22 == "unshifted":
         # hypothesis test only (docs/reproduction.md): Z_g22 = Z_g(s), not Z_g(s - 2 j w1)
@@ -349,7 +349,7 @@ def equivalent_siso(case: Case, f_hz, op: OperatingPoint | None = None,
 
 
 def _bracketed_roots(fun, a: np.ndarray, b: np.ndarray, ga: np.ndarray, gb: np.ndarray,
-                     xtol: float = 1e-9, max_iter: int = 40) -> np.ndarray:
+                     xtol: float = 1e-12, max_iter: int = 40) -> np.ndarray:
     """Roots of ``fun`` in every bracket [a, b] at once: safeguarded Newton, vectorised.
 
     Each iteration evaluates ``fun`` once on all brackets together at x and x + h (the
@@ -371,7 +371,9 @@ def _bracketed_roots(fun, a: np.ndarray, b: np.ndarray, ga: np.ndarray, gb: np.n
             newton = x - gx / dg
         inside = np.isfinite(newton) & (newton > a) & (newton < b)
         x_new = np.where(inside, newton, 0.5 * (a + b))
-        done = np.abs(x_new - x) < xtol * np.maximum(1.0, np.abs(x))
+        # Newton converges quadratically: once a Newton step is below sqrt(xtol), the
+        # next correction would be below xtol, so the updated x is accepted as is
+        done = inside & (np.abs(x_new - x) < math.sqrt(xtol) * np.maximum(1.0, np.abs(x)))
         x = x_new
         if np.all(done | (gx == 0)):
             break
