@@ -12,7 +12,7 @@ from typing import Any
 from dfiglab.io.jsonable import to_jsonable
 from dfiglab.params import Case, ParameterError, load_case, parse_override
 
-__all__ = ["add_case_arguments", "case_from_args", "prepare_out_dir", "print_json",
+__all__ = ["add_case_arguments", "add_out_dir_arguments", "case_from_args", "prepare_out_dir", "print_json",
            "to_jsonable", "fail"]
 
 
@@ -21,6 +21,12 @@ def add_case_arguments(p: argparse.ArgumentParser) -> None:
                    help="case TOML file (default: the built-in paper case)")
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="KEY=VALUE", help="override a parameter, e.g. --set pll.kp_pu=2.57")
+
+
+def add_out_dir_arguments(p: argparse.ArgumentParser) -> None:
+    """``--out DIR`` (required) and ``--force`` for commands that write a result directory."""
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--force", action="store_true", help="overwrite dfiglab files in DIR")
 
 
 def case_from_args(args: argparse.Namespace) -> Case:

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from dfiglab.cli.common import add_case_arguments, case_from_args, fail, prepare_out_dir
+from dfiglab.cli.common import (
+    add_case_arguments,
+    add_out_dir_arguments,
+    case_from_args,
+    fail,
+    prepare_out_dir,
+)
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import ParameterError
 from dfiglab.report import write_fig3
@@ -18,8 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("figure", help="draw one figure of the paper and write its data",
                        description=__doc__)
     p.add_argument("name", choices=sorted(FIGURES), help="which figure")
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--force", action="store_true", help="overwrite dfiglab files in DIR")
+    add_out_dir_arguments(p)
     add_case_arguments(p)
     p.set_defaults(func=run)
 

@@ -8,7 +8,13 @@ import sys
 
 from tqdm import tqdm
 
-from dfiglab.cli.common import add_case_arguments, case_from_args, fail, prepare_out_dir
+from dfiglab.cli.common import (
+    add_case_arguments,
+    add_out_dir_arguments,
+    case_from_args,
+    fail,
+    prepare_out_dir,
+)
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import ParameterError
 from dfiglab.report import write_reproduction
@@ -21,8 +27,7 @@ STEPS = 7
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("reproduce", help="reproduce Figs. 3, 6-8 and Table II of the paper",
                        description=__doc__)
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--force", action="store_true", help="overwrite dfiglab files in DIR")
+    add_out_dir_arguments(p)
     add_case_arguments(p)
     p.set_defaults(func=run)
 

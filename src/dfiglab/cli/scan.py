@@ -12,7 +12,14 @@ import numpy as np
 from tqdm import tqdm
 
 from dfiglab import __version__
-from dfiglab.cli.common import add_case_arguments, case_from_args, fail, prepare_out_dir, print_json
+from dfiglab.cli.common import (
+    add_case_arguments,
+    add_out_dir_arguments,
+    case_from_args,
+    fail,
+    prepare_out_dir,
+    print_json,
+)
 from dfiglab.executors import make_executor
 from dfiglab.io.frequency_response import write_frequency_response_csv
 from dfiglab.io.jsonable import to_jsonable
@@ -42,8 +49,7 @@ CONVENTIONS = {
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("scan", help="frequency scan by injection on the time-domain engine",
                        description=__doc__)
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--force", action="store_true", help="overwrite dfiglab files in DIR")
+    add_out_dir_arguments(p)
     add_case_arguments(p)
     p.add_argument("--points", type=int, default=60, help="log-spaced points (default 60)")
     p.add_argument("--f-min", type=float, default=1.0, help="lowest frequency [Hz]")
