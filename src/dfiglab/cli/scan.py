@@ -116,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     fig = plot_fig3({"full": lines["full"]}, scan=scan,
                     f_range_hz=(float(scan.f_hz.min()), float(scan.f_hz.max())))
     fig.savefig(out / "scan_vs_model.png", dpi=110)
-    rel = [e for e in errs if e.relevant and e.f_hz >= 5.0]
+    rel = [e for e in errs if e.relevant]
     summary = {
         "points": int(scan.n_freq), "runs": result.runs, "failed_runs": list(result.failed),
         "simulated_s": result.simulated_s, "kernel_wall_s": result.kernel_wall_s,
@@ -133,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{summary['points']} points in {result.runs} runs, {result.simulated_s:.1f} s "
               f"simulated, {result.wall_s:.1f} s wall ({summary['executor']})")
-        print(f"scan vs model (elements within 30 dB of the largest, >= 5 Hz): max "
+        print(f"scan vs model (elements within 30 dB of the largest): max "
               f"{summary['max_error_db']:.2f} dB, {summary['max_error_deg']:.1f} deg")
         print(f"wrote {out}")
     if result.failed:
