@@ -177,3 +177,14 @@ def test_cli_scan_outputs(tmp_path):
     assert list(back.f_hz) == [23.0, 139.0]
     assert (out / "model.csv").is_file() and (out / "errors.csv").is_file()
     assert (out / "scan.csv").read_text().splitlines()[0] == "f_hz,element,real,imag"
+
+
+def test_default_60_point_scan_matches_model_5_hz_to_1_khz():
+    # the full default grid (61 points, 1 Hz .. 1 kHz): the acceptance criterion,
+    # cheap enough (~2 s serial) to run in the default suite instead of behind `slow`
+    r = frequency_scan(PAPER_CASE, ScanSpec())
+    assert not r.failed and r.response.n_freq >= 60
+    errs = [e for e in scan_errors(r.response, model_for_scan(PAPER_CASE, r.response.f_hz))
+            if e.relevant and 5.0 <= e.f_hz <= 1000.0]
+    assert max(abs(e.error_db) for e in errs) < TOL_DB
+    assert max(abs(e.error_deg) for e in errs) < TOL_DEG
