@@ -32,14 +32,16 @@ import numpy as np
 from dfiglab import mat2
 from dfiglab.constants import ADMITTANCE_PARTS
 from dfiglab.frames import dq_to_sequence
+from dfiglab.grid import grid_rl
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.params import Case
-from dfiglab.reshaping import compensation_dq
+from dfiglab.reshaping import compensation_dq, gz_dq
 from dfiglab.response import FrequencyResponse
 
 __all__ = [
     "AdmittanceParts",
     "g1_dq", "g2_dq", "gp_dq", "current_pi", "delay", "h_pll", "pll_matrices",
+    "pll_input_feedthrough", "hold_gain",
     "machine_blocks", "admittance_parts_s", "admittance_full_s", "admittance_dq", "admittance_alphabeta",
     "admittance_parts_alphabeta", "SingularFrequencyError",
 ]
@@ -157,24 +159,111 @@ def delay(case: Case, s: np.ndarray) -> np.ndarray:
     return gd
 
 
-def h_pll(case: Case, op: OperatingPoint, s: np.ndarray) -> np.ndarray:
-    """H_pll of eq. (7): (K_p s + K_i)/(s^2 + K_p V_sd0 s + K_i V_sd0) [rad per p.u. V]."""
+def _pll_sampled_terms(case: Case, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(z - 1, N(z)) of the forward-Euler PLL, z = e^{s T_s}: the PI + integrator from
+    v_sq^ctrl to the angle is ``C(z) = N(z) / (z - 1)^2``,
+    ``N(z) = T_s (K_p (z - 1) + T_s K_i)``."""
     kp, ki = case.pll_gains
+    ts = case.converter.sample_time_s
+    zm1 = np.expm1(ts * np.asarray(s, dtype=complex))
+    return zm1, ts * (kp * zm1 + ts * ki)
+
+
+def h_pll(case: Case, op: OperatingPoint, s: np.ndarray) -> np.ndarray:
+    """H_pll of eq. (7): (K_p s + K_i)/(s^2 + K_p V_sd0 s + K_i V_sd0) [rad per p.u. V].
+
+    With ``pll.discretization = "sampled"`` (opt-in) the digital SRF-PLL of the simulator
+    (``theta_{k+1} = theta_k + T_s (K_p e_k + x_k)``, ``x_{k+1} = x_k + T_s K_i e_k``,
+    ``e_k = v_sq,k - V_sd0 theta_k``) at z = e^{s T_s}::
+
+        H_pll(z) = T_s (K_p (z-1) + T_s K_i) / ((z-1)^2 + V_sd0 T_s (K_p (z-1) + T_s K_i))
+
+    (valid for |f_dq| < f_s/2; tends to eq. (7) as T_s -> 0 since z - 1 -> s T_s). It maps
+    the *measured* v_sq samples to the angle used at the same sample instant.
+    """
+    kp, ki = case.pll_gains
+    if case.pll.discretization == "sampled":
+        zm1, num = _pll_sampled_terms(case, s)
+        return num / (zm1**2 + op.v_sd0 * num)
     return (kp * s + ki) / (s**2 + op.v_sd0 * (kp * s + ki))
+
+
+def pll_input_feedthrough(case: Case, s: np.ndarray) -> np.ndarray:
+    """F(s) of the sampled PLL's measurement: ``v_s,meas = v_s + F u`` (u: controller output
+    in the system frame, v_r = G_d u); zero for ``pll.discretization = "continuous"``.
+
+    The digital PLL reads the PCC voltage at the left limit v_s(t_k^-). Behind the grid
+    inductance v_s jumps with the held converter voltage: its direct part is ``D v_r`` with
+    ``D = l_g l_m / ((l_s + l_g) l_r - l_m^2)`` (the kernel's ``-l_g c12``), and at t_k^- the
+    held value is u_{k-n-1} (delay_samples = n + 1/2), i.e. ``e^{-(n + 1) s T_s} u``, while
+    the averaged model has ``G_d u``. So ``F = D (e^{-(delay_samples + 1/2) s T_s} - G_d)``,
+    which tends to 0 as T_s -> 0 (docs/conventions.md, "PLL discretisation").
+    """
+    s = np.asarray(s, dtype=complex)
+    if case.pll.discretization != "sampled":
+        return np.zeros_like(s)
+    l_s, l_r, l_m = _inductances(case)
+    _, l_g = grid_rl(case)
+    d = l_g * l_m / ((l_s + l_g) * l_r - l_m**2)
+    held = np.exp(-(case.converter.delay_samples + 0.5) * case.converter.sample_time_s * s)
+    return d * (held - delay(case, s))
+
+
+def _compensation_sampled(case: Case, op: OperatingPoint, s: np.ndarray,
+                          mode: str) -> np.ndarray:
+    """G_z (I - G_PLL^v) with the sampled PLL's ``1 - V_sd0 H_pll(z) = (z-1)^2/den(z)``
+    (G_z itself is the continuous kernel of eqs. (11)-(14), as with the default)."""
+    zm1, num = _pll_sampled_terms(case, s)
+    den = zm1**2 + op.v_sd0 * num
+    if mode == "ideal":
+        # (K_p s + K_i)/s^2 (z-1)^2 = (K_p s + K_i) ((z-1)/s)^2, regular at s = 0
+        kp, ki = case.pll_gains
+        s0 = s == 0
+        ratio = np.where(s0, case.converter.sample_time_s, zm1 / np.where(s0, 1.0, s))
+        factor = (kp * s + ki) * ratio**2 / den
+        out = np.zeros(np.shape(s) + (2, 2), dtype=complex)
+        out[..., 0, 1] = -op.i_rq0 * factor
+        out[..., 1, 1] = op.i_rd0 * factor
+        return out
+    return gz_dq(case, op, s, mode) * _scalar(zm1**2 / den)
+
+
+def hold_gain(case: Case, s: np.ndarray) -> np.ndarray:
+    """sinh(x)/x, x = s T_s/2: the zero-order hold's fundamental-frequency gain
+    ``(1 - e^{-s T_s})/(s T_s)`` without its half-sample lag e^{-x} (which G_d holds).
+    Real on the axis, ``sin(w T_s/2)/(w T_s/2)``, zeros at k f_s, entire (no poles)."""
+    x = 0.5 * case.converter.sample_time_s * np.asarray(s, dtype=complex)
+    small = np.abs(x) < 1e-8
+    return np.where(small, 1.0, np.sinh(x) / np.where(small, 1.0, x))
 
 
 def pll_matrices(case: Case, op: OperatingPoint, s: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(G_PLL^v, G_PLL^i, G_PLL^m) of eq. (6): non-zero only in the q column."""
+    """(G_PLL^v, G_PLL^i, G_PLL^m) of eq. (6): non-zero only in the q column.
+
+    Timing: in the simulator's controller the angle that rotates the PLL's own input, the
+    measured rotor current and the new converter voltage is the same theta_k of the sample
+    instant t_k, and the converter delay G_d acts after the rotation (as in eq. (8)), so
+    all three use the same H_pll, no extra delay for any of them.
+
+    With ``pll.discretization = "sampled"`` H_pll(z) is periodic in f (period f_s). G^v
+    stays H_pll(z) (the PLL's own loop, sample to sample); G^i and G^m, whose angle reaches
+    the plant only through the hold, carry the hold's gain :func:`hold_gain` as well, whose
+    zeros at k f_s cancel H_pll's aliases there as the hold does (without it the GNC
+    counts spurious encirclements above 10 kHz). Below 100 Hz it differs from 1 by
+    < 2e-4. They act on the measured voltage (see :func:`pll_input_feedthrough`).
+    """
     h = h_pll(case, op, s)
 
-    def col(x0: float, y0: float) -> np.ndarray:
+    def col(x0: float, y0: float, g: np.ndarray) -> np.ndarray:
         out = np.zeros(s.shape + (2, 2), dtype=complex)
-        out[..., 0, 1] = -x0 * h
-        out[..., 1, 1] = y0 * h
+        out[..., 0, 1] = -x0 * g
+        out[..., 1, 1] = y0 * g
         return out
 
-    return col(op.v_sq0, op.v_sd0), col(op.i_rq0, op.i_rd0), col(op.v_rq0, op.v_rd0)
+    h_plant = h * hold_gain(case, s) if case.pll.discretization == "sampled" else h
+    return (col(op.v_sq0, op.v_sd0, h), col(op.i_rq0, op.i_rd0, h_plant),
+            col(op.v_rq0, op.v_rd0, h_plant))
 
 
 @dataclass(frozen=True)
@@ -221,9 +310,21 @@ def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint | None, reshaping:
     gi_inv = _scalar(_current_pi_inverse(case, s))
     w = mat2.inv(gi_inv * I2 + gd * y_rr)
     _, gpi, gm = pll_matrices(case, op, s)
+    if case.pll.discretization != "sampled":
+        if mode != "none":
+            gpi = gpi - compensation_dq(case, op, s, mode)
+        return y_ss, y_rs, gd * mat2.mul(y_sr, w), gi_inv, gpi, gm
     if mode != "none":
-        gpi = gpi - compensation_dq(case, op, s, mode)
-    return y_ss, y_rs, gd * mat2.mul(y_sr, w), gi_inv, gpi, gm
+        gpi = gpi - _compensation_sampled(case, op, s, mode)
+    # sampled PLL: the PLL (and reshaping) input is v_meas = v_s + F u, u = W'(P - Y_rs) v_s
+    # with P = G_PLL^i_eff + G_i^-1 G_PLL^m and W' = (G_i^-1 I + G_d Y_rr - F P)^-1; so
+    # v_meas = M v_s, M = I + F W'(P - Y_rs), and the PLL matrices act on M v_s. W (and
+    # hence Y_SISO) stays PLL-free; Y_SISO + Y_i + Y_m is the closed form with W'.
+    f = _scalar(pll_input_feedthrough(case, s))
+    p = gpi + gi_inv * gm
+    w_meas = mat2.inv(gi_inv * I2 + gd * y_rr - f * p)
+    m = I2 + f * mat2.mul(w_meas, p - y_rs)
+    return y_ss, y_rs, gd * mat2.mul(y_sr, w), gi_inv, mat2.mul(gpi, m), mat2.mul(gm, m)
 
 
 def admittance_full_s(case: Case, s: np.ndarray, op: OperatingPoint | None = None,

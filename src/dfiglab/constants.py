@@ -22,3 +22,6 @@ AdmittancePart = Literal["full", "siso_i", "siso_m", "siso"]
 ADMITTANCE_PARTS: tuple[str, ...] = ("full", "siso_i", "siso_m", "siso")
 
 ELEMENTS: tuple[str, ...] = ("11", "12", "21", "22")
+
+PllDiscretization = Literal["continuous", "sampled"]
+PLL_DISCRETIZATIONS: tuple[str, ...] = ("continuous", "sampled")

@@ -29,7 +29,12 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from dfiglab.constants import CURRENT_GAIN_BASES, PLL_GAIN_BASES, RESHAPING_MODES
+from dfiglab.constants import (
+    CURRENT_GAIN_BASES,
+    PLL_DISCRETIZATIONS,
+    PLL_GAIN_BASES,
+    RESHAPING_MODES,
+)
 
 __all__ = [
     "ParameterError",
@@ -205,6 +210,13 @@ class PllParams:
     ``gain_basis`` ``"per_volt"`` (default) reads the Table I values as rad/s per volt
     (and rad/s^2 per volt) with V_sd0 in volts in eq. (7); ``"per_unit"`` reads them as
     rad/s per p.u. voltage.
+
+    ``discretization`` (analytical model only; the simulator's PLL is chosen by
+    ``SimOptions(pll=...)``): ``"continuous"`` (default) is the analog PLL of eq. (7);
+    ``"sampled"`` (opt-in) models the simulator's default digital SRF-PLL at
+    ``converter.sample_time_s`` (forward Euler, fed with v_s(t_k^-)): H_pll(z) with
+    ``z = e^{s T_s}`` plus the left-limit sampling of the PCC voltage
+    (docs/conventions.md, "PLL discretisation").
     """
 
     kp_pu: float = 1.0
@@ -212,6 +224,7 @@ class PllParams:
     kp_table: float = 0.48
     ki_table: float = 20.85
     gain_basis: str = "per_volt"
+    discretization: str = "continuous"
 
     def validate(self, p: str = "pll") -> None:
         _check(f"{p}.kp_pu", self.kp_pu, low=0)
@@ -219,6 +232,7 @@ class PllParams:
         _check(f"{p}.kp_table", self.kp_table, low=0)
         _check(f"{p}.ki_table", self.ki_table, low=0, low_open=False)
         _check_choice(f"{p}.gain_basis", self.gain_basis, PLL_GAIN_BASES)
+        _check_choice(f"{p}.discretization", self.discretization, PLL_DISCRETIZATIONS)
 
 
 @dataclass(frozen=True)
