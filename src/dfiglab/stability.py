@@ -148,10 +148,11 @@ def _axis_points(f0: np.ndarray, poles: list[float]) -> tuple[np.ndarray, np.nda
 
 
 def _refine(f: np.ndarray, seg: np.ndarray, values_fn, tol_rad: float, max_passes: int,
-            min_df: float = 1e-6):
+            min_df: float = 1e-6, loop: np.ndarray | None = None):
     """Insert points where det(I+L) or a tracked 1 + lambda turns by more than ``tol_rad``
-    between neighbours (as many as the turn needs, all in one model evaluation per pass)."""
-    loop = values_fn(f)
+    between neighbours (as many as the turn needs, all in one model evaluation per pass).
+    ``loop`` may hold the values at ``f`` already."""
+    loop = values_fn(f) if loop is None else loop
     for _ in range(max_passes):
         ret = 1.0 + track_eigenvalues(loop)
         det = ret[:, 0] * ret[:, 1]
@@ -163,7 +164,8 @@ def _refine(f: np.ndarray, seg: np.ndarray, values_fn, tol_rad: float, max_passe
         if not np.any(bad):
             break
         k = np.nonzero(bad)[0]
-        n_new = np.minimum(np.ceil(turn[k] / tol_rad).astype(int), 16)
+        # twice the points the turn asks for: most intervals then settle in one pass
+        n_new = np.minimum(np.ceil(2.0 * turn[k] / tol_rad).astype(int), 32)
         # n_new - 1 equally spaced points inside each bad interval, built without a loop
         reps = n_new - 1
         owner = np.repeat(np.arange(k.size), reps)
@@ -194,16 +196,17 @@ def generalized_nyquist(case: Case, op: OperatingPoint | None = None,
         return _loop_dq_to_ab(case, op, 2j * np.pi * f, reshaping)
 
     f, seg = _axis_points(f0, poles)
-    f, seg, loop = _refine(f, seg, values, tol_rad, max_passes)
+    # indentations to the right of each axis pole, evaluated with the initial axis
+    phi = np.linspace(-np.pi / 2, np.pi / 2, 33)
+    s_ind = (2j * np.pi * np.asarray(poles, float)[:, None]
+             + 2 * np.pi * INDENT_HZ * np.exp(1j * phi)[None, :]).ravel()
+    first = _loop_dq_to_ab(case, op, np.concatenate([2j * np.pi * f, s_ind]), reshaping)
+    f, seg, loop = _refine(f, seg, values, tol_rad, max_passes, loop=first[:f.size])
     det = mat2.det(np.eye(2) + loop)
     step = np.angle(det[1:] / det[:-1])
     total = float(np.sum(step[seg[1:] == seg[:-1]]))
     if poles:
-        # indentations to the right of each axis pole, all in one evaluation
-        phi = np.linspace(-np.pi / 2, np.pi / 2, 33)
-        s = (2j * np.pi * np.asarray(poles)[:, None]
-             + 2 * np.pi * INDENT_HZ * np.exp(1j * phi)[None, :]).ravel()
-        d = mat2.det(np.eye(2) + _loop_dq_to_ab(case, op, s, reshaping)).reshape(len(poles), -1)
+        d = mat2.det(np.eye(2) + first[-s_ind.size:]).reshape(len(poles), -1)
         total += float(np.sum(np.angle(d[:, 1:] / d[:, :-1])))
     total += float(np.angle(det[0] / det[-1]))   # arc at infinity: L -> constant
     turns = -total / (2 * np.pi)                  # clockwise encirclements of the origin
