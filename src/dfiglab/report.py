@@ -76,15 +76,35 @@ def _save(fig, path: Path) -> str:
     return path.name
 
 
-def write_fig3(out: Path, case: Case = PAPER_CASE) -> dict:
-    """Fig. 3: Bode of the four Y_ab elements for full, SISO+i, SISO+m, SISO; fig3.csv."""
+def write_fig3(out: Path, case: Case = PAPER_CASE, with_scan: bool = False) -> dict:
+    """Fig. 3: Bode of the four Y_ab elements for full, SISO+i, SISO+m, SISO; fig3.csv.
+
+    With ``with_scan`` the time-domain injection scan (default 61 points, serial) is drawn
+    on top, as the paper's simulation points, and written as fig3_scan.csv; the agreement
+    with the analytical model *with the simulator's R_s* is returned."""
     f = frequency_axis_fig3()
     parts = admittance_parts_alphabeta(case, f)
     write_frequency_response_csv(out / "fig3.csv", parts, {"case": case_to_dict(case),
                                  "figure": "Fig. 3", "dfiglab_version": __version__})
+    result: dict = {"csv": "fig3.csv"}
+    scan_resp = None
+    if with_scan:
+        from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan, scan_errors
+
+        scan = frequency_scan(case, ScanSpec())
+        scan_resp = scan.response
+        write_frequency_response_csv(out / "fig3_scan.csv", scan_resp,
+                                     {"case": case_to_dict(case), "figure": "Fig. 3 scan",
+                                      "failed_runs": list(scan.failed)})
+        errs = [e for e in scan_errors(scan_resp, model_for_scan(case, scan_resp.f_hz))
+                if e.relevant]
+        result.update(scan_csv="fig3_scan.csv", scan_points=int(scan_resp.n_freq),
+                      scan_simulated_s=scan.simulated_s, scan_wall_s=scan.wall_s,
+                      scan_max_error_db=max(abs(e.error_db) for e in errs),
+                      scan_max_error_deg=max(abs(e.error_deg) for e in errs))
     pos = {k: v for k, v in parts.items()}
-    name = _save(plot_fig3(pos), out / "fig3.png")
-    return {"png": name, "csv": "fig3.csv"}
+    result["png"] = _save(plot_fig3(pos, scan=scan_resp), out / "fig3.png")
+    return result
 
 
 def _kp(case: Case, kp: float) -> Case:
@@ -98,7 +118,8 @@ def write_reproduction(out: Path, case: Case = PAPER_CASE,
     step = progress or (lambda msg: None)
     files: dict[str, str] = {}
     step("Fig. 3")
-    files.update({f"fig3_{k}": v for k, v in write_fig3(out, case).items()})
+    fig3 = write_fig3(out, case, with_scan=True)
+    files.update({f"fig3_{k}": v for k, v in fig3.items() if isinstance(v, str)})
 
     step("Fig. 6 (generalized Nyquist)")
     g1 = assess(_kp(case, 1.0), "none")
@@ -164,6 +185,7 @@ def write_reproduction(out: Path, case: Case = PAPER_CASE,
                         "encirclements": g257.gnc.encirclements, "stable": g257.stable},
         "gnc_kp_1": {"encirclements": g1.gnc.encirclements, "stable": g1.stable},
         "fig9b_time_domain": fig9,
+        "fig3_scan": {k: v for k, v in fig3.items() if k.startswith("scan_")},
         "critical_kp_pll_pu": kp_crit,
         "fig7": fig7,
         "fig8": fig8,
@@ -295,7 +317,12 @@ def _html(rows, summary: dict, files: dict) -> str:
 
     gnc = summary["gnc_kp_2_57"]
     osc = ", ".join(f"{f:+.1f} Hz" for f in gnc["oscillation_hz"])
-    figs = [("fig3_png", "Fig. 3: Y<sub>&alpha;&beta;</sub> by part"),
+    sc = summary.get("fig3_scan", {})
+    scan_cap = (f"; markers: time-domain injection scan ({sc.get('scan_points')} points, R<sub>s</sub> "
+                f"kept), within {sc.get('scan_max_error_db', float('nan')):.2f} dB / "
+                f"{sc.get('scan_max_error_deg', float('nan')):.2f} deg of the model with R<sub>s</sub>"
+                if sc else "")
+    figs = [("fig3_png", "Fig. 3: Y<sub>&alpha;&beta;</sub> by part" + scan_cap),
             ("fig6a", "Fig. 6(a): eigen-loci, K<sub>pPLL</sub> = 1 and 2.57 p.u."),
             ("fig6b", "Fig. 6(b): 3-D view, K<sub>pPLL</sub> = 2.57 p.u."),
             ("fig7a", "Fig. 7(a): equivalent SISO, K<sub>pPLL</sub> = 2.57 p.u."),
