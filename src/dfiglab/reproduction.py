@@ -19,7 +19,7 @@ from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import PAPER_CASE, Case, with_overrides
 from dfiglab.stability import assess
 
-__all__ = ["PublishedValue", "published_values", "case_for", "Comparison", "compare",
+__all__ = ["PublishedValue", "published_values", "published_overrides", "case_for", "Comparison", "compare",
            "compare_all", "KP_CRITICAL_SEARCH"]
 
 
@@ -57,15 +57,20 @@ def published_values() -> list[PublishedValue]:
     return out
 
 
+def published_overrides(pv: PublishedValue, base: Case = PAPER_CASE) -> dict[str, float]:
+    """Dotted-key values a published row fixes (leakage_scale scales both leakages of
+    ``base``); the reshaping method is not included."""
+    m = base.machine
+    return {"operating.p_ref_pu": pv.p_ref_pu, "operating.q_ref_pu": pv.q_ref_pu,
+            "machine.rotor_frequency_hz": pv.rotor_frequency_hz,
+            "machine.l_ls_pu": m.l_ls_pu * pv.leakage_scale,
+            "machine.l_lr_pu": m.l_lr_pu * pv.leakage_scale,
+            "grid.scr": pv.scr, "pll.kp_pu": pv.kp_pll_pu}
+
+
 def case_for(pv: PublishedValue, base: Case = PAPER_CASE) -> Case:
     """The dfiglab case for a published row (leakage_scale scales both leakages)."""
-    m = base.machine
-    return with_overrides(base, {
-        "operating.p_ref_pu": pv.p_ref_pu, "operating.q_ref_pu": pv.q_ref_pu,
-        "machine.rotor_frequency_hz": pv.rotor_frequency_hz,
-        "machine.l_ls_pu": m.l_ls_pu * pv.leakage_scale,
-        "machine.l_lr_pu": m.l_lr_pu * pv.leakage_scale,
-        "grid.scr": pv.scr, "pll.kp_pu": pv.kp_pll_pu})
+    return with_overrides(base, published_overrides(pv, base))
 
 
 @dataclass(frozen=True)
@@ -127,19 +132,15 @@ KP_CRITICAL_SEARCH = (1.0, 6.0)
 
 def critical_kp(base: Case = PAPER_CASE, reshaping: str = "none",
                 bracket: tuple[float, float] = KP_CRITICAL_SEARCH, tol: float = 1e-3) -> float:
-    """Smallest K_pPLL [p.u.] in ``bracket`` at which the GNC verdict turns unstable
-    (bisection; NaN if the verdict does not change over the bracket)."""
-    lo, hi = bracket
+    """Smallest K_pPLL [p.u.] in ``bracket`` at which the GNC verdict turns unstable, to
+    within ``tol`` / 2 (bisection by :func:`dfiglab.boundary.critical_value` on the GNC
+    verdict alone; NaN unless the bracket is stable at its low end and unstable at its
+    high end)."""
+    from dfiglab.boundary import critical_value
 
-    def unstable(kp: float) -> bool:
-        return not assess(with_overrides(base, {"pll.kp_pu": kp}), reshaping).stable
-
-    if unstable(lo) or not unstable(hi):
-        return math.nan
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if unstable(mid) else (mid, hi)
-    return 0.5 * (lo + hi)
+    case = with_overrides(base, {"reshaping.mode": reshaping})
+    cv = critical_value(case, "pll.kp_pu", *bracket, tol=tol / 2, n_scan=2)
+    return cv.critical if cv.status == "found" and cv.stable_side == "below" else math.nan
 
 
 def frequency_axis_fig3() -> np.ndarray:

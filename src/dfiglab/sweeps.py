@@ -21,11 +21,9 @@ The TOML form and the Parquet schema of the results are documented in ``docs/swe
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import functools
 import hashlib
-import importlib.resources
 import json
 import math
 import time
@@ -818,28 +816,19 @@ def parameter_types(spec: SweepSpec) -> dict[str, type]:
 
 # --- published values (Table II and Figs. 7-8) ---------------------------------------------
 def published_values() -> list[dict[str, Any]]:
-    """Rows of ``dfiglab/data/published_values.csv`` (the paper's Table II and Figs. 7-8),
-    numbers as floats."""
-    text = importlib.resources.files("dfiglab").joinpath("data/published_values.csv") \
-        .read_text()
-    rows = []
-    for r in csv.DictReader(text.splitlines()):
-        for k in ("p_ref_pu", "q_ref_pu", "rotor_frequency_hz", "leakage_scale", "scr",
-                  "kp_pll_pu", "f_hz", "phase_difference_deg"):
-            r[k] = float(r[k])
-        rows.append(r)
-    return rows
+    """Rows of ``dfiglab/data/published_values.csv`` (the paper's Table II and Figs. 7-8)
+    as plain dicts (read by :func:`dfiglab.reproduction.published_values`)."""
+    from dfiglab.reproduction import published_values as rows
+
+    return [dataclasses.asdict(pv) for pv in rows()]
 
 
 def _published_case(row: Mapping[str, Any]) -> dict[str, Any]:
-    """Dotted-key values a published row fixes (leakage scaled from Table I's values)."""
-    return {
-        "operating.p_ref_pu": row["p_ref_pu"], "operating.q_ref_pu": row["q_ref_pu"],
-        "machine.rotor_frequency_hz": row["rotor_frequency_hz"],
-        "machine.l_ls_pu": PAPER_CASE.machine.l_ls_pu * row["leakage_scale"],
-        "machine.l_lr_pu": PAPER_CASE.machine.l_lr_pu * row["leakage_scale"],
-        "grid.scr": row["scr"], "pll.kp_pu": row["kp_pll_pu"], "reshaping.mode": row["method"],
-    }
+    """Dotted-key values a published row fixes, the reshaping method included."""
+    from dfiglab.reproduction import PublishedValue, published_overrides
+
+    return {**published_overrides(PublishedValue(**row), PAPER_CASE),
+            "reshaping.mode": row["method"]}
 
 
 def compare_published(rows: Sequence[Mapping[str, Any]], base: Case,
