@@ -18,6 +18,7 @@ References
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -244,18 +245,19 @@ def open_loop_rhp_poles(case: Case) -> int:
     winding of det(G_i^{-1} I + G_d Y_rr) along the dq axis (same RHP zeros as
     det(I + G_d G_i Y_rr), no pole at the PI integrator, and stable open-loop poles).
     """
-    key = (case.machine, case.converter, case.current_control, case.model)
-    if key not in _OPEN_LOOP_CACHE:
-        _OPEN_LOOP_CACHE[key] = _current_loop_rhp_zeros(case)
-    return _OPEN_LOOP_CACHE[key]
+    # only these sections enter the current loop; bounded cache: a sweep over machine
+    # parameters must not grow memory with the number of points
+    return _current_loop_rhp_zeros(case.machine, case.converter, case.current_control,
+                                   case.model)
 
 
-_OPEN_LOOP_CACHE: dict = {}
-
-
-def _current_loop_rhp_zeros(case: Case) -> int:
+@functools.lru_cache(maxsize=256)
+def _current_loop_rhp_zeros(machine, converter, current_control, model) -> int:
     """RHP zeros of det(G_i^{-1} I + G_d Y_rr) by its winding along the dq axis."""
     from dfiglab.admittance import _current_pi_inverse, delay, machine_blocks
+
+    case = Case(machine=machine, converter=converter, current_control=current_control,
+                model=model)
 
     def fn(f):
         s = 2j * np.pi * f
