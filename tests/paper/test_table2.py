@@ -6,6 +6,9 @@ frequency, 4 deg in phase difference. The G_z1 rows reproduce; the G_z2 rows and
 P = -0.95, Q = +0.31 p.u. rows do not, for the reasons given in each xfail.
 """
 
+import math
+
+import numpy as np
 import pytest
 
 from dfiglab.operating import NoOperatingPointError, operating_point
@@ -47,14 +50,31 @@ def test_table2_phase_difference_below_180(pv):
     assert compare(pv).phase_deg < 180.0
 
 
-def test_table2_pq_plus_feasibility_needs_a_resistive_grid():
-    # the reproduction notes say "for any X/R"; dfiglab finds a steady state once X/R < 3.08,
-    # i.e. only on a grid far more resistive than the paper's (where SCR 2 would not be the
-    # nose of the rated case either). Inductive grids: none.
-    pv = next(p for p in ROWS if p.case == "p-0.95_q+0.31")
+def _brute_force_has_steady_state(p, q, z_g, v_g=1.0):
+    """Independent of dfiglab.operating: scan |V_s| and the grid angle and look for a point
+    where v_g = V + Z_g (P - jQ)/V holds (|residual| of the two real equations ~ 0)."""
+    v = np.linspace(0.2, 1.6, 1401)[:, None]
+    delta = np.linspace(-np.pi / 2, np.pi / 2, 721)[None, :]
+    resid = np.abs(v + z_g * complex(p, -q) / v - v_g * np.exp(1j * delta))
+    return resid.min() < 2e-3
+
+
+@pytest.mark.parametrize("xr", [0.5, 1.0, 2.0, 3.0, 3.2, 5.0, 10.0, 100.0, float("inf")])
+def test_table2_pq_plus_feasibility_matches_brute_force(xr):
+    # the reproduction notes say "no steady state for any X/R"; a brute-force power flow,
+    # independent of the code's quadratic, decides for each X/R and dfiglab must agree:
+    # resistive grids (X/R up to ~3) carry the row, the paper's inductive grid does not
     from dfiglab.params import with_overrides
-    for xr in (3.2, 5.0, 10.0, 100.0, float("inf")):
-        with pytest.raises(NoOperatingPointError):
-            operating_point(with_overrides(case_for(pv), {"grid.x_over_r": xr}))
-    for xr in (0.5, 1.0, 3.0):
-        operating_point(with_overrides(case_for(pv), {"grid.x_over_r": xr}))
+    pv = next(p for p in ROWS if p.case == "p-0.95_q+0.31")
+    case = with_overrides(case_for(pv), {"grid.x_over_r": xr})
+    expected = _brute_force_has_steady_state(pv.p_ref_pu, pv.q_ref_pu, case.grid.impedance_pu)
+    try:
+        operating_point(case)
+        found = True
+    except NoOperatingPointError:
+        found = False
+    assert found == expected
+    if math.isinf(xr):
+        assert not found                   # the paper's grid: no steady state
+    if xr <= 1.0:
+        assert found                       # a resistive grid carries it
