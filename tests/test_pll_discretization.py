@@ -246,3 +246,33 @@ def test_sampled_model_growth_rate_near_critical_matches_the_simulation(kp_criti
     assert np.sign(sigma_sim) == np.sign(factor - 1.0)
     assert sigma_sim == pytest.approx(sig_s, abs=0.5)
     assert abs(sigma_sim - sig_c) > 3.0
+
+
+@pytest.mark.parametrize("kp", [1.0, 2.57, 5.0])
+@pytest.mark.parametrize("mode", ["none", "gz1", "gz2"])
+def test_sampled_measurement_loop_is_stable(kp, mode):
+    """The GNC's open-loop count covers the current loop only; with the sampled PLL the
+    admittance also contains W' = (G_i^-1 I + G_d Y_rr - F P)^-1. Its RHP poles are the
+    RHP zeros of det(W'^-1), counted here by the winding along |f| < f_s/2 (where the
+    sampled model is valid): none for the paper's cases, so P = 0 still holds."""
+    from dfiglab import admittance as adm
+    from dfiglab import mat2
+    from dfiglab.operating import operating_point
+
+    c = with_overrides(PAPER_CASE, {"pll.kp_pu": kp, "pll.discretization": "sampled",
+                                    "model.include_stator_resistance": True})
+    op = operating_point(c)
+    f = np.linspace(-4999.0, 4999.0, 200001)
+    s = 2j * np.pi * f
+    y_rr = adm.machine_blocks(c, s)[3]
+    gd = adm.delay(c, s)[:, None, None]
+    gi_inv = adm._current_pi_inverse(c, s)[:, None, None]
+    _, gpi, gm = adm.pll_matrices(c, op, s)
+    if mode != "none":
+        gpi = gpi - adm._compensation_sampled(c, op, s, mode)
+    feed = adm.pll_input_feedthrough(c, s)[:, None, None]
+    d = mat2.det(gi_inv * np.eye(2) + gd * y_rr - feed * (gpi + gi_inv * gm))
+    step = np.angle(d[1:] / d[:-1])
+    assert np.max(np.abs(step)) < 1.0                  # the axis is resolved
+    winding = (np.sum(step) + np.angle(d[0] / d[-1])) / (2 * np.pi)
+    assert abs(winding) < 1e-6

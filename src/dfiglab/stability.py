@@ -244,6 +244,11 @@ def open_loop_rhp_poles(case: Case) -> int:
     machine with R_r > 0 are stable by construction; the current loop is checked by the
     winding of det(G_i^{-1} I + G_d Y_rr) along the dq axis (same RHP zeros as
     det(I + G_d G_i Y_rr), no pole at the PI integrator, and stable open-loop poles).
+
+    Not covered: with ``pll.discretization = "sampled"`` the admittance also holds the
+    measurement-feedthrough loop W' = (G_i^-1 I + G_d Y_rr - F P)^-1 (docs/conventions.md);
+    its stability is checked for the paper's cases by
+    tests/test_pll_discretization.py::test_sampled_measurement_loop_is_stable, not here.
     """
     # only these sections enter the current loop; bounded cache: a sweep over machine
     # parameters must not grow memory with the number of points
