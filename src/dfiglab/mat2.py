@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["mul", "inv", "det", "eye_like"]
+__all__ = ["mul", "inv", "det"]
 
 
 def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -39,9 +39,3 @@ def inv(a: np.ndarray) -> np.ndarray:
     out[..., 1, 1] = a[..., 0, 0] / d
     return out
 
-
-def eye_like(n_shape: tuple[int, ...]) -> np.ndarray:
-    out = np.zeros(n_shape + (2, 2), dtype=complex)
-    out[..., 0, 0] = 1.0
-    out[..., 1, 1] = 1.0
-    return out

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dfiglab import mat2
-from dfiglab.admittance import SingularFrequencyError, admittance_full_s
+from dfiglab.admittance import admittance_full_s
 from dfiglab.grid import grid_impedance_s
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.params import Case
@@ -92,10 +92,7 @@ def _safe_characteristic(case, s, op, reshaping):
     w1 = case.omega1
     s = np.where(np.abs(s - 1j * w1) < 1e-6, s + 1e-5, s)
     s = np.where(np.abs(s + 1j * w1) < 1e-6, s + 1e-5, s)
-    try:
-        return characteristic(case, s, op, reshaping)
-    except SingularFrequencyError:  # pragma: no cover - guarded above
-        return np.full(s.shape, np.nan, complex)
+    return characteristic(case, s, op, reshaping)
 
 
 def closed_loop_poles(case: Case, op: OperatingPoint | None = None,
