@@ -140,6 +140,9 @@ def current_pi(case: Case, s: np.ndarray) -> np.ndarray:
 def _current_pi_inverse(case: Case, s: np.ndarray) -> np.ndarray:
     """1/G_i = s/(K_p s + K_i): finite at s = 0, where the PI integrator sits."""
     kp, ki = case.current_pi_gains
+    if ki == 0.0:
+        # pure P: s/(K_p s) = 1/K_p exactly (no 0/0 at s = 0)
+        return np.full(np.shape(s), 1.0 / kp, dtype=complex)
     return s / (kp * s + ki)
 
 
@@ -185,6 +188,9 @@ def h_pll(case: Case, op: OperatingPoint, s: np.ndarray) -> np.ndarray:
     if case.pll.discretization == "sampled":
         zm1, num = _pll_sampled_terms(case, s)
         return num / (zm1**2 + op.v_sd0 * num)
+    if ki == 0.0:
+        # K_p s/(s^2 + V_sd0 K_p s) = K_p/(s + V_sd0 K_p): the s cancels (no 0/0 at s = 0)
+        return kp / (s + op.v_sd0 * kp)
     return (kp * s + ki) / (s**2 + op.v_sd0 * (kp * s + ki))
 
 

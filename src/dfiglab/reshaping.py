@@ -73,11 +73,17 @@ def compensation_dq(case, op, s: np.ndarray, mode: str) -> np.ndarray:
     analytically and the product is exactly G_PLL^i (eq. (11)).
     """
     kp, ki = case.pll_gains
-    pll_den = s**2 + op.v_sd0 * (kp * s + ki)
-    if mode == "ideal":
-        factor = (kp * s + ki) / pll_den
+    if ki == 0.0:
+        # the common s cancels: no 0/0 at s = 0 (dq), i.e. at exactly f_1 in alpha-beta
+        pll_den = s + op.v_sd0 * kp
+        ideal, s2_over_den = kp / pll_den, s / pll_den
     else:
-        factor = _q_column_kernel(case, s, mode) * s**2 / pll_den
+        pll_den = s**2 + op.v_sd0 * (kp * s + ki)
+        ideal, s2_over_den = (kp * s + ki) / pll_den, s**2 / pll_den
+    if mode == "ideal":
+        factor = ideal
+    else:
+        factor = _q_column_kernel(case, s, mode) * s2_over_den
     # G_z has only a q column, so the (1,2) entry of I - G^v meets its zero d column:
     # G_z (I - G^v) = [[0, g12 (1 - G^v_22)], [0, g22 (1 - G^v_22)]].
     out = np.zeros(np.shape(s) + (2, 2), dtype=complex)
