@@ -22,6 +22,7 @@ from dfiglab.emt import kernels as K
 from dfiglab.grid import grid_rl
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.params import Case, ParameterError, with_overrides
+from dfiglab.timeseries import TimeSeries  # noqa: F401  (re-exported)
 
 __all__ = [
     "PllOption", "PLL_OPTIONS", "SimOptions", "SimEvent", "Tone", "Injection", "RecordWindow",
@@ -114,35 +115,6 @@ class RecordWindow:
 
     t_start_s: float
     t_end_s: float
-
-
-@dataclass(frozen=True)
-class TimeSeries:
-    """Sampled signals: ``t_s`` (n,) [s], ``values`` (n, k), one name and unit per column."""
-
-    t_s: np.ndarray
-    values: np.ndarray
-    names: tuple[str, ...]
-    units: tuple[str, ...]
-
-    def __post_init__(self) -> None:
-        n, k = self.values.shape
-        if self.t_s.shape != (n,):
-            raise ValueError(f"t_s: expected shape ({n},), got {self.t_s.shape}")
-        if len(self.names) != k or len(self.units) != k:
-            raise ValueError(f"names/units: expected {k} entries")
-        if len(set(self.names)) != k:
-            raise ValueError("names: duplicates")
-
-    def column(self, name: str) -> np.ndarray:
-        try:
-            return self.values[:, self.names.index(name)]
-        except ValueError:
-            raise KeyError(f"{name!r} is not a column ({', '.join(self.names)})") from None
-
-    def window(self, t_start_s: float, t_end_s: float) -> TimeSeries:
-        m = (self.t_s >= t_start_s) & (self.t_s < t_end_s)
-        return TimeSeries(self.t_s[m], self.values[m], self.names, self.units)
 
 
 @dataclass(frozen=True)

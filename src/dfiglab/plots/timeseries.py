@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 from matplotlib.figure import Figure
 
-from dfiglab.emt.model import TimeSeries
+from dfiglab.timeseries import TimeSeries
 
 __all__ = ["plot_timeseries", "PANELS"]
 
