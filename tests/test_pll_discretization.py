@@ -34,6 +34,7 @@ from dfiglab.reproduction import critical_kp
 from dfiglab.scenarios import load_scenario
 from dfiglab.spectrum import amplitude_at, find_peaks, space_vector, spectrum
 from dfiglab.stability import assess, default_axis_hz, generalized_nyquist
+from dfiglab.system import build_system
 
 F_DQ = np.concatenate([-np.geomspace(0.5, 2000, 120)[::-1], np.geomspace(0.5, 2000, 120)])
 F_DQ = F_DQ[np.abs(np.abs(F_DQ) - 50) > 1e-3]
@@ -154,7 +155,8 @@ def test_hold_gain_removes_aliased_encirclements():
     assert hold_gain(case, 2j * np.pi * np.array([1e4, 2e4]))[0] == pytest.approx(0, abs=1e-12)
     assert abs(hold_gain(case, 2j * np.pi * np.array([100.0]))[0] - 1) < 2e-4
     for f_max in (5e3, 2e4, 4e4):
-        gnc = generalized_nyquist(case, f_hz=default_axis_hz(f_max_hz=f_max))
+        sy = build_system(case)
+        gnc = generalized_nyquist(sy.device, sy.grid, f_hz=default_axis_hz(f_max_hz=f_max))
         assert gnc.encirclements == 0 and gnc.stable
     # reshaping still stabilises K_pPLL = 2.57 p.u. (as in the sampled fig9 simulation)
     c257 = with_overrides(case, {"pll.kp_pu": 2.57})
@@ -215,6 +217,11 @@ def _growth(kp: float, t_end: float, w: float) -> tuple[float, bool]:
     return math.log(a1 / a0) / (t1 - t0), False
 
 
+def _rightmost(case) -> float:
+    sy = build_system(case)
+    return max(p.real_per_s for p in closed_loop_poles(sy.device, sy.grid).poles)
+
+
 @pytest.fixture(scope="module")
 def kp_critical():
     base = with_overrides(PAPER_CASE, {**SAMPLED, **WITH_RS})
@@ -241,8 +248,8 @@ def test_sampled_model_growth_rate_near_critical_matches_the_simulation(kp_criti
     sigma_sim, diverged = _growth(kp, 1.5, 0.4)
     assert not diverged
     case = with_overrides(PAPER_CASE, {"pll.kp_pu": kp, **WITH_RS})
-    sig_s = closed_loop_poles(with_overrides(case, SAMPLED)).least_damped(1)[0].s.real
-    sig_c = closed_loop_poles(case).least_damped(1)[0].s.real
+    sig_s = _rightmost(with_overrides(case, SAMPLED))
+    sig_c = _rightmost(case)
     assert np.sign(sigma_sim) == np.sign(factor - 1.0)
     assert sigma_sim == pytest.approx(sig_s, abs=0.5)
     assert abs(sigma_sim - sig_c) > 3.0

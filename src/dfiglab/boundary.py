@@ -23,8 +23,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from dfiglab.operating import NoOperatingPointError, operating_point
+from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import Case, ParameterError, with_overrides
+from dfiglab.system import build_system
 
 __all__ = ["CriticalValue", "gnc_verdict", "critical_value", "stability_boundary",
            "BOUNDARY_STATUSES"]
@@ -72,8 +73,8 @@ def gnc_verdict(case: Case) -> bool:
     """GNC verdict (eq. (15)) of ``case``: True if stable (raises NoOperatingPointError)."""
     from dfiglab.stability import generalized_nyquist
 
-    op = operating_point(case)
-    return bool(generalized_nyquist(case, op, case.reshaping.mode).stable)
+    sy = build_system(case)
+    return bool(generalized_nyquist(sy.device, sy.grid).stable)
 
 
 def _verdict(case: Case, key: str, x: float) -> bool | None | str:

@@ -28,6 +28,7 @@ from dfiglab.reproduction import (
     published_values,
 )
 from dfiglab.stability import assess, equivalent_siso, intersections
+from dfiglab.system import build_system
 
 __all__ = ["write_fig3", "write_reproduction", "EXPLANATIONS"]
 
@@ -135,20 +136,22 @@ def write_reproduction(out: Path, case: Case = PAPER_CASE,
     fig7 = {}
     for tag, kp in (("a", 2.57), ("b", 5.0)):
         c = _kp(case, kp)
-        curves = {m: equivalent_siso(c, f, reshaping=m) for m in ("none", "gz1", "gz2")}
+        systems = {m: build_system(c, m) for m in ("none", "gz1", "gz2")}
+        curves = {m: equivalent_siso(sy.device, sy.grid, f) for m, sy in systems.items()}
         marks = {m: [assess(c, m).principal("positive")] for m in curves}
         files[f"fig7{tag}"] = _save(plot_equivalent_siso(
             curves, marks, title=f"Equivalent SISO impedance, K_pPLL = {kp} p.u. (paper Fig. 7{tag})"),
             out / f"fig7{tag}.png")
-        fig7[tag] = {m: [it.as_dict() for it in intersections(c, reshaping=m)] for m in marks}
+        fig7[tag] = {m: [it.as_dict() for it in intersections(systems[m].device, systems[m].grid)]
+                     for m in marks}
     fig8 = {}
     for mode in ("gz1", "gz2"):
         curves, marks = {}, {}
         for scr in (2.0, 5.0, 10.0):
             c = with_overrides(_kp(case, 2.57), {"grid.scr": scr})
             label = f"SCR {scr:g}"
-            curves[label] = equivalent_siso(c, f, reshaping=mode)
             a = assess(c, mode)
+            curves[label] = equivalent_siso(a.system.device, a.system.grid, f)
             marks[label] = [it for it in [a.principal("positive")] if it is not None]
             fig8.setdefault(mode, {})[label] = [it.as_dict() for it in a.intersections]
         files[f"fig8_{mode}"] = _save(plot_equivalent_siso(
@@ -247,8 +250,8 @@ def _hypotheses(case: Case) -> list[dict]:
                 entry["rows"].append({"method": t.method, "paper": [t.f_hz, t.phase_difference_deg],
                                       "dfiglab": [r.f_hz, r.phase_deg], "stable": r.stable})
             else:
-                c = with_overrides(base, {"pll.kp_pu": t.kp_pll_pu})
-                its = [i for i in intersections(c, reshaping=t.method, grid_22="unshifted")
+                sy = build_system(with_overrides(base, {"pll.kp_pu": t.kp_pll_pu}), t.method)
+                its = [i for i in intersections(sy.device, sy.grid, grid_22="unshifted")
                        if i.sequence == "positive" and i.f_hz > case.machine.f1_hz]
                 best = max(its, key=lambda i: i.phase_difference_deg) if its else None
                 entry["rows"].append({"method": t.method, "paper": [t.f_hz, t.phase_difference_deg],

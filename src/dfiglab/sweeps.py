@@ -701,7 +701,8 @@ def evaluate_case(case: Case) -> dict[str, Any]:
             "positive_phase_difference_deg": pos.phase_difference_deg if pos else float("nan"),
             "negative_f_hz": neg.f_hz if neg else float("nan"),
             "negative_phase_difference_deg": neg.phase_difference_deg if neg else float("nan"),
-            "margin_deg": a.margin_deg, "siso_stable": bool(a.siso_stable),
+            "margin_deg": float("nan") if a.margin_deg is None else a.margin_deg,
+            "siso_stable": bool(a.siso_stable),
         })
     row["eval_time_s"] = time.perf_counter() - t0
     return row

@@ -13,6 +13,7 @@ import pytest
 from dfiglab.params import PAPER_CASE, with_overrides
 from dfiglab.reproduction import compare, published_values
 from dfiglab.stability import assess, equivalent_siso, generalized_nyquist
+from dfiglab.system import build_system
 
 F_TOL = 0.03
 PHASE_TOL_DEG = 4.0
@@ -23,13 +24,23 @@ def _kp(kp):
     return with_overrides(PAPER_CASE, {"pll.kp_pu": kp})
 
 
+def _gnc(case):
+    sy = build_system(case)
+    return generalized_nyquist(sy.device, sy.grid)
+
+
+def _siso(case, f, mode):
+    sy = build_system(case, mode)
+    return equivalent_siso(sy.device, sy.grid, f)
+
+
 def test_fig6a_kp1_stable():
-    g = generalized_nyquist(_kp(1.0))
+    g = _gnc(_kp(1.0))
     assert g.encirclements == 0 and g.open_loop_rhp_poles == 0 and g.stable
 
 
 def test_fig6a_kp257_unstable():
-    g = generalized_nyquist(_kp(2.57))
+    g = _gnc(_kp(2.57))
     assert g.encirclements == 2          # one dq pole pair = +f and 2 f1 - f crossings
     assert not g.stable
 
@@ -38,13 +49,13 @@ def test_fig6a_kp257_unstable():
     "Fig. 6(b): the paper reads +114 / -14 Hz; under every coherent convention the eigen-loci "
     "cross left of -1 at about +143.9 / -43.9 Hz (dq 93.9 Hz); see docs/reproduction.md"))
 def test_fig6b_oscillation_frequencies():
-    g = generalized_nyquist(_kp(2.57))
+    g = _gnc(_kp(2.57))
     np.testing.assert_allclose(sorted(g.oscillation_hz), [-14.0, 114.0], atol=114 * F_TOL)
 
 
 def test_fig6b_oscillation_pair_is_mirrored():
     # whatever the frequency, the pair obeys f_neg = 2 f1 - f_pos (the paper's 114 / -14 does)
-    f = sorted(generalized_nyquist(_kp(2.57)).oscillation_hz)
+    f = sorted(_gnc(_kp(2.57)).oscillation_hz)
     assert f[0] == pytest.approx(100.0 - f[1], abs=0.05)
 
 
@@ -108,8 +119,8 @@ def test_stable_with_reshaping_at_kp257():
 def _coupling_ratio(kp, mode):
     f = np.geomspace(60, 1000, 300)
     f = f[np.abs(f - 100) > 0.5]
-    base = equivalent_siso(_kp(kp), f, reshaping="none")
-    resh = equivalent_siso(_kp(kp), f, reshaping=mode)
+    base = _siso(_kp(kp), f, "none")
+    resh = _siso(_kp(kp), f, mode)
     return np.median(resh.coupling / base.coupling), resh
 
 
@@ -131,5 +142,5 @@ def test_gz2_removes_the_coupling_at_kp5():
 def test_negative_resistance_region_removed_by_gz1():
     # Re Z_peq < 0 between 50 Hz and the intersection without reshaping, not with G_z1
     f = np.linspace(55.0, 140.0, 300)
-    assert np.mean(equivalent_siso(_kp(2.57), f, reshaping="none").z_peq.real < 0) > 0.9
-    assert np.all(equivalent_siso(_kp(2.57), f, reshaping="gz1").z_peq.real > 0)
+    assert np.mean(_siso(_kp(2.57), f, "none").z_peq.real < 0) > 0.9
+    assert np.all(_siso(_kp(2.57), f, "gz1").z_peq.real > 0)

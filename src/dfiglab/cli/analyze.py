@@ -8,7 +8,6 @@ from dfiglab.cli.common import add_case_arguments, case_from_args, fail, print_j
 from dfiglab.constants import RESHAPING_MODES
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import ParameterError
-from dfiglab.poles import closed_loop_poles
 from dfiglab.stability import assess
 
 __all__ = ["register", "run", "analysis_dict"]
@@ -28,17 +27,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def analysis_dict(case, reshaping: str | None, n_poles: int = 6) -> dict:
     """Everything ``analyze --json`` prints, as plain data."""
-    a = assess(case, reshaping)
-    poles = closed_loop_poles(case, a.operating_point, a.reshaping)
+    a = assess(case, reshaping, poles=True)
+    poles = a.poles
     principal = a.principal("positive")
     return {
         "case": case.name,
+        "model_options": a.options,
         "reshaping": a.reshaping,
         "stable": a.stable,
         "gnc": {"encirclements": a.gnc.encirclements,
                 "open_loop_rhp_poles": a.gnc.open_loop_rhp_poles,
                 "closed_loop_rhp_poles": a.gnc.closed_loop_rhp_poles,
                 "oscillation_hz": list(a.gnc.oscillation_hz),
+                "crossings": [c.as_dict() for c in a.gnc.crossings],
                 "closest_approach_hz": list(a.gnc.closest_hz),
                 "closest_distance": list(a.gnc.closest_distance)},
         "intersections": [it.as_dict() for it in a.intersections],
@@ -47,6 +48,8 @@ def analysis_dict(case, reshaping: str | None, n_poles: int = 6) -> dict:
         "siso_stable": a.siso_stable,
         "closed_loop_poles": [p.as_dict() for p in poles.least_damped(n_poles)],
         "closed_loop_rhp_poles_found": poles.rhp_count,
+        "closed_loop_rhp_poles_expected": poles.rhp_expected,
+        "pole_search_complete": poles.complete,
         "operating_point": a.operating_point.as_dict(),
         "parameters": {"pll.kp_pu": case.pll.kp_pu, "grid.scr": case.grid.scr,
                        "operating.p_ref_pu": case.operating.p_ref_pu,
@@ -70,7 +73,9 @@ def _print_text(d: dict) -> None:
         print(f"  {it['sequence']:>8}  {it['f_hz']:+9.2f} Hz  {it['phase_difference_deg']:7.2f} deg{flag}")
     if not d["intersections"]:
         print("  none in 1 Hz .. 5 kHz")
-    print(f"margin (180 deg - principal phase difference): {d['margin_deg']:.2f} deg")
+    m = d["margin_deg"]
+    print("margin (180 deg - principal phase difference): "
+          + ("none (no intersection above f_1)" if m is None else f"{m:.2f} deg"))
     print("least-damped closed-loop poles (dq frame, exact delay):")
     for p in d["closed_loop_poles"]:
         print(f"  {p['real_per_s']:+9.3f} 1/s  {p['f_hz']:+8.2f} Hz (alpha-beta {p['alphabeta_hz']:+8.2f} Hz)"

@@ -1,0 +1,332 @@
+"""Devices at the point of common coupling (PCC): anything with an admittance there.
+
+The PCC is the seam between what is connected (devices) and what it is connected to (the
+grid, :mod:`dfiglab.grid`). The stability functions (:mod:`dfiglab.stability`,
+:mod:`dfiglab.poles`) take a device and a grid, never a case, so the DFIG stator path of
+the paper, an aggregate of several turbines, a measured (scanned) admittance or, later, a
+grid-side converter in parallel all go through the same code. Admittances of devices in
+parallel add.
+
+Every device gives its small-signal admittance in the real **dq** frame (stator-voltage
+oriented, motor convention: current positive into the device) at complex dq frequencies
+``s`` [rad/s] as an (n, 2, 2) stack; :func:`admittance` tags it with a frame (dq or the
+alpha-beta modified-sequence frame of eq. (9) of [1]_) on a Hz axis.
+
+Analytic devices (a model) can be evaluated anywhere in the s-plane, which the pole search
+needs; tabulated devices only on the imaginary axis inside their frequency range.
+
+References
+----------
+.. [1] X. Xiong et al., "Impedance Reshaping Method of DFIG System Based on Compensating
+   Rotor Current Dynamic to Eliminate PLL Influence."
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from dfiglab import mat2
+from dfiglab.admittance import _current_pi_inverse, admittance_full_s, delay, machine_blocks
+from dfiglab.errors import CoverageError
+from dfiglab.frames import dq_to_sequence, sequence_to_dq
+from dfiglab.operating import OperatingPoint
+from dfiglab.params import Case
+from dfiglab.response import FrequencyResponse
+from dfiglab.winding import refine_path, turns_to_count, winding_angle
+
+__all__ = ["Device", "DFIGDevice", "ParallelDevice", "ScaledDevice", "ResponseDevice",
+           "admittance", "current_loop_rhp_zeros"]
+
+
+@runtime_checkable
+class Device(Protocol):
+    """What the stability functions need of a device at the PCC."""
+
+    @property
+    def f1_hz(self) -> float:
+        """Fundamental frequency of the dq frame [Hz]."""
+
+    @property
+    def analytic(self) -> bool:
+        """True when :meth:`admittance_s` accepts any complex s (needed by the pole search)."""
+
+    @property
+    def frequency_range_ab_hz(self) -> tuple[float, float] | None:
+        """Alpha-beta frequency range [Hz] where the admittance is known (None: unbounded)."""
+
+    def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
+        """(n, 2, 2) dq admittance [p.u.] at complex dq frequencies ``s_dq`` (n,) [rad/s]."""
+
+    def axis_poles_ab_hz(self) -> tuple[float, ...]:
+        """Alpha-beta frequencies [Hz] of poles on the imaginary axis (to be indented)."""
+
+    def open_loop_rhp_poles(self) -> int | None:
+        """Right-half-plane poles of the admittance, or None when unknown (measured data)."""
+
+    def describe(self) -> dict:
+        """Model options that a summary must state."""
+
+
+@dataclass(frozen=True, eq=False)
+class DFIGDevice:
+    """The paper's device: DFIG stator path with RSC current control, PLL, delay and the
+    optional reshaping branch (eq. (8); the mode is ``case.reshaping.mode``).
+
+    Parameters
+    ----------
+    case : the case (machine, controls, reshaping mode, model options).
+    op : its operating point (:func:`dfiglab.operating.operating_point`).
+    """
+
+    case: Case
+    op: OperatingPoint
+
+    @property
+    def f1_hz(self) -> float:
+        return self.case.machine.f1_hz
+
+    @property
+    def analytic(self) -> bool:
+        return True
+
+    @property
+    def frequency_range_ab_hz(self) -> None:
+        return None
+
+    def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
+        """Y_dq^dfrc of eq. (8) at complex dq frequencies (reshaping per the case)."""
+        return admittance_full_s(self.case, s_dq, self.op)
+
+    def axis_poles_ab_hz(self) -> tuple[float, ...]:
+        """Alpha-beta 0 and 2 f_1 (dq -+f_1) when R_s is neglected: the undamped stator-flux
+        mode of eq. (3) (docs/conventions.md)."""
+        if self.case.model.include_stator_resistance:
+            return ()
+        return (0.0, 2.0 * self.f1_hz)
+
+    def open_loop_rhp_poles(self) -> int:
+        """RHP poles of Y: those of the rotor-current loop (:func:`current_loop_rhp_zeros`).
+
+        The PLL (positive gains, V_sd0 > 0), the reshaping filters (poles at -w_HPF) and the
+        machine with R_r > 0 are stable by construction.
+        """
+        return current_loop_rhp_zeros(self.case)
+
+    def describe(self) -> dict:
+        c = self.case
+        return {"device": "dfig_stator_path", "reshaping": c.reshaping.mode,
+                "pll_discretization": c.pll.discretization,
+                "hold_model": c.converter.hold_model,
+                "delay_samples": c.converter.delay_samples,
+                "include_stator_resistance": c.model.include_stator_resistance}
+
+
+@dataclass(frozen=True, eq=False)
+class ParallelDevice:
+    """Devices in parallel at the PCC: their admittances add (same f_1 for all)."""
+
+    parts: tuple
+
+    def __post_init__(self) -> None:
+        if not self.parts:
+            raise ValueError("ParallelDevice: needs at least one device")
+        f1 = {p.f1_hz for p in self.parts}
+        if len(f1) != 1:
+            raise ValueError(f"ParallelDevice: devices differ in f_1 ({sorted(f1)} Hz)")
+
+    @property
+    def f1_hz(self) -> float:
+        return self.parts[0].f1_hz
+
+    @property
+    def analytic(self) -> bool:
+        return all(p.analytic for p in self.parts)
+
+    @property
+    def frequency_range_ab_hz(self) -> tuple[float, float] | None:
+        ranges = [p.frequency_range_ab_hz for p in self.parts if p.frequency_range_ab_hz]
+        if not ranges:
+            return None
+        return max(r[0] for r in ranges), min(r[1] for r in ranges)
+
+    def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
+        total = self.parts[0].admittance_s(s_dq)
+        for p in self.parts[1:]:
+            total = total + p.admittance_s(s_dq)
+        return total
+
+    def axis_poles_ab_hz(self) -> tuple[float, ...]:
+        return tuple(sorted({f for p in self.parts for f in p.axis_poles_ab_hz()}))
+
+    def open_loop_rhp_poles(self) -> int | None:
+        counts = [p.open_loop_rhp_poles() for p in self.parts]
+        return None if any(c is None for c in counts) else sum(counts)
+
+    def describe(self) -> dict:
+        return {"device": "parallel", "parts": [p.describe() for p in self.parts]}
+
+
+@dataclass(frozen=True, eq=False)
+class ScaledDevice:
+    """``count`` identical devices in parallel (an aggregated wind farm): Y = count Y_1."""
+
+    device: object
+    count: float
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.count) and self.count > 0):
+            raise ValueError(f"ScaledDevice.count: {self.count!r} is not a positive number")
+
+    f1_hz = property(lambda self: self.device.f1_hz)
+    analytic = property(lambda self: self.device.analytic)
+    frequency_range_ab_hz = property(lambda self: self.device.frequency_range_ab_hz)
+
+    def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
+        return self.count * self.device.admittance_s(s_dq)
+
+    def axis_poles_ab_hz(self) -> tuple[float, ...]:
+        return self.device.axis_poles_ab_hz()
+
+    def open_loop_rhp_poles(self) -> int | None:
+        return self.device.open_loop_rhp_poles()
+
+    def describe(self) -> dict:
+        return {"device": "scaled", "count": self.count, "unit": self.device.describe()}
+
+
+@dataclass(frozen=True, eq=False)
+class ResponseDevice:
+    """A device known only by its frequency response (a scan, a measurement, another tool).
+
+    The response is converted once to the dq frame (eq. (9) inverted for an alpha-beta
+    table) and interpolated there linearly in real and imaginary part, element by element,
+    only on the imaginary axis. A real device obeys Y_dq(-j w) = conj(Y_dq(j w)), so a table
+    of dq frequencies [a, b] also covers [-b, -a]; a request outside both raises
+    :class:`~dfiglab.errors.CoverageError` naming the band. It cannot give closed-loop
+    poles (no model off the axis).
+
+    Parameters
+    ----------
+    response : an admittance, dq or alpha-beta frame, on a strictly increasing Hz axis.
+    f1_hz : fundamental frequency [Hz] of its dq frame.
+    rhp_poles : the number of RHP poles the data is assumed to have (the data cannot say;
+        a measured stable device has 0). None: unknown.
+    """
+
+    response: FrequencyResponse
+    f1_hz: float = 50.0
+    rhp_poles: int | None = 0
+    _f_dq: np.ndarray = field(init=False, repr=False)
+    _y_dq: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        r = self.response
+        if r.quantity != "admittance":
+            raise ValueError(f"ResponseDevice: expected an admittance, got a {r.quantity}")
+        if r.n_freq < 2:
+            raise ValueError("ResponseDevice: needs at least 2 frequencies")
+        if not np.all(np.isfinite(r.values)):
+            raise ValueError("ResponseDevice: the response holds NaN or inf values")
+        if r.frame == "dq":
+            f_dq, y = r.f_hz, r.values
+        else:
+            f_dq, y = r.f_hz - self.f1_hz, sequence_to_dq(r.values)
+        object.__setattr__(self, "_f_dq", np.asarray(f_dq, float))
+        object.__setattr__(self, "_y_dq", np.asarray(y, complex))
+
+    analytic = property(lambda self: False)
+
+    @property
+    def frequency_range_ab_hz(self) -> tuple[float, float]:
+        """Alpha-beta range covered by the table and its mirror image (gaps raise)."""
+        a, b = float(self._f_dq[0]), float(self._f_dq[-1])
+        top = max(abs(a), abs(b))
+        return self.f1_hz - top, self.f1_hz + top
+
+    def _interp(self, x: np.ndarray) -> np.ndarray:
+        vals = np.empty(x.shape + (2, 2), dtype=complex)
+        for i in range(2):
+            for j in range(2):   # 4 elements, each vectorised over frequency
+                v = self._y_dq[:, i, j]
+                vals[:, i, j] = (np.interp(x, self._f_dq, v.real)
+                                 + 1j * np.interp(x, self._f_dq, v.imag))
+        return vals
+
+    def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
+        s = np.atleast_1d(np.asarray(s_dq, dtype=complex))
+        if np.any(np.abs(s.real) > 1e-9 * np.maximum(1.0, np.abs(s))):
+            raise ValueError("ResponseDevice: tabulated data is known on the imaginary axis only")
+        f = s.imag / (2 * np.pi)
+        a, b = self._f_dq[0], self._f_dq[-1]
+        tol = 1e-9 * max(1.0, abs(a), abs(b))
+        direct = (f >= a - tol) & (f <= b + tol)
+        mirror = ~direct & (-f >= a - tol) & (-f <= b + tol)
+        if not np.all(direct | mirror):
+            miss = f[~(direct | mirror)] + self.f1_hz
+            raise CoverageError(
+                f"admittance data covers alpha-beta {a + self.f1_hz:g}..{b + self.f1_hz:g} Hz "
+                f"(and its mirror about f_1); the analysis needs {miss.min():g}..{miss.max():g} "
+                "Hz as well")
+        vals = self._interp(np.clip(np.where(direct, f, -f), a, b))
+        return np.where(mirror[:, None, None], np.conj(vals), vals)
+
+    def axis_poles_ab_hz(self) -> tuple[float, ...]:
+        return ()
+
+    def open_loop_rhp_poles(self) -> int | None:
+        return self.rhp_poles
+
+    def describe(self) -> dict:
+        return {"device": "response", "label": self.response.label, "frame": self.response.frame,
+                "range_ab_hz": list(self.frequency_range_ab_hz),
+                "assumed_rhp_poles": self.rhp_poles}
+
+
+def admittance(device, f_hz, frame: str = "alphabeta") -> FrequencyResponse:
+    """The device admittance on a Hz axis in ``frame`` ("dq": dq frequencies; "alphabeta":
+    stationary-frame frequencies of the modified-sequence frame, eq. (9))."""
+    f = np.atleast_1d(np.asarray(f_hz, dtype=float))
+    if frame == "dq":
+        return FrequencyResponse(f, device.admittance_s(2j * np.pi * f), "dq", "admittance")
+    if frame == "alphabeta":
+        y = device.admittance_s(2j * np.pi * (f - device.f1_hz))
+        return FrequencyResponse(f, dq_to_sequence(y), "alphabeta", "admittance")
+    raise ValueError(f"frame: {frame!r} is not 'dq' or 'alphabeta'")
+
+
+def current_loop_rhp_zeros(case: Case) -> int:
+    """RHP zeros of det(G_i^{-1} I + G_d Y_rr): the rotor-current loop's unstable poles.
+
+    Same RHP zeros as det(I + G_d G_i Y_rr), with no pole at the PI integrator and stable
+    open-loop poles (R_r > 0), counted by the winding along the dq axis. Only the machine,
+    converter, current control and model sections enter; cached on them (bounded, so a
+    sweep over machine parameters does not grow memory).
+    """
+    return _current_loop_rhp_zeros(case.machine, case.converter, case.current_control,
+                                   case.model)
+
+
+@functools.lru_cache(maxsize=256)
+def _current_loop_rhp_zeros(machine, converter, current_control, model) -> int:
+    case = Case(machine=machine, converter=converter, current_control=current_control,
+                model=model)
+
+    def fn(f):
+        s = 2j * np.pi * f
+        _, _, _, y_rr = machine_blocks(case, s)
+        return mat2.det(_current_pi_inverse(case, s)[:, None, None] * np.eye(2)
+                        + delay(case, s)[:, None, None] * y_rr)
+
+    n = 40 * 6 + 1
+    pos = np.geomspace(0.05, 20e3, n)
+    f = np.unique(np.concatenate([-pos[::-1], [0.0], pos]))
+    if not case.model.include_stator_resistance:
+        f = f[np.abs(np.abs(f) - case.machine.f1_hz) > 1e-3]
+    f, d, _ = refine_path(f, fn(f), fn, tol_rad=0.3, max_passes=12)
+    total = winding_angle(d) + float(np.angle(d[0] / d[-1]))
+    count, _ = turns_to_count(total)
+    return max(0, -count)
