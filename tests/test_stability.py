@@ -274,3 +274,16 @@ def test_verdicts_agree_on_random_cases(paper, rng):
         assert a.gnc.closed_loop_rhp_poles == ps.rhp_count, (over, mode)
         disagree_siso += a.siso_stable != a.stable
     assert disagree_siso == 0
+
+
+def test_sampled_hold_model_is_analysed_below_the_nyquist_rate(kp257):
+    """The opt-in image-folding hold x/sinh(x) has poles on the axis at multiples of f_s: the
+    device declares |f_dq| < f_s/2 as its range, so neither the GNC nor the pole search meets
+    them (they used to add spurious encirclements and +299 1/s 'poles' at 10 and 20 kHz)."""
+    for kp in (1.0, 2.6):
+        sy = _sys(with_overrides(kp257, {"pll.kp_pu": kp, "converter.hold_model": "sampled"}))
+        g = generalized_nyquist(sy.device, sy.grid)
+        ps = closed_loop_poles(sy.device, sy.grid)
+        assert g.axis_hz == (pytest.approx(-4950.0), pytest.approx(5050.0))
+        assert ps.complete and ps.rhp_count == g.closed_loop_rhp_poles == (0 if kp < 2.5 else 2)
+        assert all(abs(p.f_hz) < 5000.0 for p in ps.poles)

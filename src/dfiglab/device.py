@@ -94,8 +94,15 @@ class DFIGDevice:
         return True
 
     @property
-    def frequency_range_ab_hz(self) -> None:
-        return None
+    def frequency_range_ab_hz(self) -> tuple[float, float] | None:
+        """None (the model holds at every frequency), except with the opt-in
+        ``converter.hold_model = "sampled"``: its image folding x/sinh(x) is a model of the
+        sampled currents below the Nyquist rate only (with poles on the axis at multiples of
+        f_s), so the device is valid for |f_dq| < f_s/2 (docs/scan.md)."""
+        if self.case.converter.hold_model != "sampled":
+            return None
+        half = 0.5 / self.case.converter.sample_time_s
+        return self.f1_hz - half, self.f1_hz + half
 
     def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
         """Y_dq^dfrc of eq. (8) at complex dq frequencies (reshaping per the case)."""

@@ -158,6 +158,16 @@ def rhp_zero_count(device, grid, f_max_hz: float = F_MAX_HZ) -> int:
     return -ccw + p_ol
 
 
+def _dq_limit_hz(device, grid) -> float:
+    """Largest |f_dq| [Hz] where both sides of the PCC are modelled (at most F_MAX_HZ)."""
+    lim = F_MAX_HZ
+    for side in (device, grid):
+        r = side.frequency_range_ab_hz
+        if r is not None:
+            lim = min(lim, r[1] - side.f1_hz, side.f1_hz - r[0])
+    return lim
+
+
 def _local_minima(mag: np.ndarray) -> np.ndarray:
     pad = np.pad(mag, 1, constant_values=np.inf)
     core = pad[1:-1, 1:-1]
@@ -243,7 +253,9 @@ def closed_loop_poles(device, grid, sigma_range: tuple[float, float] = (-300.0, 
     if not (device.analytic and grid.analytic):
         raise AnalysisError("closed-loop poles need a model of the device and the grid, not "
                             "tabulated data (fit a rational model first)")
-    expected = rhp_zero_count(device, grid)
+    f_cap = _dq_limit_hz(device, grid)
+    expected = rhp_zero_count(device, grid, f_cap)
+    f_max_hz = min(f_max_hz, f_cap)
     lo, hi = sigma_range
     roots = _merge([], _grid_roots(device, grid, (lo, hi), f_max_hz, n_sigma, n_freq,
                                    newton_iterations))
@@ -253,7 +265,7 @@ def closed_loop_poles(device, grid, sigma_range: tuple[float, float] = (-300.0, 
         if found >= expected:
             break
         hi = min(hi * 2.5, SIGMA_MAX_PER_S)
-        f_max_hz = min(f_max_hz * 2.0, F_MAX_HZ)
+        f_max_hz = min(f_max_hz * 2.0, f_cap)
         ns, nf = int(ns * 1.5), int(nf * 1.5)
         new = _grid_roots(device, grid, (0.0, hi), f_max_hz, ns, nf, newton_iterations)
         roots = _merge(roots, new)
