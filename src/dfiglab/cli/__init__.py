@@ -4,6 +4,11 @@ Each command lives in its own module ``dfiglab.cli.<name>`` with ``register(subp
 (which adds the sub-parser and sets ``func``); ``main`` stays thin. A command's function
 takes the parsed arguments and returns the exit status: 0 ok, 1 failure, 2 bad input or
 no operating point.
+
+Start-up is lazy: only the module of the command being run is imported (``dfiglab --help``
+and ``--version`` import no numpy; ``dfiglab analyze`` no scipy, numba, matplotlib, dask or
+pyarrow). The one-line summaries that ``dfiglab --help`` lists therefore live here, in
+:data:`COMMANDS`; a command module's ``register`` gives the same text as ``help=``.
 """
 
 from __future__ import annotations
@@ -14,27 +19,62 @@ import sys
 
 from dfiglab import __version__
 
-__all__ = ["main", "COMMANDS"]
+__all__ = ["main", "build_parser", "COMMANDS"]
 
-COMMANDS: tuple[str, ...] = ("analyze", "figure", "reproduce", "simulate", "scan",
-                             "sweep", "map", "boundary")
-"""Command modules, in the order ``dfiglab --help`` lists them."""
+COMMANDS: dict[str, str] = {
+    "analyze": "stability of one case: GNC, eq. (16) intersections, closed-loop poles",
+    "figure": "draw one figure of the paper and write its data",
+    "reproduce": "reproduce Figs. 3, 6-8 and Table II of the paper",
+    "simulate": "time-domain simulation of a scenario",
+    "scan": "frequency scan by injection on the time-domain engine",
+    "sweep": "robustness sweep over parameters into a Parquet file (Dask, resumable)",
+    "map": "stability map / Table II view of a sweep file",
+    "boundary": "stability boundary by bisection on the GNC verdict",
+}
+"""Command module name -> one-line summary, in the order ``dfiglab --help`` lists them."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _selected_command(argv: list[str]) -> str | None:
+    """The command named in ``argv`` (the first token that is not a top-level option)."""
+    for token in argv:
+        if token == "--":
+            return None
+        if not token.startswith("-"):
+            return token if token in COMMANDS else None
+    return None
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser; only ``command``'s module is imported and registered in full.
+
+    Parameters
+    ----------
+    command : str or None
+        Name of the command to register with all its arguments (a key of :data:`COMMANDS`),
+        or None to list every command by its summary only (``dfiglab --help``).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     parser = argparse.ArgumentParser(
         prog="dfiglab",
         description="DFIG + RSC + PLL on a weak grid: impedance model, stability, "
                     "reshaping (Xiong et al.), time-domain simulation and scans.")
     parser.add_argument("--version", action="version", version=f"dfiglab {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
-        importlib.import_module(f"dfiglab.cli.{name}").register(sub)
+    for name, summary in COMMANDS.items():
+        if name == command:
+            importlib.import_module(f"dfiglab.cli.{name}").register(sub)
+        else:
+            sub.add_parser(name, help=summary, add_help=False)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    """Run ``dfiglab`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_selected_command(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
