@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from dfiglab.cli.common import add_case_arguments, case_from_args, fail, print_json
 from dfiglab.constants import RESHAPING_MODES
@@ -26,7 +27,23 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def analysis_dict(case, reshaping: str | None, n_poles: int = 6) -> dict:
-    """Everything ``analyze --json`` prints, as plain data."""
+    """Everything ``analyze --json`` prints, as plain data.
+
+    Parameters
+    ----------
+    case : Case
+        The system.
+    reshaping : str or None
+        Reshaping mode (None: the case's ``reshaping.mode``).
+    n_poles : int
+        How many least-damped closed-loop poles to list.
+
+    Returns
+    -------
+    dict
+        Verdicts, GNC details, eq. (16) intersections [Hz, deg], poles [1/s, Hz], operating
+        point [p.u.] and the parameters used.
+    """
     a = assess(case, reshaping, poles=True)
     poles = a.poles
     principal = a.principal("positive")
@@ -42,7 +59,7 @@ def analysis_dict(case, reshaping: str | None, n_poles: int = 6) -> dict:
                 "crossings": [c.as_dict() for c in a.gnc.crossings],
                 "closest_approach_hz": list(a.gnc.closest_hz),
                 "closest_distance": list(a.gnc.closest_distance)},
-        "intersections": [it.as_dict() for it in a.intersections],
+        "intersections": [it.as_dict() for it in a.intersections],   # principal, oscillation
         "principal_intersection": None if principal is None else principal.as_dict(),
         "margin_deg": a.margin_deg,
         "siso_stable": a.siso_stable,
@@ -50,6 +67,7 @@ def analysis_dict(case, reshaping: str | None, n_poles: int = 6) -> dict:
         "closed_loop_rhp_poles_found": poles.rhp_count,
         "closed_loop_rhp_poles_expected": poles.rhp_expected,
         "pole_search_complete": poles.complete,
+        "pole_search_region": {"real_per_s": list(poles.sigma_range), "f_max_hz": poles.f_max_hz},
         "operating_point": a.operating_point.as_dict(),
         "parameters": {"pll.kp_pu": case.pll.kp_pu, "grid.scr": case.grid.scr,
                        "operating.p_ref_pu": case.operating.p_ref_pu,
@@ -64,22 +82,35 @@ def _print_text(d: dict) -> None:
     print("operating point [p.u.]: " + ", ".join(f"{k} {v:+.4f}" for k, v in op.items()))
     g = d["gnc"]
     verdict = "STABLE" if d["stable"] else "UNSTABLE"
-    osc = ", ".join(f"{f:+.1f} Hz" for f in g["oscillation_hz"]) or "none"
+    osc = ", ".join(f"{f:+.1f} Hz" for f in g["oscillation_hz"])
     print(f"GNC (eq. 15): {verdict}: {g['encirclements']} encirclement(s) of -1, "
-          f"{g['open_loop_rhp_poles']} open-loop RHP pole(s); oscillation at {osc}")
+          f"{g['open_loop_rhp_poles']} open-loop RHP pole(s); "
+          + (f"oscillation at {osc}" if osc else "no oscillation"))
     print("intersections |Z_eq| = |Z_geq| (eq. 16):")
     for it in d["intersections"]:
-        flag = "  <- phase difference > 180 deg" if it["oscillation"] else ""
+        if it["oscillation"]:
+            flag = "  <- principal, phase difference > 180 deg: oscillation"
+        elif it["principal"]:
+            flag = "  <- principal" + (" (the margin)" if it["sequence"] == "positive" else "")
+        elif it["phase_difference_deg"] > 180.0:
+            flag = "  (not principal: below f_1, not a margin)"
+        else:
+            flag = ""
         print(f"  {it['sequence']:>8}  {it['f_hz']:+9.2f} Hz  {it['phase_difference_deg']:7.2f} deg{flag}")
     if not d["intersections"]:
         print("  none in 1 Hz .. 5 kHz")
     m = d["margin_deg"]
     print("margin (180 deg - principal phase difference): "
           + ("none (no intersection above f_1)" if m is None else f"{m:.2f} deg"))
+    print(f"eq. (16) verdict: {'stable' if d['siso_stable'] else 'UNSTABLE'}")
     print("least-damped closed-loop poles (dq frame, exact delay):")
     for p in d["closed_loop_poles"]:
         print(f"  {p['real_per_s']:+9.3f} 1/s  {p['f_hz']:+8.2f} Hz (alpha-beta {p['alphabeta_hz']:+8.2f} Hz)"
               f"  zeta {p['damping_ratio']:+.4f}")
+    if not d["closed_loop_poles"]:
+        r = d["pole_search_region"]
+        print(f"  none found in Re s {r['real_per_s'][0]:+g} .. {r['real_per_s'][1]:+g} 1/s, "
+              f"|f| <= {r['f_max_hz']:g} Hz")
 
 
 def run(args: argparse.Namespace) -> int:

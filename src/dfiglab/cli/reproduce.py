@@ -17,11 +17,9 @@ from dfiglab.cli.common import (
 )
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import ParameterError
-from dfiglab.report import write_reproduction
+from dfiglab.report import STEPS, write_reproduction
 
 __all__ = ["register", "run"]
-
-STEPS = 7
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -38,9 +36,9 @@ def run(args: argparse.Namespace) -> int:
         out = prepare_out_dir(args.out, args.force, marker="index.html")
     except (ParameterError, NoOperatingPointError) as exc:
         return fail(str(exc))
-    with tqdm(total=STEPS, desc="reproduce", unit="step", file=sys.stderr) as bar:
-        def progress(msg: str) -> None:
-            bar.set_postfix_str(msg)
+    with tqdm(total=len(STEPS), desc="reproduce", unit="step", file=sys.stderr) as bar:
+        def progress(done: str) -> None:          # called once per step of STEPS, when done
+            bar.set_postfix_str(done)
             bar.update(1)
         result = write_reproduction(out, case, progress)
     s = result["summary"]

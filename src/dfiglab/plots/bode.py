@@ -26,8 +26,19 @@ def plot_fig3(parts: Mapping[str, FrequencyResponse], scan: FrequencyResponse | 
               f_range_hz: tuple[float, float] = (1.0, 1000.0)) -> Figure:
     """Magnitude and phase of the four alpha-beta elements for each part (paper Fig. 3).
 
-    Positive frequencies are drawn on a log axis; ``scan`` (measured points) is overlaid
-    as markers when given.
+    Parameters
+    ----------
+    parts : mapping
+        Part name ("full", "siso_i", "siso_m", "siso" or any label) -> alpha-beta
+        admittance [p.u.], values (n_freq, 2, 2).
+    scan : FrequencyResponse, optional
+        Measured points (time-domain scan), overlaid as markers.
+    f_range_hz : (float, float)
+        Positive-frequency window [Hz], drawn on a log axis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     fig = Figure(figsize=(12, 7.5), constrained_layout=True)
     axes = fig.subplots(4, 2, sharex=True)
@@ -69,35 +80,75 @@ def plot_equivalent_siso(curves: Mapping[str, EquivalentSISO],
                          f_range_hz: tuple[float, float] = (10.0, 2000.0)) -> Figure:
     """|Z_peq|, arg Z_peq against the grid Z_pgeq (eq. (16)) for several variants (Figs. 7-8).
 
-    ``curves`` maps a label to its :class:`EquivalentSISO`; the grid curve is taken from the
-    first. Intersections in ``marks`` are annotated with their phase difference.
+    Parameters
+    ----------
+    curves : mapping
+        Label -> :class:`EquivalentSISO` (impedances [p.u.] on alpha-beta frequencies [Hz]).
+        When the curves have different grids (Fig. 8: one SCR each) every grid line is
+        drawn, dashed in its curve's colour; otherwise one black grid line.
+    marks : mapping, optional
+        Label -> intersections to mark and annotate with frequency and phase difference
+        (positive sequence, within ``f_range_hz``).
+    title : str
+        Figure title.
+    show_z11 : bool
+        Also draw Z_11 (dotted) per curve.
+    f_range_hz : (float, float)
+        Frequency window [Hz].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
-    fig = Figure(figsize=(8.5, 6.5), constrained_layout=True)
+    fig = Figure(figsize=(9.5, 7.0), constrained_layout=True)
     ax_m, ax_p = fig.subplots(2, 1, sharex=True)
     colors = ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:brown"]
+    # overlapping curves (Fig. 8 at SCR 5 and 10 above ~200 Hz) stay visible: wide and pale
+    # first, narrower on top, the last one dotted so the ones below show through its gaps
+    styles = [dict(lw=4.5, ls="-", alpha=0.45), dict(lw=2.2, ls="-"), dict(lw=1.3, ls=(0, (2, 2))),
+              dict(lw=1.0, ls="-."), dict(lw=1.0, ls=":")]
     first = next(iter(curves.values()))
-    keep = (first.f_hz >= f_range_hz[0]) & (first.f_hz <= f_range_hz[1])
-    f = first.f_hz[keep]
-    ax_m.semilogx(f, 20 * np.log10(np.abs(first.z_pgeq[keep])), "k-", lw=2, label=r"$Z_{pgeq}$ (grid)")
-    ax_p.semilogx(f, np.degrees(np.angle(first.z_pgeq[keep])), "k-", lw=2)
+    per_curve_grid = any(eq.z_pgeq.shape != first.z_pgeq.shape
+                         or not np.allclose(eq.z_pgeq, first.z_pgeq) for eq in curves.values())
+
+    def window(eq):
+        return (eq.f_hz >= f_range_hz[0]) & (eq.f_hz <= f_range_hz[1])
+
+    if not per_curve_grid:
+        k = window(first)
+        ax_m.semilogx(first.f_hz[k], 20 * np.log10(np.abs(first.z_pgeq[k])), "k-", lw=2,
+                      label=r"$Z_{pgeq}$ (grid)")
+        ax_p.semilogx(first.f_hz[k], np.degrees(np.angle(first.z_pgeq[k])), "k-", lw=2)
+    log_mid = np.sqrt(f_range_hz[0] * f_range_hz[1])
+    n_mark = 0
     for idx, ((label, eq), color) in enumerate(zip(curves.items(), colors)):
-        k = (eq.f_hz >= f_range_hz[0]) & (eq.f_hz <= f_range_hz[1])
+        k = window(eq)
+        style = styles[idx % len(styles)]
         ax_m.semilogx(eq.f_hz[k], 20 * np.log10(np.abs(eq.z_peq[k])), color=color,
-                      label=rf"$Z_{{peq}}$ {label}")
-        ax_p.semilogx(eq.f_hz[k], np.degrees(np.angle(eq.z_peq[k])), color=color)
+                      label=rf"$Z_{{peq}}$ {label}", **style)
+        ax_p.semilogx(eq.f_hz[k], np.degrees(np.angle(eq.z_peq[k])), color=color, **style)
+        if per_curve_grid:
+            ax_m.semilogx(eq.f_hz[k], 20 * np.log10(np.abs(eq.z_pgeq[k])), color=color, lw=1.2,
+                          ls=(0, (8, 2, 1, 2)), label=rf"$Z_{{pgeq}}$ grid {label}")
+            ax_p.semilogx(eq.f_hz[k], np.degrees(np.angle(eq.z_pgeq[k])), color=color, lw=1.2,
+                          ls=(0, (8, 2, 1, 2)))
         if show_z11:
             ax_m.semilogx(eq.f_hz[k], 20 * np.log10(np.abs(eq.z11[k])), color=color, ls=":",
                           lw=1, label=rf"$Z_{{11}}$ {label}")
         for it in (marks or {}).get(label, []):
             if it is None or it.sequence != "positive" or not (f_range_hz[0] <= it.f_hz <= f_range_hz[1]):
                 continue
-            y = 20 * np.log10(np.abs(np.interp(it.f_hz, eq.f_hz, np.abs(eq.z_pgeq))))
-            ax_m.plot(it.f_hz, y, "o", color=color, mfc="white")
-            # stagger the labels of different curves so crossings close together stay legible
+            y = 20 * np.log10(np.interp(it.f_hz, eq.f_hz, np.abs(eq.z_pgeq)))
+            ax_m.plot(it.f_hz, y, "o", color=color, mfc="white", mew=1.5, zorder=5)
+            # labels right of crossings in the left half, left of those in the right half
+            # (never past the axes), staggered so crossings close together stay legible
+            right = it.f_hz < log_mid
             ax_m.annotate(f"{label}: {it.f_hz:.0f} Hz / {it.phase_difference_deg:.1f} deg",
-                          (it.f_hz, y), xytext=(10, -40 - 14 * idx), textcoords="offset points",
-                          fontsize=8, color=color,
+                          (it.f_hz, y), xytext=(12 if right else -12, -34 - 14 * n_mark),
+                          textcoords="offset points", fontsize=8, color=color,
+                          ha="left" if right else "right",
                           arrowprops=dict(arrowstyle="-", color=color, lw=0.6))
+            n_mark += 1
     ax_p.axhline(-90, color="gray", lw=0.8, ls="--")
     ax_p.axhline(90, color="gray", lw=0.8, ls="--")
     ax_m.set_ylabel("magnitude [dB p.u.]")
@@ -106,7 +157,7 @@ def plot_equivalent_siso(curves: Mapping[str, EquivalentSISO],
     ax_p.set_yticks([-180, -90, 0, 90, 180])
     for ax in (ax_m, ax_p):
         ax.grid(True, which="both", alpha=0.3)
-    ax_m.legend(fontsize=8, ncol=2)
+    ax_m.legend(fontsize=8, ncol=2, loc="upper left")
     if title:
         fig.suptitle(title)
     return fig
