@@ -1,0 +1,52 @@
+"""Start-up stays lazy (issue 10, item 5): what each entry point imports, in a fresh
+interpreter. Timing lives in benchmarks/bench_startup.py; this checks the cause."""
+
+import json
+import subprocess
+import sys
+
+HEAVY = ("scipy", "numba", "matplotlib", "dask", "distributed", "pyarrow", "tqdm")
+
+
+def _loaded(code: str) -> set[str]:
+    probe = (f"{code}\nimport sys, json\n"
+             "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules})))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    return set(json.loads(out.stdout.splitlines()[-1]))
+
+
+def test_import_dfiglab_loads_no_numpy():
+    assert "numpy" not in _loaded("import dfiglab; dfiglab.__version__")
+
+
+def test_help_and_version_load_no_numpy():
+    for argv in (["--help"], ["--version"]):
+        code = (f"from dfiglab.cli import main\ntry:\n    main({argv!r})\nexcept SystemExit:\n    pass")
+        assert not _loaded(code) & {"numpy", *HEAVY}, argv
+
+
+def test_analyze_loads_no_heavy_library():
+    code = "from dfiglab.cli import main\nmain(['analyze', '--json'])"
+    assert not _loaded(code) & set(HEAVY)
+
+
+def test_library_import_selects_no_matplotlib_backend():
+    code = ("import matplotlib\nmatplotlib.use('svg')\nimport dfiglab.plots.bode, dfiglab.report\n"
+            "assert matplotlib.get_backend() == 'svg', matplotlib.get_backend()")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_version_flag(capsys):
+    import pytest
+
+    from dfiglab import __version__
+    from dfiglab.cli import main
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.strip() == f"dfiglab {__version__}"
+
+
+def test_lazy_names_resolve():
+    import dfiglab
+    for name in dfiglab.__all__:
+        assert getattr(dfiglab, name) is not None
