@@ -1,0 +1,84 @@
+"""Start-up of the command line (issue 10, item 5), whole process, as ratios against
+``python -c "import numpy"`` measured in the same run (median of N runs each).
+
+Goals (issue 10): ``dfiglab --help`` and ``--version`` under 0.3 s, ``dfiglab analyze`` under
+1 s, ``dfiglab simulate fig9 --no-plot`` under 1 s on a warm numba cache. They are checked as
+ratios, with the absolute goal divided by the numpy import time of the machine the goals
+were set on (0.11 s, 2 shared cores): --help/--version <= 2.7x, analyze <= 9x, simulate <= 9x.
+Peak memory (max RSS of the child) is printed too.
+
+Run: python benchmarks/bench_startup.py [N]   (exit status 1 when a ratio goal is missed
+with --strict)
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REFERENCE_NUMPY_S = 0.11
+"""``python -c "import numpy"`` [s] where the absolute goals of issue 10 were measured."""
+
+
+def _dfiglab() -> list[str]:
+    exe = Path(sys.executable).with_name("dfiglab")
+    return [str(exe)] if exe.is_file() else [sys.executable, "-m", "dfiglab.cli"]
+
+
+def run_once(argv: list[str]) -> tuple[float, float]:
+    """Wall time [s] and max RSS [MB] of one whole process."""
+    t0 = time.perf_counter()
+    p = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(p.pid, 0)
+    wall = time.perf_counter() - t0
+    p.returncode = os.waitstatus_to_exitcode(status)
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(argv)} exited {p.returncode}")
+    return wall, usage.ru_maxrss / 1024.0
+
+
+def median_of(argv: list[str], n: int) -> tuple[float, float]:
+    runs = [run_once(argv) for _ in range(n)]
+    return statistics.median(r[0] for r in runs), max(r[1] for r in runs)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    strict = "--strict" in args
+    nums = [a for a in args if a.isdigit()]
+    n = int(nums[0]) if nums else 7
+    out = Path(tempfile.mkdtemp(prefix="bench_startup_"))
+    try:
+        cli = _dfiglab()
+        sim = [*cli, "simulate", "fig9", "--no-plot", "--out", str(out / "sim"), "--force"]
+        run_once(sim)                                      # warm numba's cache
+        cases = [
+            ("dfiglab --help", [*cli, "--help"], 0.3),
+            ("dfiglab --version", [*cli, "--version"], 0.3),
+            ("dfiglab analyze", [*cli, "analyze"], 1.0),
+            ("dfiglab analyze --json", [*cli, "analyze", "--json"], 1.0),
+            ("dfiglab simulate fig9 --no-plot", sim, 1.0),
+        ]
+        base, base_mb = median_of([sys.executable, "-c", "import numpy"], n)
+        print(f"baseline python -c 'import numpy': {base:.3f} s, {base_mb:.0f} MB (median of {n})")
+        missed = 0
+        for name, cmd, goal_s in cases:
+            t, mb = median_of(cmd, n)
+            ratio, goal_ratio = t / base, goal_s / REFERENCE_NUMPY_S
+            ok = ratio <= goal_ratio
+            missed += not ok
+            print(f"{name:<34} {t:6.3f} s  {ratio:5.1f}x numpy import (goal <= {goal_ratio:.1f}x, "
+                  f"i.e. {goal_s:g} s)  {mb:5.0f} MB  {'ok' if ok else 'MISSED'}")
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+    return 1 if strict and missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
