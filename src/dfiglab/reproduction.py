@@ -298,7 +298,7 @@ def _hypotheses(case: Case) -> list[dict]:
     """Alternative conventions tried against the Sec. III-B headline numbers."""
     variants = [
         ("baseline (delay 1.5 T_s, R_s neglected)", {}, "shifted"),
-        (f"delay {DELAY_VARIANT_SAMPLES:g} T_s", {"converter.delay_samples": DELAY_VARIANT_SAMPLES},
+        (f"delay {DELAY_VARIANT_SAMPLES:.1f} T_s", {"converter.delay_samples": DELAY_VARIANT_SAMPLES},
          "shifted"),
         ("R_s kept in the model", {"model.include_stator_resistance": True}, "shifted"),
         ("eq. (16) with Z_g22 = Z_g(s) (unshifted)", {}, "unshifted"),
@@ -356,7 +356,7 @@ def _scr5_variants(case: Case) -> list[dict]:
     pv = next(p for p in published_values() if p.case == "scr5")
     out = []
     for label, over in (("baseline (delay 1.5 T_s)", {}),
-                        (f"delay {DELAY_VARIANT_SAMPLES:g} T_s",
+                        (f"delay {DELAY_VARIANT_SAMPLES:.1f} T_s",
                          {"converter.delay_samples": DELAY_VARIANT_SAMPLES})):
         base = with_overrides(case, over)
         for mode in ("gz1", "gz2"):
