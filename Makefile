@@ -1,4 +1,5 @@
-# Two entry points on a fresh machine: `make demo` (the paper reproduction) and `make test`.
+# Two entry points on a fresh machine: `make demo` (the paper reproduction) and `make test`
+# (the unit, paper and doctest suite; `make lint` runs ruff; .ci/run runs lint then test).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin

@@ -50,3 +50,8 @@ def test_lazy_names_resolve():
     import dfiglab
     for name in dfiglab.__all__:
         assert getattr(dfiglab, name) is not None
+
+
+def test_all_lists_every_lazy_name():
+    import dfiglab
+    assert set(dfiglab.__all__) == set(dfiglab._EXPORTS) | {"__version__"}

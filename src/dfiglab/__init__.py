@@ -30,7 +30,12 @@ _EXPORTS: dict[str, str] = {
 }
 """Public name -> module that defines it."""
 
-__all__ = [*_EXPORTS, "__version__"]
+__all__ = [
+    "Case", "PAPER_CASE", "ParameterError", "load_case", "with_overrides",
+    "OperatingPoint", "NoOperatingPointError", "operating_point",
+    "FrequencyResponse", "admittance_dq", "admittance_alphabeta", "admittance_parts_alphabeta",
+    "__version__",
+]
 
 if TYPE_CHECKING:  # pragma: no cover
     from dfiglab.admittance import admittance_alphabeta, admittance_dq, admittance_parts_alphabeta

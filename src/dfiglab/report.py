@@ -82,7 +82,8 @@ def explanations(summary: Mapping[str, Any]) -> dict[str, str]:
     osc = sorted(_num(x) for x in g["oscillation_hz"])
     paper = sorted(g["paper_oscillation_hz"])
     td = s["fig9b_time_domain"]["continuous"]["peaks_hz"]
-    modes = [_num(f) for b in s["boundary_mode"] for f in b["oscillation_hz_at_1.01_critical"] if _num(f) > f1]
+    modes = [_num(f) for b in s["boundary_mode"] for f in b["oscillation_hz_at_1.01_critical"]
+             if _num(f) > f1]
     head = {(r["method"], r["case"]): r for r in s["section_3b"]}
     none = head[("none", "base")]
     delay = next(h for h in s["hypotheses"] if h["overrides"].get("converter.delay_samples"))
@@ -325,7 +326,8 @@ def _figure_captions(summary: Mapping[str, Any]) -> list[tuple[str, str]]:
             ("fig6a", f"Fig. 6(a): eigen-loci, K<sub>pPLL</sub> = {kp1:g} and {kp2:g} p.u."),
             ("fig6b", f"Fig. 6(b): 3-D view, K<sub>pPLL</sub> = {kp2:g} p.u."),
             ("fig7a", f"Fig. 7(a): equivalent SISO, K<sub>pPLL</sub> = {kp2:g} p.u."),
-            ("fig7b", f"Fig. 7(b): equivalent SISO, K<sub>pPLL</sub> = {summary['fig7_kp_pll_pu']['b']:g} p.u."),
+            ("fig7b", "Fig. 7(b): equivalent SISO, K<sub>pPLL</sub> = "
+                      f"{summary['fig7_kp_pll_pu']['b']:g} p.u."),
             ("fig8_gz1", f"Fig. 8: SCR {scrs} with G<sub>z1</sub>"),
             ("fig8_gz2", f"Fig. 8: SCR {scrs} with G<sub>z2</sub>"),
             ("fig9a", "Fig. 9(a): time domain, scenario fig9 (K<sub>pPLL</sub> step, then "
