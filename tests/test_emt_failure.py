@@ -47,7 +47,15 @@ def test_current_trip():
 
 
 def test_limits_are_off_by_default():
-    opt = SimOptions()
+    # behaviour, not the field values: with default options the unstable run is neither
+    # clipped (|v_r| passes the level the limit test above clips at) nor tripped (it runs
+    # until the state bound stops it, with the divergence message, not a trip)
+    opt = SimOptions(state_bound_pu=1e3)
+    res = simulate_case(PAPER_CASE, 1.5, events=UNSTABLE, options=opt, raise_on_divergence=False)
+    ts = res.timeseries
+    v_r = np.hypot(ts.column("v_rd"), ts.column("v_rq"))
+    assert v_r.max() > 10 * 0.12
+    assert "trip" not in res.message
     assert math.isinf(opt.voltage_limit_pu) and math.isinf(opt.current_trip_pu)
 
 

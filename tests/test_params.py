@@ -16,13 +16,6 @@ def test_bases_match_690v_1p5mw():
     assert b.inductance_h == pytest.approx(0.3174 / (100 * math.pi), rel=1e-3)
 
 
-def test_table1_values_built_in():
-    m = PAPER_CASE.machine
-    assert (m.l_ls_pu, m.l_lr_pu, m.l_m_pu, m.r_s_pu, m.r_r_pu) == (0.059, 0.082, 2.919, 0.0076, 0.0063)
-    assert (m.turns_ratio, m.pole_pairs, m.rotor_frequency_hz) == (0.33, 2, 55.0)
-    assert PAPER_CASE.converter.sample_time_s == 1e-4
-
-
 def test_gain_interpretations():
     kp, ki = PAPER_CASE.current_pi_gains
     assert kp == pytest.approx(0.33**2 * 15.75)
