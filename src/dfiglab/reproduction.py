@@ -61,7 +61,14 @@ class PublishedValue:
 
 
 def published_values() -> list[PublishedValue]:
-    """All rows of the shipped transcription of the paper's numbers."""
+    """All rows of the shipped transcription of the paper's numbers.
+
+    Returns
+    -------
+    list of PublishedValue
+        One per published intersection (Sec. III-B Fig. 7(a), Sec. IV Fig. 8, Table II), in
+        the order of ``data/published_values.csv``; frequencies [Hz], phases [deg].
+    """
     text = resources.files("dfiglab").joinpath("data/published_values.csv").read_text()
     out = []
     for r in csv.DictReader(io.StringIO(text)):
@@ -73,8 +80,21 @@ def published_values() -> list[PublishedValue]:
 
 
 def published_overrides(pv: PublishedValue, base: Case = PAPER_CASE) -> dict[str, float]:
-    """Dotted-key values a published row fixes (leakage_scale scales both leakages of
-    ``base``); the reshaping method is not included."""
+    """Dotted-key values a published row fixes.
+
+    Parameters
+    ----------
+    pv : PublishedValue
+        The published row.
+    base : Case
+        The case whose leakages ``pv.leakage_scale`` scales (both L_ls and L_lr).
+
+    Returns
+    -------
+    dict
+        Dotted key -> value (P, Q [p.u.], rotor frequency [Hz], leakages [p.u.], SCR,
+        K_pPLL [p.u.]); the reshaping method is not included.
+    """
     m = base.machine
     return {"operating.p_ref_pu": pv.p_ref_pu, "operating.q_ref_pu": pv.q_ref_pu,
             "machine.rotor_frequency_hz": pv.rotor_frequency_hz,
@@ -84,14 +104,27 @@ def published_overrides(pv: PublishedValue, base: Case = PAPER_CASE) -> dict[str
 
 
 def case_for(pv: PublishedValue, base: Case = PAPER_CASE) -> Case:
-    """The dfiglab case for a published row (leakage_scale scales both leakages)."""
+    """The dfiglab case for a published row: ``base`` with :func:`published_overrides`.
+
+    Parameters
+    ----------
+    pv : PublishedValue
+    base : Case
+
+    Returns
+    -------
+    Case
+    """
     return with_overrides(base, published_overrides(pv, base))
 
 
 @dataclass(frozen=True)
 class Comparison:
-    """Paper vs dfiglab for one published row. ``f_hz``/``phase_deg`` are NaN when dfiglab
-    has no value (``status`` says why: no operating point, no intersection)."""
+    """Paper vs dfiglab for one published row: frequencies [Hz], phase differences [deg].
+
+    ``f_hz``/``phase_deg`` are NaN when dfiglab has no value (``status`` says why: no
+    operating point, no intersection); ``as_dict`` turns NaN into None.
+    """
 
     source: str
     method: str
@@ -119,9 +152,21 @@ class Comparison:
 
 
 def compare(pv: PublishedValue, base: Case = PAPER_CASE) -> Comparison:
-    """dfiglab's principal positive-sequence intersection for a published row.
+    """dfiglab's principal positive-sequence intersection (eq. 16) for a published row.
 
-    Rows whose method is "reshaped" (Sec. IV, Fig. 8: method not stated) use G_z1.
+    Parameters
+    ----------
+    pv : PublishedValue
+        The published row; a "reshaped" method (Sec. IV, Fig. 8: method not stated) uses G_z1.
+    base : Case
+        Conventions to apply the row to (default the paper case).
+
+    Returns
+    -------
+    Comparison
+        Paper and dfiglab frequency [Hz] and phase difference [deg], GNC verdict; NaN
+        values with ``status`` saying why when there is no operating point or no
+        intersection above f_1.
     """
     mode = "gz1" if pv.method == "reshaped" else pv.method
     try:
@@ -138,6 +183,16 @@ def compare(pv: PublishedValue, base: Case = PAPER_CASE) -> Comparison:
 
 
 def compare_all(base: Case = PAPER_CASE) -> list[Comparison]:
+    """:func:`compare` for every row of :func:`published_values`, in order.
+
+    Parameters
+    ----------
+    base : Case
+
+    Returns
+    -------
+    list of Comparison
+    """
     return [compare(pv, base) for pv in published_values()]
 
 
@@ -147,10 +202,26 @@ KP_CRITICAL_SEARCH = (1.0, 6.0)
 
 def critical_kp(base: Case = PAPER_CASE, reshaping: str = "none",
                 bracket: tuple[float, float] = KP_CRITICAL_SEARCH, tol: float = 1e-3) -> float:
-    """Smallest K_pPLL [p.u.] in ``bracket`` at which the GNC verdict turns unstable, to
-    within ``tol`` / 2 (bisection by :func:`dfiglab.boundary.critical_value` on the GNC
-    verdict alone; NaN unless the bracket is stable at its low end and unstable at its
-    high end)."""
+    """Smallest K_pPLL [p.u.] at which the GNC verdict (eq. 15) turns unstable.
+
+    Parameters
+    ----------
+    base : Case
+        The system.
+    reshaping : str
+        Reshaping mode ("none", "gz1", "gz2", "ideal").
+    bracket : (float, float)
+        Search interval [p.u.]; must be stable at its low end and unstable at its high end.
+    tol : float
+        Width of the final interval [p.u.]; the result is within ``tol`` / 2.
+
+    Returns
+    -------
+    float
+        The critical gain [p.u.] (bisection by :func:`dfiglab.boundary.critical_value` on
+        the GNC verdict alone), NaN when the bracket does not hold a stable-to-unstable
+        change.
+    """
     from dfiglab.boundary import critical_value
 
     case = with_overrides(base, {"reshaping.mode": reshaping})
@@ -159,7 +230,8 @@ def critical_kp(base: Case = PAPER_CASE, reshaping: str = "none",
 
 
 def frequency_axis_fig3() -> np.ndarray:
-    """Fig. 3 axis: 1 Hz .. 1 kHz on both sides of zero (alpha-beta), avoiding 2 f_1."""
+    """Fig. 3 axis [Hz], shape (1200,): 1 Hz .. 1 kHz log-spaced on both sides of zero
+    (alpha-beta), avoiding 2 f_1 = 100 Hz."""
     pos = np.geomspace(1.0, 1000.0, 601)
     pos = pos[np.abs(pos - 100.0) > 1e-3]
     return np.concatenate([-pos[::-1], pos])

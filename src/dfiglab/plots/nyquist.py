@@ -14,7 +14,19 @@ __all__ = ["plot_nyquist", "plot_nyquist_3d"]
 
 
 def plot_nyquist(results: Mapping[str, GNCResult], zoom: float = 3.0) -> Figure:
-    """Eigen-loci of Y_ab Z_g for each labelled result, zoomed on the critical point."""
+    """Eigen-loci of Y_ab Z_g (eq. 15) for each labelled result, zoomed on (-1, j0).
+
+    Parameters
+    ----------
+    results : mapping
+        Label -> :class:`GNCResult` (eigen-loci (n_freq, 2), dimensionless).
+    zoom : float
+        Half-width of the square window around the origin.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig = Figure(figsize=(7.5, 6.5), constrained_layout=True)
     ax = fig.subplots()
     colors = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
@@ -41,7 +53,23 @@ def plot_nyquist(results: Mapping[str, GNCResult], zoom: float = 3.0) -> Figure:
 
 def plot_nyquist_3d(g: GNCResult, f_window_hz: tuple[float, float] = (-300.0, 300.0),
                     box: float = 2.5, title: str = "") -> Figure:
-    """Eigen-loci against frequency (paper Fig. 6(b)); crossings left of -1 are marked."""
+    """Eigen-loci against frequency (paper Fig. 6(b)); crossings left of -1 are marked.
+
+    Parameters
+    ----------
+    g : GNCResult
+        Eigen-loci (n_freq, 2) on ``g.f_hz`` [Hz] and the oscillation frequencies [Hz].
+    f_window_hz : (float, float)
+        Frequency window [Hz].
+    box : float
+        Half-width of the drawn box in the lambda plane (points outside are not drawn).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig = Figure(figsize=(8, 6.5), constrained_layout=True)
     ax = fig.add_subplot(projection="3d")
     keep = (g.f_hz >= f_window_hz[0]) & (g.f_hz <= f_window_hz[1])

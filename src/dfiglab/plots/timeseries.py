@@ -23,9 +23,24 @@ PANELS: tuple[tuple[str, tuple[str, ...], str], ...] = (
 
 def plot_timeseries(ts: TimeSeries, events: Sequence[tuple[float, str]] = (),
                     title: str = "", panels=PANELS) -> Figure:
-    """One panel per entry of ``panels`` sharing the time axis; ``events`` (t [s], label)
-    are drawn as dotted vertical lines. P and Q use the motor sign convention (P = -1 p.u.
-    is rated generation)."""
+    """One panel per entry of ``panels`` sharing the time axis (paper Fig. 9(a)).
+
+    Parameters
+    ----------
+    ts : TimeSeries
+        Simulated waveforms, time ``t_s`` [s], columns in p.u. (``f_pll`` in Hz); P and Q use
+        the motor sign convention (P = -1 p.u. is rated generation).
+    events : sequence of (float, str)
+        (t [s], label) drawn as dotted vertical lines.
+    title : str
+        Figure title.
+    panels : sequence
+        (title, columns, y label) per panel; columns absent from ``ts`` are skipped.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig = Figure(figsize=(10, 2.0 * len(panels) + 0.6), constrained_layout=True)
     axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
     for ax, (name, cols, ylabel) in zip(axes, panels, strict=True):
