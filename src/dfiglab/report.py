@@ -213,8 +213,9 @@ def _write_figures(out: Path, rep: Reproduction) -> dict[str, str]:
                  for label, (_, a) in by_scr.items()}
         files[f"fig8_{mode}"] = _save(plot_equivalent_siso(
             curves, marks, show_z11=False,
-            title=f"Equivalent SISO impedance with {mode.upper()} for "
-                  + ", ".join(by_scr) + " (paper Fig. 8)"), out / f"fig8_{mode}.png")
+            title=f"Equivalent SISO impedance with {mode.upper()} for SCR "
+                  + ", ".join(label.split()[-1] for label in by_scr) + " (paper Fig. 8)"),
+            out / f"fig8_{mode}.png")
     if rep.fig9_waveform:
         ts, events = rep.fig9_waveform
         files["fig9a"] = _save(plot_timeseries(ts, events), out / "fig9a.png")
