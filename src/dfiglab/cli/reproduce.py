@@ -43,8 +43,10 @@ def run(args: argparse.Namespace) -> int:
         result = write_reproduction(out, case, progress)
     s = result["summary"]
     g = s["gnc_kp_2_57"]
-    print(f"K_pPLL 2.57 p.u.: {'stable' if g['stable'] else 'UNSTABLE'}, oscillation at "
-          + ", ".join(f"{f:+.1f} Hz" for f in g["oscillation_hz"]) + " (paper: +114, -14 Hz)")
+    osc = ", ".join(f"{f:+.1f} Hz" for f in g["oscillation_hz"]) or "no crossing found"
+    paper = ", ".join(f"{f:+g}" for f in g["paper_oscillation_hz"])
+    print(f"K_pPLL {g['kp_pll_pu']:g} p.u.: {'stable' if g['stable'] else 'UNSTABLE'}, oscillation at "
+          f"{osc} (paper: {paper} Hz)")
     for r in s["section_3b"]:
         print(f"  {r['source']:<22} {r['method']:<4} paper {r['paper_f_hz']:6.0f} Hz / "
               f"{r['paper_phase_deg']:6.1f} deg   dfiglab "
