@@ -196,3 +196,18 @@ def test_no_nan_in_summary(reproduced):
     json.loads((reproduced / "summary.json").read_text(), parse_constant=strict)
     assert not any(isinstance(v, float) and math.isnan(v) for v in _numbers(
         json.loads((reproduced / "summary.json").read_text())))
+
+
+def test_reproduction_md_boundary_table_matches_summary(summary):
+    # docs/reproduction.md "Where can the critical mode sit?": the printed critical gains and
+    # positive oscillation frequencies are those of summary.json -> boundary_mode
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "docs" / "reproduction.md").read_text()
+    table = text.split("Where can the critical mode sit?", 1)[1].split("\n\n", 2)[1]
+    printed_kp = [float(x) for x in re.findall(r"\| (\d\.\d{3})\b", table)]
+    printed_kp += [float(x) for x in re.findall(r" / (\d\.\d{3})\b", table)]
+    printed_f = [float(x) for x in re.findall(r"\+(\d{3}\.\d)\b", table)]
+    kp = [round(b["critical_kp_pll_pu"], 3) for b in summary["boundary_mode"]]
+    f = [round(max(b["oscillation_hz_at_1.01_critical"]), 1) for b in summary["boundary_mode"]]
+    assert sorted(printed_kp) == sorted(kp)
+    assert sorted(printed_f) == sorted(f)

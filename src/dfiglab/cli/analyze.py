@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 
 from dfiglab.cli.common import add_case_arguments, case_from_args, fail, print_json
 from dfiglab.constants import RESHAPING_MODES
