@@ -18,9 +18,9 @@ def fig8():
     f = frequency_axis_siso()[::5]
     curves, marks = {}, {}
     for scr in (2.0, 5.0, 10.0):
-        c = with_overrides(PAPER_CASE, {"pll.kp_pu": 2.57, "grid.scr": scr})
-        curves[f"SCR {scr:g}"] = equivalent_siso(c, f, reshaping="gz1")
-        marks[f"SCR {scr:g}"] = [assess(c, "gz1").principal("positive")]
+        a = assess(with_overrides(PAPER_CASE, {"pll.kp_pu": 2.57, "grid.scr": scr}), "gz1")
+        curves[f"SCR {scr:g}"] = equivalent_siso(a.system.device, a.system.grid, f)
+        marks[f"SCR {scr:g}"] = [a.principal("positive")]
     return curves, marks
 
 
