@@ -211,3 +211,21 @@ def test_reproduction_md_boundary_table_matches_summary(summary):
     f = [round(max(b["oscillation_hz_at_1.01_critical"]), 1) for b in summary["boundary_mode"]]
     assert sorted(printed_kp) == sorted(kp)
     assert sorted(printed_f) == sorted(f)
+
+
+def test_prose_says_what_a_different_case_computed(summary):
+    # a case where nothing oscillates and the P/Q+ row is feasible: no stale paper-case claims
+    s = copy.deepcopy(summary)
+    s["gnc_kp_2_57"].update(oscillation_hz=[], stable=True, encirclements=0, scr=3.0)
+    s["critical_kp_pll_pu"]["none"] = None
+    s["fig9b_time_domain"]["continuous"].update(peaks_hz=[], magnitudes_pu=[])
+    head = next(r for r in s["section_3b"] if r["method"] == "none")
+    head.update(f_hz=None, phase_deg=None, df_hz=None, dphase_deg=None)
+    row = next(r for r in s["table2"] if r["case"].endswith("q+0.31"))
+    row.update(f_hz=221.0, phase_deg=77.0, df_hz=-3.0, dphase_deg=0.9, status="ok")
+    e = explanations(s)
+    assert "no crossing left of -1" in e["oscillation-frequency"]
+    assert "no pair of FFT peaks" in e["oscillation-frequency"]
+    assert "outside the searched bracket" in e["phase-180"] and "both say" not in e["phase-180"]
+    assert "carries it" in e["pq-plus"] and "no steady state" not in e["pq-plus"]
+    assert "no crossing found" in verdict_text(s)

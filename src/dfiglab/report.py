@@ -23,7 +23,14 @@ from dfiglab.params import PAPER_CASE, Case, case_to_dict
 from dfiglab.plots.bode import plot_equivalent_siso, plot_fig3
 from dfiglab.plots.nyquist import plot_nyquist, plot_nyquist_3d
 from dfiglab.plots.timeseries import plot_timeseries
-from dfiglab.reproduction import REPRODUCTION_STEPS, Fig3Data, Reproduction, fig3_data, reproduce
+from dfiglab.reproduction import (
+    REPRODUCTION_STEPS,
+    Fig3Data,
+    Reproduction,
+    fig3_data,
+    published_values,
+    reproduce,
+)
 
 __all__ = ["write_fig3", "write_reproduction", "explanations", "explanation_key", "render_html",
            "STEPS", "EXPLANATION_KEYS"]
@@ -77,77 +84,137 @@ def explanations(summary: Mapping[str, Any]) -> dict[str, str]:
         Anchor -> plain-text paragraph.
     """
     s = summary
+    return {"oscillation-frequency": _why_oscillation(s), "phase-180": _why_phase(s),
+            "gz1-rows": _why_gz1(s), "gz2-rows": _why_gz2(s), "scr5": _why_scr5(s),
+            "pq-plus": _why_pq(s)}
+
+
+def _hz_pair(values: list) -> str | None:
+    """"+143.7 / -43.7 Hz" for a (negative, positive) pair, None without a pair."""
+    v = sorted(_num(x) for x in values if not math.isnan(_num(x)))
+    return f"{v[-1]:+.1f} / {v[0]:+.1f} Hz" if len(v) >= 2 else None
+
+
+def _head(s: Mapping[str, Any], method: str, case: str) -> Mapping[str, Any]:
+    return next(r for r in s["section_3b"] if r["method"] == method and r["case"] == case)
+
+
+def _why_oscillation(s: Mapping[str, Any]) -> str:
     f1 = float(s["case"]["machine"]["f1_hz"])
     g = s["gnc_kp_2_57"]
-    osc = sorted(_num(x) for x in g["oscillation_hz"])
     paper = sorted(g["paper_oscillation_hz"])
-    td = s["fig9b_time_domain"]["continuous"]["peaks_hz"]
+    gnc = _hz_pair(g["oscillation_hz"])
+    none = _head(s, "none", "base")
+    td = _hz_pair(s["fig9b_time_domain"]["continuous"]["peaks_hz"])
     modes = [_num(f) for b in s["boundary_mode"] for f in b["oscillation_hz_at_1.01_critical"]
              if _num(f) > f1]
-    head = {(r["method"], r["case"]): r for r in s["section_3b"]}
-    none = head[("none", "base")]
+    text = (f"The paper reads {paper[1]:+.0f} Hz / {paper[0]:+.0f} Hz (Fig. 6b, Fig. 7a, Fig. 9b). "
+            f"Under the conventions of docs/conventions.md at K_pPLL = {g['kp_pll_pu']:g} p.u. and "
+            f"SCR {g['scr']:g} ")
+    if gnc:
+        f_pos = max(_num(x) for x in g["oscillation_hz"])
+        text += f"the GNC finds the critical mode at {gnc} (dq {f_pos - f1:.1f} Hz)"
+    else:
+        text += "the GNC finds no crossing left of -1 (no oscillation)"
+    pv_scr = next(p.scr for p in published_values() if p.method == "none" and p.case == "base")
+    at = "" if pv_scr == g["scr"] else f" (at the published SCR {pv_scr:g})"
+    text += (f", eq. (16) at {_num(none['f_hz']):.1f} Hz{at}" if none["f_hz"] is not None
+             else f", eq. (16) no intersection above f_1{at}")
+    mags = s["fig9b_time_domain"]["continuous"]["magnitudes_pu"]
+    text += (f", and the strongest FFT peaks of the time-domain simulation besides f_1 (continuous "
+             f"PLL, scenario fig9) are at {td} ({mags[-1]:.1e} / {mags[0]:.1e} p.u.)." if td
+             else "; the time-domain simulation shows no pair of FFT peaks besides f_1.")
+    if modes:
+        text += (f" Over {len(s['boundary_mode'])} variants of delay, rotor frequency, SCR and gains "
+                 f"the mode at the critical gain stays within {_span(modes, 1)}.")
+    return text
+
+
+def _why_phase(s: Mapping[str, Any]) -> str:
+    g = s["gnc_kp_2_57"]
+    none = _head(s, "none", "base")
+    kc, kp = _num(s["critical_kp_pll_pu"]["none"]), float(g["kp_pll_pu"])
     delay = next(h for h in s["hypotheses"] if h["overrides"].get("converter.delay_samples"))
     d_none = next(r for r in delay["rows"] if r["method"] == "none")
-    kc = _num(s["critical_kp_pll_pu"]["none"])
-    kp = float(g["kp_pll_pu"])
-    rows = [r for r in s["section_3b"] + s["table2"] if r["f_hz"] is not None]
-    gz1 = [r for r in rows if r["method"] == "gz1"]
-    gz2 = [r for r in rows if r["method"] == "gz2"]
-    gz2_far = [r for r in gz2 if abs(r["dphase_deg"]) > 4.0]
-    gz2_near = [r for r in gz2 if abs(r["dphase_deg"]) <= 4.0]
-    corner = s["pll_corner"]
-    base5 = [v for v in s["scr5_variants"] if not v["overrides"]]
-    alt5 = [v for v in s["scr5_variants"] if v["overrides"]]
-    pq = s["pq_plus"]
-    xr = pq["max_x_over_r_at_scr"]
-    return {
-        "oscillation-frequency": (
-            f"The paper reads {paper[1]:+.0f} Hz / {paper[0]:+.0f} Hz (Fig. 6b, Fig. 7a, Fig. 9b). Under "
-            f"the conventions of docs/conventions.md the GNC finds the critical mode at {osc[1]:+.1f} / "
-            f"{osc[0]:+.1f} Hz (dq {osc[1] - f1:.1f} Hz), eq. (16) at {_num(none['f_hz']):.1f} Hz, and "
-            f"the time-domain simulation (continuous PLL) at {_num(td[1]):+.1f} / {_num(td[0]):+.1f} Hz. "
-            f"Over {len(s['boundary_mode'])} variants of delay, rotor frequency, SCR and gains the mode "
-            f"at the critical gain stays within {_span(modes, 1)}."),
-        "phase-180": (
-            f"Near the stability boundary the phase difference is very sensitive: the critical "
-            f"K_pPLL is {kc:.3f} p.u., {100 * (kp / kc - 1):.1f} % below {kp:g} p.u., where dfiglab "
-            f"reads {_num(none['phase_deg']):.1f} deg against the paper's {none['paper_phase_deg']:.1f} "
-            f"deg; both say unstable. With a {delay['overrides']['converter.delay_samples']:.1f} T_s "
-            f"delay it reads {_num(d_none['dfiglab'][1]):.1f} deg "
-            f"({'stable' if d_none['stable'] else 'unstable'})."),
-        "gz1-rows": (
-            f"The {len(gz1)} G_z1 rows reproduce within "
+    if math.isnan(kc):
+        text = "The critical K_pPLL is outside the searched bracket"
+    else:
+        side = "below" if kc < kp else "above"
+        text = (f"Near the stability boundary the phase difference is very sensitive: the critical "
+                f"K_pPLL is {kc:.3f} p.u., {abs(100 * (kp / kc - 1)):.1f} % {side} {kp:g} p.u.")
+    ours = _num(none["phase_deg"])
+    if math.isnan(ours):
+        return text + "; dfiglab finds no intersection above f_1 there."
+    agree = (ours > 180.0) == (none["paper_phase_deg"] > 180.0)
+    text += (f"; dfiglab reads {ours:.1f} deg against the paper's {none['paper_phase_deg']:.1f} deg: "
+             + ("both say " + ("unstable" if ours > 180.0 else "stable") if agree
+                else "the verdicts differ") + ".")
+    alt = _num(d_none["dfiglab"][1])
+    if not math.isnan(alt):
+        text += (f" With a {delay['overrides']['converter.delay_samples']:.1f} T_s delay it reads "
+                 f"{alt:.1f} deg ({'stable' if d_none['stable'] else 'unstable'} by the GNC).")
+    return text
+
+
+def _rows(s: Mapping[str, Any], method: str) -> list[Mapping[str, Any]]:
+    return [r for r in s["section_3b"] + s["table2"] if r["method"] == method and r["f_hz"] is not None]
+
+
+def _why_gz1(s: Mapping[str, Any]) -> str:
+    gz1 = _rows(s, "gz1")
+    if not gz1:
+        return "No G_z1 row has an intersection above f_1 for this case."
+    return (f"The {len(gz1)} G_z1 rows reproduce within "
             f"{max(abs(r['df_hz']) / r['paper_f_hz'] for r in gz1) * 100:.1f} % in frequency and "
             f"{max(abs(r['dphase_deg']) for r in gz1):.1f} deg in phase difference (dfiglab's crossing "
             f"is lower in {sum(r['df_hz'] < 0 for r in gz1)} of them and its phase difference larger in "
             f"{sum(r['dphase_deg'] > 0 for r in gz1)}); the paper read them off Bode plots of an "
-            f"unpublished model whose delay and discretisation details are not given."),
-        "gz2-rows": (
-            f"With the Table I PLL integral gain the corner K_iPLL / K_pPLL is "
+            f"unpublished model whose delay and discretisation details are not given.")
+
+
+def _why_gz2(s: Mapping[str, Any]) -> str:
+    corner = s["pll_corner"]
+    gz2 = _rows(s, "gz2")
+    text = (f"With the Table I PLL integral gain the corner K_iPLL / K_pPLL is "
             f"{corner['ki_over_kp_rad_s']:.1f} rad/s ({corner['ki_over_kp_hz']:.1f} Hz) at "
-            f"{corner['kp_pll_pu']:g} p.u., so above 50 Hz G_z2 behaves almost exactly like G_z1: "
-            f"its crossings stay at {_span([r['f_hz'] for r in gz2], 1)} against the paper's "
-            f"{_span([r['paper_f_hz'] for r in gz2], 0)}. The phase differences of "
-            f"{len(gz2_near)} of the {len(gz2)} feasible G_z2 rows agree within "
-            f"{max(abs(r['dphase_deg']) for r in gz2_near):.1f} deg"
-            + ("".join(f"; {r['case']}: {r['dphase_deg']:+.1f} deg" for r in gz2_far)) + "."),
-        "scr5": (
-            f"Fig. 8 states neither the method nor K_pPLL. At K_pPLL = {base5[0]['kp_pll_pu']:g} p.u. "
-            f"and SCR {base5[0]['scr']:g} with the baseline delay of "
-            f"{base5[0]['delay_samples']:.1f} T_s dfiglab finds "
-            + " and ".join(f"{_pair(v['f_hz'], v['phase_deg'])} ({v['method']})" for v in base5)
+            f"{corner['kp_pll_pu']:g} p.u., so above 50 Hz G_z2 behaves almost exactly like G_z1")
+    if not gz2:
+        return text + "."
+    near = [r for r in gz2 if abs(r["dphase_deg"]) <= 4.0]
+    far = [r for r in gz2 if abs(r["dphase_deg"]) > 4.0]
+    text += (f": its crossings stay at {_span([r['f_hz'] for r in gz2], 1)} against the paper's "
+             f"{_span([r['paper_f_hz'] for r in gz2], 0)}. The phase differences of {len(near)} of "
+             f"the {len(gz2)} feasible G_z2 rows agree within 4 deg")
+    if near:
+        text += f" (within {max(abs(r['dphase_deg']) for r in near):.1f} deg)"
+    return text + "".join(f"; {r['case']}: {r['dphase_deg']:+.1f} deg" for r in far) + "."
+
+
+def _why_scr5(s: Mapping[str, Any]) -> str:
+    base5 = [v for v in s["scr5_variants"] if not v["overrides"]]
+    alt5 = [v for v in s["scr5_variants"] if v["overrides"]]
+    v0 = base5[0]
+    return (f"Fig. 8 states neither the method nor K_pPLL. At K_pPLL = {v0['kp_pll_pu']:g} p.u. "
+            f"and SCR {v0['scr']:g} with the baseline delay of {v0['delay_samples']:.1f} T_s dfiglab "
+            "finds " + " and ".join(f"{_pair(v['f_hz'], v['phase_deg'])} ({v['method']})" for v in base5)
             + f"; with a {alt5[0]['delay_samples']:.1f} T_s delay "
             + " and ".join(f"{_pair(v['f_hz'], v['phase_deg'])} ({v['method']})" for v in alt5)
-            + f", against the paper's about {base5[0]['paper'][0]:.0f} Hz / {base5[0]['paper'][1]:.1f} "
-              f"deg. GNC verdict: {sum(bool(v['stable']) for v in base5 + alt5)} of "
-              f"{len(base5 + alt5)} stable."),
-        "pq-plus": (
-            f"P = {pq['p_ref_pu']:+.2f}, Q = {pq['q_ref_pu']:+.2f} p.u. at SCR {pq['scr']:g}: no steady "
-            f"state exists with |V_g| = 1 on the paper's inductive grid (it needs SCR >= "
-            f"{_num(pq['min_scr_for_steady_state']):.2f}"
-            + (f"; at SCR {pq['scr']:g} only X/R < {xr:.2f} carries it" if xr is not None else "")
-            + "), so the paper cannot have solved the grid power flow for this row."),
-    }
+            + f", against the paper's about {v0['paper'][0]:.0f} Hz / {v0['paper'][1]:.1f} deg. "
+              f"GNC verdict: {sum(bool(v['stable']) for v in base5 + alt5)} of "
+              f"{len(base5 + alt5)} stable.")
+
+
+def _why_pq(s: Mapping[str, Any]) -> str:
+    pq = s["pq_plus"]
+    row = next((r for r in s["table2"] if r["case"].endswith("q+0.31")), None)
+    head = f"P = {pq['p_ref_pu']:+.2f}, Q = {pq['q_ref_pu']:+.2f} p.u. at SCR {pq['scr']:g}: "
+    scr_min, xr = _num(pq["min_scr_for_steady_state"]), pq["max_x_over_r_at_scr"]
+    if row is not None and row["f_hz"] is None and str(row["status"]).startswith("no operating point"):
+        return (head + "no steady state exists with |V_g| = 1 on this grid"
+                + (f" (it needs SCR >= {scr_min:.2f}" if not math.isnan(scr_min) else " (")
+                + (f"; at SCR {pq['scr']:g} only X/R < {xr:.2f} carries it" if xr is not None else "")
+                + "), so the paper cannot have solved the grid power flow for this row.")
+    return head + "this case's grid carries it (a steady state exists)."
 
 
 def _docs_link(anchor: str) -> str:

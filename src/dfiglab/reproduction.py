@@ -14,7 +14,7 @@ import io
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 
 import numpy as np
@@ -341,11 +341,16 @@ def _siso(case: Case, f_hz: np.ndarray, mode: str):
     return equivalent_siso(sy.device, sy.grid, f_hz)
 
 
-def _fig9_time_domain() -> tuple[dict, tuple]:
-    """Fig. 9(b): FFT of the PCC voltage over 2.5-2.9 s of the fig9 scenario, for the
+def _fig9_time_domain(case: Case) -> tuple[dict, tuple]:
+    """Fig. 9(b): FFT of the PCC voltage over 2.5-2.9 s of the fig9 scenario run on ``case``
+    (its initial K_pPLL and reshaping from the scenario, its events unchanged), for the
     continuous (like for like with eq. (7)) and the sampled PLL; the sampled run's waveform."""
     scenario = load_scenario("fig9")
-    result: dict = {"paper_hz": list(PAPER_GNC_OSCILLATION_HZ), "window_s": [2.5, 2.9]}
+    initial = with_overrides(case, {"pll.kp_pu": scenario.case.pll.kp_pu,
+                                    "reshaping.mode": scenario.case.reshaping.mode})
+    scenario = replace(scenario, case=initial)
+    result: dict = {"paper_hz": list(PAPER_GNC_OSCILLATION_HZ), "window_s": [2.5, 2.9],
+                    "scenario": scenario.name}
     waveform: tuple = ()
     for pll in ("continuous", "sampled"):
         r = simulate_scenario(scenario, options=SimOptions(pll=pll))
@@ -531,10 +536,11 @@ def reproduce(case: Case = PAPER_CASE, progress: Callable[[str], None] | None = 
     done(next(steps))
 
     g1, g257 = (assess(_kp(case, kp), "none") for kp in KP_FIG6)
-    data["gnc_kp_2_57"] = {"kp_pll_pu": KP_FIG6[1], "paper_oscillation_hz": list(PAPER_GNC_OSCILLATION_HZ),
+    data["gnc_kp_2_57"] = {"kp_pll_pu": KP_FIG6[1], "scr": case.grid.scr,
+                           "paper_oscillation_hz": list(PAPER_GNC_OSCILLATION_HZ),
                            "oscillation_hz": sorted(g257.gnc.oscillation_hz),
                            "encirclements": g257.gnc.encirclements, "stable": g257.stable}
-    data["gnc_kp_1"] = {"kp_pll_pu": KP_FIG6[0], "encirclements": g1.gnc.encirclements,
+    data["gnc_kp_1"] = {"kp_pll_pu": KP_FIG6[0], "scr": case.grid.scr, "encirclements": g1.gnc.encirclements,
                         "stable": g1.stable}
     done(next(steps))
 
@@ -558,7 +564,7 @@ def reproduce(case: Case = PAPER_CASE, progress: Callable[[str], None] | None = 
     data.update(fig7=fig7, fig8=fig8, fig7_kp_pll_pu={t: p["kp_pll_pu"] for t, p in fig7_curves.items()})
     done(next(steps))
 
-    data["fig9b_time_domain"], waveform = _fig9_time_domain()
+    data["fig9b_time_domain"], waveform = _fig9_time_domain(case)
     done(next(steps))
 
     rows = tuple(compare_all(case))
