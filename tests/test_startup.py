@@ -55,3 +55,13 @@ def test_lazy_names_resolve():
 def test_all_lists_every_lazy_name():
     import dfiglab
     assert set(dfiglab.__all__) == set(dfiglab._EXPORTS) | {"__version__"}
+
+
+def test_closed_pipe_gives_no_traceback():
+    # `dfiglab analyze | head -0`: the reader is gone before the first line is written
+    p = subprocess.Popen([sys.executable, "-m", "dfiglab.cli", "analyze"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    p.wait(timeout=60)
+    assert "Traceback" not in err and "Error" not in err, err

@@ -379,7 +379,10 @@ def verdict_text(summary: Mapping[str, Any]) -> str:
             f"p.u. is <b>{'stable' if g['stable'] else 'unstable'}</b> ({g['encirclements']} "
             f"encirclements of &minus;1, oscillation at {osc}; the paper: {paper[1]:+.0f} Hz and "
             f"{paper[0]:+.0f} Hz). Critical K<sub>pPLL</sub> without reshaping: "
-            f"{_fmt(summary['critical_kp_pll_pu']['none'], 3)} p.u. Conventions: docs/conventions.md.")
+            f"{_fmt(summary['critical_kp_pll_pu']['none'], 3)} p.u. Conventions: docs/conventions.md"
+            + ("; model options: " + html.escape(", ".join(
+                f"{k} {v}" for k, v in summary["model_options"].items()))
+               if summary.get("model_options") else "") + ".")
 
 
 def _figure_captions(summary: Mapping[str, Any]) -> list[tuple[str, str]]:

@@ -78,6 +78,8 @@ def analysis_dict(case, reshaping: str | None, n_poles: int = 6) -> dict:
 def _print_text(d: dict) -> None:
     op = d["operating_point"]
     print(f"case {d['case']}, reshaping {d['reshaping']}")
+    if d.get("model_options"):
+        print("model options: " + ", ".join(f"{k} {v}" for k, v in d["model_options"].items()))
     print("operating point [p.u.]: " + ", ".join(f"{k} {v:+.4f}" for k, v in op.items()))
     g = d["gnc"]
     verdict = "STABLE" if d["stable"] else "UNSTABLE"
