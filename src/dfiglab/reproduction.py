@@ -1,21 +1,19 @@
-"""The paper's published numbers and dfiglab's values for them (Sections II-D, III-B, IV,
-Table II), and :func:`reproduce`, which computes everything ``dfiglab reproduce`` shows.
+"""The paper comparison: the published numbers and dfiglab's values for them (Sections II-D,
+III-B, IV, Table II), and :func:`reproduce`, which computes everything ``dfiglab reproduce``
+shows.
 
 Computation only: this module returns data (:class:`Reproduction`, whose ``summary()`` is
 summary.json); ``dfiglab.report`` renders it into files and prose and ``dfiglab.plots``
-draws. The published values are the transcription shipped as package data
-(``data/published_values.csv``), one row per number with its operating conditions.
+draws. The transcription of the published values and the row-by-row comparison live in
+:mod:`dfiglab.published` and are re-exported here.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
-from importlib import resources
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -25,6 +23,17 @@ from dfiglab.emt import SimOptions, simulate_scenario
 from dfiglab.io.jsonable import to_jsonable
 from dfiglab.operating import NoOperatingPointError, max_transfer_scr, operating_point
 from dfiglab.params import PAPER_CASE, Case, case_to_dict, with_overrides
+from dfiglab.published import (
+    KP_CRITICAL_SEARCH,
+    Comparison,
+    PublishedValue,
+    case_for,
+    compare,
+    compare_all,
+    critical_kp,
+    published_overrides,
+    published_values,
+)
 from dfiglab.response import FrequencyResponse
 from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan, scan_errors
 from dfiglab.scenarios import load_scenario
@@ -36,197 +45,6 @@ __all__ = ["PublishedValue", "published_values", "published_overrides", "case_fo
            "compare_all", "KP_CRITICAL_SEARCH", "critical_kp", "frequency_axis_fig3", "frequency_axis_siso",
            "PAPER_GNC_OSCILLATION_HZ", "REPRODUCTION_STEPS", "Fig3Data", "Reproduction", "fig3_data",
            "reproduce", "BOUNDARY_VARIANTS"]
-
-
-@dataclass(frozen=True)
-class PublishedValue:
-    """One published intersection (frequency, phase difference) and its conditions."""
-
-    source: str
-    method: str          # none | gz1 | gz2 | reshaped (method not stated)
-    case: str
-    p_ref_pu: float
-    q_ref_pu: float
-    rotor_frequency_hz: float
-    leakage_scale: float
-    scr: float
-    kp_pll_pu: float
-    f_hz: float
-    phase_difference_deg: float
-    note: str
-
-    @property
-    def key(self) -> str:
-        return f"{self.source}|{self.method}|{self.case}"
-
-
-def published_values() -> list[PublishedValue]:
-    """All rows of the shipped transcription of the paper's numbers.
-
-    Returns
-    -------
-    list of PublishedValue
-        One per published intersection (Sec. III-B Fig. 7(a), Sec. IV Fig. 8, Table II), in
-        the order of ``data/published_values.csv``; frequencies [Hz], phases [deg].
-    """
-    text = resources.files("dfiglab").joinpath("data/published_values.csv").read_text()
-    out = []
-    for r in csv.DictReader(io.StringIO(text)):
-        out.append(PublishedValue(
-            r["source"], r["method"], r["case"], float(r["p_ref_pu"]), float(r["q_ref_pu"]),
-            float(r["rotor_frequency_hz"]), float(r["leakage_scale"]), float(r["scr"]),
-            float(r["kp_pll_pu"]), float(r["f_hz"]), float(r["phase_difference_deg"]), r["note"]))
-    return out
-
-
-def published_overrides(pv: PublishedValue, base: Case = PAPER_CASE) -> dict[str, float]:
-    """Dotted-key values a published row fixes.
-
-    Parameters
-    ----------
-    pv : PublishedValue
-        The published row.
-    base : Case
-        The case whose leakages ``pv.leakage_scale`` scales (both L_ls and L_lr).
-
-    Returns
-    -------
-    dict
-        Dotted key -> value (P, Q [p.u.], rotor frequency [Hz], leakages [p.u.], SCR,
-        K_pPLL [p.u.]); the reshaping method is not included.
-    """
-    m = base.machine
-    return {"operating.p_ref_pu": pv.p_ref_pu, "operating.q_ref_pu": pv.q_ref_pu,
-            "machine.rotor_frequency_hz": pv.rotor_frequency_hz,
-            "machine.l_ls_pu": m.l_ls_pu * pv.leakage_scale,
-            "machine.l_lr_pu": m.l_lr_pu * pv.leakage_scale,
-            "grid.scr": pv.scr, "pll.kp_pu": pv.kp_pll_pu}
-
-
-def case_for(pv: PublishedValue, base: Case = PAPER_CASE) -> Case:
-    """The dfiglab case for a published row: ``base`` with :func:`published_overrides`.
-
-    Parameters
-    ----------
-    pv : PublishedValue
-    base : Case
-
-    Returns
-    -------
-    Case
-    """
-    return with_overrides(base, published_overrides(pv, base))
-
-
-@dataclass(frozen=True)
-class Comparison:
-    """Paper vs dfiglab for one published row: frequencies [Hz], phase differences [deg].
-
-    ``f_hz``/``phase_deg`` are NaN when dfiglab has no value (``status`` says why: no
-    operating point, no intersection); ``as_dict`` turns NaN into None.
-    """
-
-    source: str
-    method: str
-    case: str
-    paper_f_hz: float
-    paper_phase_deg: float
-    f_hz: float
-    phase_deg: float
-    stable: bool | None
-    status: str
-    reshaping_used: str
-
-    @property
-    def df_hz(self) -> float:
-        return self.f_hz - self.paper_f_hz
-
-    @property
-    def dphase_deg(self) -> float:
-        return self.phase_deg - self.paper_phase_deg
-
-    def as_dict(self) -> dict:
-        d = asdict(self)
-        d.update(df_hz=self.df_hz, dphase_deg=self.dphase_deg)
-        return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items()}
-
-
-def compare(pv: PublishedValue, base: Case = PAPER_CASE) -> Comparison:
-    """dfiglab's principal positive-sequence intersection (eq. 16) for a published row.
-
-    Parameters
-    ----------
-    pv : PublishedValue
-        The published row; a "reshaped" method (Sec. IV, Fig. 8: method not stated) uses G_z1.
-    base : Case
-        Conventions to apply the row to (default the paper case).
-
-    Returns
-    -------
-    Comparison
-        Paper and dfiglab frequency [Hz] and phase difference [deg], GNC verdict; NaN
-        values with ``status`` saying why when there is no operating point or no
-        intersection above f_1.
-    """
-    mode = "gz1" if pv.method == "reshaped" else pv.method
-    try:
-        a = assess(case_for(pv, base), mode)
-    except NoOperatingPointError as exc:
-        return Comparison(pv.source, pv.method, pv.case, pv.f_hz, pv.phase_difference_deg,
-                          math.nan, math.nan, None, f"no operating point: {exc}", mode)
-    it = a.principal("positive")
-    if it is None:
-        return Comparison(pv.source, pv.method, pv.case, pv.f_hz, pv.phase_difference_deg,
-                          math.nan, math.nan, a.stable, "no intersection above f_1", mode)
-    return Comparison(pv.source, pv.method, pv.case, pv.f_hz, pv.phase_difference_deg,
-                      it.f_hz, it.phase_difference_deg, a.stable, "ok", mode)
-
-
-def compare_all(base: Case = PAPER_CASE) -> list[Comparison]:
-    """:func:`compare` for every row of :func:`published_values`, in order.
-
-    Parameters
-    ----------
-    base : Case
-
-    Returns
-    -------
-    list of Comparison
-    """
-    return [compare(pv, base) for pv in published_values()]
-
-
-KP_CRITICAL_SEARCH = (1.0, 6.0)
-"""Bracket [p.u.] for the critical K_pPLL search of the rated case."""
-
-
-def critical_kp(base: Case = PAPER_CASE, reshaping: str = "none",
-                bracket: tuple[float, float] = KP_CRITICAL_SEARCH, tol: float = 1e-3) -> float:
-    """Smallest K_pPLL [p.u.] at which the GNC verdict (eq. 15) turns unstable.
-
-    Parameters
-    ----------
-    base : Case
-        The system.
-    reshaping : str
-        Reshaping mode ("none", "gz1", "gz2", "ideal").
-    bracket : (float, float)
-        Search interval [p.u.]; must be stable at its low end and unstable at its high end.
-    tol : float
-        Width of the final interval [p.u.]; the result is within ``tol`` / 2.
-
-    Returns
-    -------
-    float
-        The critical gain [p.u.] (bisection by :func:`dfiglab.boundary.critical_value` on
-        the GNC verdict alone), NaN when the bracket does not hold a stable-to-unstable
-        change.
-    """
-    from dfiglab.boundary import critical_value
-
-    case = with_overrides(base, {"reshaping.mode": reshaping})
-    cv = critical_value(case, "pll.kp_pu", *bracket, tol=tol / 2, n_scan=2)
-    return cv.critical if cv.status == "found" and cv.stable_side == "below" else math.nan
 
 
 def frequency_axis_fig3() -> np.ndarray:
