@@ -14,6 +14,7 @@ __all__ = ["register", "run", "analysis_dict"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``analyze`` sub-command to ``sub`` (the ``dfiglab`` sub-parsers)."""
     p = sub.add_parser("analyze", help="stability of one case: GNC, eq. (16) intersections, "
                        "closed-loop poles", description=__doc__)
     add_case_arguments(p)
@@ -115,6 +116,13 @@ def _print_text(d: dict) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``dfiglab analyze`` with the parsed ``args``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 done, 2 bad input or no operating point (one line on stderr).
+    """
     try:
         case = case_from_args(args)
         d = analysis_dict(case, args.reshaping, args.poles)

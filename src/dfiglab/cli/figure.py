@@ -21,6 +21,7 @@ FIGURES = {"fig3": write_fig3}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``figure`` sub-command to ``sub`` (the ``dfiglab`` sub-parsers)."""
     p = sub.add_parser("figure", help="draw one figure of the paper and write its data",
                        description=__doc__)
     p.add_argument("name", choices=sorted(FIGURES), help="which figure")
@@ -30,6 +31,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``dfiglab figure`` with the parsed ``args``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 done, 2 bad input or no operating point (one line on stderr).
+    """
     try:
         case = case_from_args(args)
         out = prepare_out_dir(args.out, args.force)

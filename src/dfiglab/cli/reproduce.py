@@ -23,6 +23,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``reproduce`` sub-command to ``sub`` (the ``dfiglab`` sub-parsers)."""
     p = sub.add_parser("reproduce", help="reproduce Figs. 3, 6-8 and Table II of the paper",
                        description=__doc__)
     add_out_dir_arguments(p)
@@ -31,6 +32,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``dfiglab reproduce`` with the parsed ``args``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 done, 2 bad input or no operating point (one line on stderr).
+    """
     try:
         case = case_from_args(args)
         out = prepare_out_dir(args.out, args.force, marker="index.html")
