@@ -65,3 +65,16 @@ def test_closed_pipe_gives_no_traceback():
     err = p.stderr.read().decode()
     p.wait(timeout=60)
     assert "Traceback" not in err and "Error" not in err, err
+
+
+def test_summaries_are_the_commands_own_help():
+    # the --help list comes from SUMMARIES without importing the commands: it must say
+    # what each command's own register() says
+    import argparse
+
+    from dfiglab.cli import COMMANDS, SUMMARIES, build_parser
+    assert set(SUMMARIES) <= set(COMMANDS)
+    for name in SUMMARIES:
+        sub = next(a for a in build_parser(name)._actions if isinstance(a, argparse._SubParsersAction))
+        real = next(c.help for c in sub._choices_actions if c.dest == name)
+        assert real == SUMMARIES[name], name

@@ -8,7 +8,7 @@ no operating point.
 Start-up is lazy: only the module of the command being run is imported (``dfiglab --help``
 and ``--version`` import no numpy; ``dfiglab analyze`` no scipy, numba, matplotlib, dask or
 pyarrow). The one-line summaries that ``dfiglab --help`` lists therefore live here, in
-:data:`COMMANDS`; a command module's ``register`` gives the same text as ``help=``.
+:data:`SUMMARIES`; a command module's ``register`` gives the same text as ``help=``.
 """
 
 from __future__ import annotations
@@ -20,9 +20,13 @@ import sys
 
 from dfiglab import __version__
 
-__all__ = ["main", "build_parser", "COMMANDS"]
+__all__ = ["main", "build_parser", "COMMANDS", "SUMMARIES"]
 
-COMMANDS: dict[str, str] = {
+COMMANDS: tuple[str, ...] = ("analyze", "figure", "reproduce", "simulate", "scan",
+                             "sweep", "map", "boundary")
+"""Command modules, in the order ``dfiglab --help`` lists them."""
+
+SUMMARIES: dict[str, str] = {
     "analyze": "stability of one case: GNC, eq. (16) intersections, closed-loop poles",
     "figure": "draw one figure of the paper and write its data",
     "reproduce": "reproduce Figs. 3, 6-8 and Table II of the paper",
@@ -32,7 +36,8 @@ COMMANDS: dict[str, str] = {
     "map": "stability map / Table II view of a sweep file",
     "boundary": "stability boundary by bisection on the GNC verdict",
 }
-"""Command module name -> one-line summary, in the order ``dfiglab --help`` lists them."""
+"""One-line summary per command for ``dfiglab --help`` without importing the command's module
+(a command missing here is imported to list it: correct, only slower)."""
 
 
 def _selected_command(argv: list[str]) -> str | None:
@@ -51,7 +56,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     Parameters
     ----------
     command : str or None
-        Name of the command to register with all its arguments (a key of :data:`COMMANDS`),
+        Name of the command to register with all its arguments (one of :data:`COMMANDS`),
         or None to list every command by its summary only (``dfiglab --help``).
 
     Returns
@@ -64,11 +69,11 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                     "reshaping (Xiong et al.), time-domain simulation and scans.")
     parser.add_argument("--version", action="version", version=f"dfiglab {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, summary in COMMANDS.items():
-        if name == command:
+    for name in COMMANDS:
+        if name == command or name not in SUMMARIES:
             importlib.import_module(f"dfiglab.cli.{name}").register(sub)
         else:
-            sub.add_parser(name, help=summary, add_help=False)
+            sub.add_parser(name, help=SUMMARIES[name], add_help=False)
     return parser
 
 
