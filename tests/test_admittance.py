@@ -21,15 +21,30 @@ F_DQ = np.geomspace(0.5, 2000, 200)
 F_DQ = F_DQ[np.abs(F_DQ - 50) > 1e-3]
 
 
-def test_without_pll_y_equals_y_siso(kp257, monkeypatch):
-    # H_pll = 0 (eq. 7) removes G_PLL^i and G_PLL^m (eq. 6): Y = Y_SISO exactly (eq. 8)
-    import dfiglab.admittance as adm
-    monkeypatch.setattr(adm, "h_pll", lambda case, op, s: np.zeros_like(s))
-    parts = admittance_parts_alphabeta(kp257, F_AB)
-    np.testing.assert_allclose(parts["full"].values, parts["siso"].values, rtol=1e-13, atol=0)
+def test_without_pll_y_equals_y_siso(kp257):
+    # H_pll = 0 (eq. 7) removes G_PLL^i and G_PLL^m (eq. 6): Y = Y_SISO exactly (eq. 8);
+    # a PLL type with H = 0 registered here (the registry is how a PLL enters the model)
+    from dfiglab.pll import ContinuousSrfPll, register_pll, unregister_pll
+
+    @register_pll
+    class _NoPll(ContinuousSrfPll):
+        name = "test-no-pll"
+
+        def h(self, case, op, s):
+            return np.zeros_like(s)
+
+        def sensitivity(self, case, op, s):
+            return np.ones_like(s)
+
+    try:
+        c0 = with_overrides(kp257, {"pll.discretization": "test-no-pll"})
+        parts = admittance_parts_alphabeta(c0, F_AB)
+        np.testing.assert_allclose(parts["full"].values, parts["siso"].values, rtol=1e-13,
+                                   atol=0)
+    finally:
+        unregister_pll("test-no-pll")
     # and as a limit: tiny PLL gains make H_pll ~ K_i/s^2 small away from dq s = 0
     c = with_overrides(kp257, {"pll.kp_pu": 1e-9, "pll.ki_pu": 1e-9})
-    monkeypatch.undo()
     parts = admittance_parts_alphabeta(c, F_AB)
     np.testing.assert_allclose(parts["full"].values, parts["siso"].values, rtol=0, atol=1e-5)
 

@@ -171,7 +171,7 @@ def test_parts_still_sum_and_siso_stays_pll_free(kp257):
     np.testing.assert_allclose(parts.full, admittance_full_s(case, s), rtol=1e-12, atol=1e-15)
     assert np.array_equal(parts.siso, admittance_parts_s(kp257, s).siso)
     # the ideal G_z (double integrator) is regular at dq s = 0 with the sampled PLL too
-    y0 = admittance_full_s(case, np.array([0.0 + 0j]), reshaping="ideal")
+    y0 = admittance_full_s(with_overrides(case, {"reshaping.mode": "ideal"}), np.array([0.0 + 0j]))
     assert np.all(np.isfinite(y0))
 
 

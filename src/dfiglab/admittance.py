@@ -32,10 +32,10 @@ import numpy as np
 from dfiglab import mat2
 from dfiglab.constants import ADMITTANCE_PARTS
 from dfiglab.frames import dq_to_sequence
-from dfiglab.grid import grid_rl
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.params import Case
-from dfiglab.reshaping import compensation_dq, gz_dq
+from dfiglab.pll import hold_gain, pll_model, pll_q_column
+from dfiglab.reshaping import compensation_dq
 from dfiglab.response import FrequencyResponse
 
 __all__ = [
@@ -162,85 +162,43 @@ def delay(case: Case, s: np.ndarray) -> np.ndarray:
     return gd
 
 
-def _pll_sampled_terms(case: Case, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(z - 1, N(z)) of the forward-Euler PLL, z = e^{s T_s}: the PI + integrator from
-    v_sq^ctrl to the angle is ``C(z) = N(z) / (z - 1)^2``,
-    ``N(z) = T_s (K_p (z - 1) + T_s K_i)``."""
-    kp, ki = case.pll_gains
-    ts = case.converter.sample_time_s
-    zm1 = np.expm1(ts * np.asarray(s, dtype=complex))
-    return zm1, ts * (kp * zm1 + ts * ki)
-
-
 def h_pll(case: Case, op: OperatingPoint, s: np.ndarray) -> np.ndarray:
-    """H_pll of eq. (7): (K_p s + K_i)/(s^2 + K_p V_sd0 s + K_i V_sd0) [rad per p.u. V].
+    """H_pll of the case's PLL type (``pll.discretization``, :mod:`dfiglab.pll`).
 
-    With ``pll.discretization = "sampled"`` (opt-in) the digital SRF-PLL of the simulator
-    (``theta_{k+1} = theta_k + T_s (K_p e_k + x_k)``, ``x_{k+1} = x_k + T_s K_i e_k``,
-    ``e_k = v_sq,k - V_sd0 theta_k``) at z = e^{s T_s}::
+    Default (eq. (7)): (K_p s + K_i)/(s^2 + K_p V_sd0 s + K_i V_sd0) [rad per p.u. V];
+    "sampled": H_pll(z), z = e^{s T_s}, of the simulator's digital SRF-PLL (valid for
+    |f_dq| < f_s/2; it maps the *measured* v_sq samples to the angle used at the same
+    sample instant).
 
-        H_pll(z) = T_s (K_p (z-1) + T_s K_i) / ((z-1)^2 + V_sd0 T_s (K_p (z-1) + T_s K_i))
+    Parameters
+    ----------
+    case : Case
+    op : OperatingPoint
+    s : ndarray, shape (n,)
+        Complex dq frequencies [rad/s].
 
-    (valid for |f_dq| < f_s/2; tends to eq. (7) as T_s -> 0 since z - 1 -> s T_s). It maps
-    the *measured* v_sq samples to the angle used at the same sample instant.
+    Returns
+    -------
+    ndarray, shape (n,)
     """
-    kp, ki = case.pll_gains
-    if case.pll.discretization == "sampled":
-        zm1, num = _pll_sampled_terms(case, s)
-        return num / (zm1**2 + op.v_sd0 * num)
-    if ki == 0.0:
-        # K_p s/(s^2 + V_sd0 K_p s) = K_p/(s + V_sd0 K_p): the s cancels (no 0/0 at s = 0)
-        return kp / (s + op.v_sd0 * kp)
-    return (kp * s + ki) / (s**2 + op.v_sd0 * (kp * s + ki))
+    return pll_model(case).h(case, op, s)
 
 
 def pll_input_feedthrough(case: Case, s: np.ndarray) -> np.ndarray:
-    """F(s) of the sampled PLL's measurement: ``v_s,meas = v_s + F u`` (u: controller output
-    in the system frame, v_r = G_d u); zero for ``pll.discretization = "continuous"``.
-
-    The digital PLL reads the PCC voltage at the left limit v_s(t_k^-). Behind the grid
-    inductance v_s jumps with the held converter voltage: its direct part is ``D v_r`` with
-    ``D = l_g l_m / ((l_s + l_g) l_r - l_m^2)`` (the kernel's ``-l_g c12``), and at t_k^- the
-    held value is u_{k-n-1} (delay_samples = n + 1/2), i.e. ``e^{-(n + 1) s T_s} u``, while
-    the averaged model has ``G_d u``. So ``F = D (e^{-(delay_samples + 1/2) s T_s} - G_d)``,
-    which tends to 0 as T_s -> 0 (docs/conventions.md, "PLL discretisation").
+    """F(s) (n,) of the PLL's measurement, ``v_s,meas = v_s + F u`` (u: controller output in
+    the system frame, v_r = G_d u); zeros when the case's PLL type reads the PCC voltage
+    itself (``"continuous"``). For ``"sampled"``: F = D (e^{-(delay_samples + 1/2) s T_s} -
+    G_d), the left-limit sampling behind the grid inductance
+    (:meth:`dfiglab.pll.SampledSrfPll.measurement_feedthrough`, docs/conventions.md).
     """
     s = np.asarray(s, dtype=complex)
-    if case.pll.discretization != "sampled":
-        return np.zeros_like(s)
-    l_s, l_r, l_m = _inductances(case)
-    _, l_g = grid_rl(case)
-    d = l_g * l_m / ((l_s + l_g) * l_r - l_m**2)
-    held = np.exp(-(case.converter.delay_samples + 0.5) * case.converter.sample_time_s * s)
-    return d * (held - delay(case, s))
+    f = pll_model(case).measurement_feedthrough(case, s, delay(case, s), _grid_inductance(case))
+    return np.zeros_like(s) if f is None else f
 
 
-def _compensation_sampled(case: Case, op: OperatingPoint, s: np.ndarray,
-                          mode: str) -> np.ndarray:
-    """G_z (I - G_PLL^v) with the sampled PLL's ``1 - V_sd0 H_pll(z) = (z-1)^2/den(z)``
-    (G_z itself is the continuous kernel of eqs. (11)-(14), as with the default)."""
-    zm1, num = _pll_sampled_terms(case, s)
-    den = zm1**2 + op.v_sd0 * num
-    if mode == "ideal":
-        # (K_p s + K_i)/s^2 (z-1)^2 = (K_p s + K_i) ((z-1)/s)^2, regular at s = 0
-        kp, ki = case.pll_gains
-        s0 = s == 0
-        ratio = np.where(s0, case.converter.sample_time_s, zm1 / np.where(s0, 1.0, s))
-        factor = (kp * s + ki) * ratio**2 / den
-        out = np.zeros(np.shape(s) + (2, 2), dtype=complex)
-        out[..., 0, 1] = -op.i_rq0 * factor
-        out[..., 1, 1] = op.i_rd0 * factor
-        return out
-    return gz_dq(case, op, s, mode) * _scalar(zm1**2 / den)
-
-
-def hold_gain(case: Case, s: np.ndarray) -> np.ndarray:
-    """sinh(x)/x, x = s T_s/2: the zero-order hold's fundamental-frequency gain
-    ``(1 - e^{-s T_s})/(s T_s)`` without its half-sample lag e^{-x} (which G_d holds).
-    Real on the axis, ``sin(w T_s/2)/(w T_s/2)``, zeros at k f_s, entire (no poles)."""
-    x = 0.5 * case.converter.sample_time_s * np.asarray(s, dtype=complex)
-    small = np.abs(x) < 1e-8
-    return np.where(small, 1.0, np.sinh(x) / np.where(small, 1.0, x))
+def _grid_inductance(case: Case) -> float:
+    """l_g [p.u. s] of the Thevenin grid (the PCC measurement point of the PLL)."""
+    return case.grid.impedance_pu.imag / case.bases.omega_rad_s
 
 
 def pll_matrices(case: Case, op: OperatingPoint, s: np.ndarray
@@ -252,24 +210,19 @@ def pll_matrices(case: Case, op: OperatingPoint, s: np.ndarray
     instant t_k, and the converter delay G_d acts after the rotation (as in eq. (8)), so
     all three use the same H_pll, no extra delay for any of them.
 
-    With ``pll.discretization = "sampled"`` H_pll(z) is periodic in f (period f_s). G^v
+    The PLL type is ``case.pll.discretization`` (:mod:`dfiglab.pll`): G^i and G^m carry its
+    :meth:`~dfiglab.pll.PllModel.plant_angle_gain`. With ``"sampled"`` H_pll(z) is periodic in f (period f_s). G^v
     stays H_pll(z) (the PLL's own loop, sample to sample); G^i and G^m, whose angle reaches
     the plant only through the hold, carry the hold's gain :func:`hold_gain` as well, whose
     zeros at k f_s cancel H_pll's aliases there as the hold does (without it the GNC
     counts spurious encirclements above 10 kHz). Below 100 Hz it differs from 1 by
     < 2e-4. They act on the measured voltage (see :func:`pll_input_feedthrough`).
     """
-    h = h_pll(case, op, s)
-
-    def col(x0: float, y0: float, g: np.ndarray) -> np.ndarray:
-        out = np.zeros(s.shape + (2, 2), dtype=complex)
-        out[..., 0, 1] = -x0 * g
-        out[..., 1, 1] = y0 * g
-        return out
-
-    h_plant = h * hold_gain(case, s) if case.pll.discretization == "sampled" else h
-    return (col(op.v_sq0, op.v_sd0, h), col(op.i_rq0, op.i_rd0, h_plant),
-            col(op.v_rq0, op.v_rd0, h_plant))
+    pll = pll_model(case)
+    h = pll.h(case, op, s)
+    h_plant = h * pll.plant_angle_gain(case, s)
+    return (pll_q_column(op.v_sq0, op.v_sd0, h), pll_q_column(op.i_rq0, op.i_rd0, h_plant),
+            pll_q_column(op.v_rq0, op.v_rd0, h_plant))
 
 
 @dataclass(frozen=True)
@@ -305,49 +258,76 @@ def _check_singular(case: Case, s: np.ndarray) -> None:
             "neglected; do not evaluate exactly there")
 
 
-def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint | None, reshaping: str | None):
+def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint | None):
     """Shared pieces of eq. (8): Y_ss, Y_rs, G_d Y_sr W, G_i^-1, G_PLL^i_eff, G_PLL^m."""
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     _check_singular(case, s)
     op = operating_point(case) if op is None else op
-    mode = case.reshaping.mode if reshaping is None else reshaping
+    mode = case.reshaping.mode
     y_ss, y_sr, y_rs, y_rr = machine_blocks(case, s)
-    gd = _scalar(delay(case, s))
+    gd_s = delay(case, s)
+    gd = _scalar(gd_s)
     gi_inv = _scalar(_current_pi_inverse(case, s))
     w = mat2.inv(gi_inv * I2 + gd * y_rr)
     _, gpi, gm = pll_matrices(case, op, s)
-    if case.pll.discretization != "sampled":
-        if mode != "none":
-            gpi = gpi - compensation_dq(case, op, s, mode)
-        return y_ss, y_rs, gd * mat2.mul(y_sr, w), gi_inv, gpi, gm
     if mode != "none":
-        gpi = gpi - _compensation_sampled(case, op, s, mode)
-    # sampled PLL: the PLL (and reshaping) input is v_meas = v_s + F u, u = W'(P - Y_rs) v_s
-    # with P = G_PLL^i_eff + G_i^-1 G_PLL^m and W' = (G_i^-1 I + G_d Y_rr - F P)^-1; so
-    # v_meas = M v_s, M = I + F W'(P - Y_rs), and the PLL matrices act on M v_s. W (and
-    # hence Y_SISO) stays PLL-free; Y_SISO + Y_i + Y_m is the closed form with W'.
-    f = _scalar(pll_input_feedthrough(case, s))
+        gpi = gpi - compensation_dq(case, op, s, mode)
+    feed = pll_model(case).measurement_feedthrough(case, s, gd_s, _grid_inductance(case))
+    if feed is None:
+        return y_ss, y_rs, gd * mat2.mul(y_sr, w), gi_inv, gpi, gm
+    # PLL fed through the measurement (sampled): the PLL (and reshaping) input is
+    # v_meas = v_s + F u, u = W'(P - Y_rs) v_s with P = G_PLL^i_eff + G_i^-1 G_PLL^m and
+    # W' = (G_i^-1 I + G_d Y_rr - F P)^-1; so v_meas = M v_s, M = I + F W'(P - Y_rs), and
+    # the PLL matrices act on M v_s. W (and hence Y_SISO) stays PLL-free; Y_SISO + Y_i + Y_m
+    # is the closed form with W'.
+    f = _scalar(feed)
     p = gpi + gi_inv * gm
     w_meas = mat2.inv(gi_inv * I2 + gd * y_rr - f * p)
     m = I2 + f * mat2.mul(w_meas, p - y_rs)
     return y_ss, y_rs, gd * mat2.mul(y_sr, w), gi_inv, mat2.mul(gpi, m), mat2.mul(gm, m)
 
 
+def _transitional_mode(case: Case, mode: str | None) -> Case:
+    """Transitional: callers not yet on ``case.reshaping.mode`` (stability/poles on main
+    before the PCC seam) pass the mode positionally; removed once none does."""
+    if mode is None or mode == case.reshaping.mode:
+        return case
+    from dfiglab.params import with_overrides
+    return with_overrides(case, {"reshaping.mode": mode})
+
+
 def admittance_full_s(case: Case, s: np.ndarray, op: OperatingPoint | None = None,
-                      reshaping: str | None = None) -> np.ndarray:
+                      _mode: str | None = None) -> np.ndarray:
     """Y_dq^dfrc of eq. (8) at complex dq frequencies, without forming the three parts:
     ``Y = Y_ss + G_d Y_sr W (G_PLL^i_eff + G_i^-1 G_PLL^m - Y_rs)`` (one product instead of
-    three; the stability functions evaluate it many times)."""
-    y_ss, y_rs, ysr_w, gi_inv, gpi, gm = _loop_terms(case, s, op, reshaping)
+    three; the stability functions evaluate it many times).
+
+    Parameters
+    ----------
+    case : Case
+        The reshaping mode is ``case.reshaping.mode`` and the PLL type
+        ``case.pll.discretization``.
+    s : ndarray, shape (n,)
+        Complex dq frequencies [rad/s] (not exactly +-j omega_1 when R_s is neglected).
+    op : OperatingPoint, optional
+        Steady state (default: computed from ``case``).
+
+    Returns
+    -------
+    ndarray, shape (n, 2, 2)
+        The dq admittance [p.u.], motor convention.
+    """
+    case = _transitional_mode(case, _mode)
+    y_ss, y_rs, ysr_w, gi_inv, gpi, gm = _loop_terms(case, s, op)
     return y_ss + mat2.mul(ysr_w, gpi + gi_inv * gm - y_rs)
 
 
-def admittance_parts_s(case: Case, s: np.ndarray, op: OperatingPoint | None = None,
-                       reshaping: str | None = None) -> AdmittanceParts:
+def admittance_parts_s(case: Case, s: np.ndarray, op: OperatingPoint | None = None
+                       ) -> AdmittanceParts:
     """Y_SISO, Y_i, Y_m of eq. (8) at complex dq frequencies ``s`` [rad/s].
 
-    ``reshaping`` (default ``case.reshaping.mode``) inserts G_z before the PI, which
-    replaces G_PLL^i by G_PLL^i - G_z (I - G_PLL^v) in Y_i (docs/reshaping.md).
+    ``case.reshaping.mode`` inserts G_z before the PI, which replaces G_PLL^i by
+    G_PLL^i - G_z (I - G_PLL^v) in Y_i (docs/reshaping.md).
     Written with W = (G_i^{-1} I + G_d Y_rr)^{-1} so that s = 0 (PI pole) is regular::
 
         Y_SISO = Y_ss - G_d Y_sr W Y_rs
@@ -355,8 +335,20 @@ def admittance_parts_s(case: Case, s: np.ndarray, op: OperatingPoint | None = No
         Y_m    = G_d G_i^{-1} Y_sr W G_PLL^m
 
     which equal the three terms of eq. (8) when R_s = 0.
+
+    Parameters
+    ----------
+    case : Case
+    s : ndarray, shape (n,)
+        Complex dq frequencies [rad/s].
+    op : OperatingPoint, optional
+
+    Returns
+    -------
+    AdmittanceParts
+        Three (n, 2, 2) stacks [p.u.].
     """
-    y_ss, y_rs, ysr_w, gi_inv, gpi, gm = _loop_terms(case, s, op, reshaping)
+    y_ss, y_rs, ysr_w, gi_inv, gpi, gm = _loop_terms(case, s, op)
     return AdmittanceParts(siso=y_ss - mat2.mul(ysr_w, y_rs), i=mat2.mul(ysr_w, gpi),
                            m=gi_inv * mat2.mul(ysr_w, gm))
 
@@ -368,28 +360,70 @@ def _f_array(f_hz) -> np.ndarray:
     return f
 
 
-def admittance_dq(case: Case, f_hz, part: str = "full", op: OperatingPoint | None = None,
-                  reshaping: str | None = None) -> FrequencyResponse:
-    """Y_dq (eq. (8)) or one combination of its parts on the dq frequency axis [Hz]."""
+def admittance_dq(case: Case, f_hz, part: str = "full", op: OperatingPoint | None = None
+                  ) -> FrequencyResponse:
+    """Y_dq (eq. (8)) or one combination of its parts on the dq frequency axis.
+
+    Parameters
+    ----------
+    case : Case
+    f_hz : array_like, shape (n,)
+        dq frequencies [Hz] (negative allowed).
+    part : str
+        "full", "siso_i", "siso_m" or "siso".
+    op : OperatingPoint, optional
+
+    Returns
+    -------
+    FrequencyResponse
+        (n, 2, 2) dq admittance [p.u.].
+    """
     f = _f_array(f_hz)
-    parts = admittance_parts_s(case, 2j * np.pi * f, op, reshaping)
+    parts = admittance_parts_s(case, 2j * np.pi * f, op)
     return FrequencyResponse(f, parts.combination(part), "dq", "admittance", part)
 
 
 def admittance_alphabeta(case: Case, f_hz, part: str = "full",
-                         op: OperatingPoint | None = None,
-                         reshaping: str | None = None) -> FrequencyResponse:
-    """Y_alpha-beta (eq. (9)) at stationary-frame frequencies ``f_hz`` (negative allowed)."""
+                         op: OperatingPoint | None = None) -> FrequencyResponse:
+    """Y_alpha-beta (eq. (9)) at stationary-frame frequencies.
+
+    Parameters
+    ----------
+    case : Case
+    f_hz : array_like, shape (n,)
+        Stationary-frame frequencies [Hz] (negative allowed).
+    part : str
+        "full", "siso_i", "siso_m" or "siso".
+    op : OperatingPoint, optional
+
+    Returns
+    -------
+    FrequencyResponse
+        (n, 2, 2) modified-sequence admittance [p.u.].
+    """
     f = _f_array(f_hz)
-    parts = admittance_parts_s(case, 2j * np.pi * (f - case.machine.f1_hz), op, reshaping)
+    parts = admittance_parts_s(case, 2j * np.pi * (f - case.machine.f1_hz), op)
     return FrequencyResponse(f, dq_to_sequence(parts.combination(part)), "alphabeta",
                              "admittance", part)
 
 
-def admittance_parts_alphabeta(case: Case, f_hz, op: OperatingPoint | None = None,
-                               reshaping: str | None = None) -> dict[str, FrequencyResponse]:
-    """All four combinations of Fig. 3 (eq. (10)), computed from one evaluation of the parts."""
+def admittance_parts_alphabeta(case: Case, f_hz, op: OperatingPoint | None = None
+                               ) -> dict[str, FrequencyResponse]:
+    """All four combinations of Fig. 3 (eq. (10)), computed from one evaluation of the parts.
+
+    Parameters
+    ----------
+    case : Case
+    f_hz : array_like, shape (n,)
+        Stationary-frame frequencies [Hz].
+    op : OperatingPoint, optional
+
+    Returns
+    -------
+    dict of str to FrequencyResponse
+        Keyed by "full", "siso_i", "siso_m", "siso"; each (n, 2, 2) [p.u.].
+    """
     f = _f_array(f_hz)
-    parts = admittance_parts_s(case, 2j * np.pi * (f - case.machine.f1_hz), op, reshaping)
+    parts = admittance_parts_s(case, 2j * np.pi * (f - case.machine.f1_hz), op)
     return {p: FrequencyResponse(f, dq_to_sequence(parts.combination(p)), "alphabeta",
                                  "admittance", p) for p in ADMITTANCE_PARTS}

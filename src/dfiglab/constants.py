@@ -25,3 +25,14 @@ ELEMENTS: tuple[str, ...] = ("11", "12", "21", "22")
 
 PllDiscretization = Literal["continuous", "sampled"]
 PLL_DISCRETIZATIONS: tuple[str, ...] = ("continuous", "sampled")
+
+_EXTRA_PLL_TYPES: list[str] = []
+"""Names added by :func:`dfiglab.pll.register_pll` beyond the built-ins (kept here, at the
+base, so that ``params`` validates ``pll.discretization`` against every registered type
+without importing the models)."""
+
+
+def pll_type_names() -> tuple[str, ...]:
+    """Allowed values of ``pll.discretization``: the built-ins, then registered types."""
+    return PLL_DISCRETIZATIONS + tuple(n for n in _EXTRA_PLL_TYPES
+                                       if n not in PLL_DISCRETIZATIONS)

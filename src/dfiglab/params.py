@@ -31,9 +31,9 @@ from typing import Any
 
 from dfiglab.constants import (
     CURRENT_GAIN_BASES,
-    PLL_DISCRETIZATIONS,
     PLL_GAIN_BASES,
     RESHAPING_MODES,
+    pll_type_names,
 )
 
 __all__ = [
@@ -211,12 +211,12 @@ class PllParams:
     (and rad/s^2 per volt) with V_sd0 in volts in eq. (7); ``"per_unit"`` reads them as
     rad/s per p.u. voltage.
 
-    ``discretization`` (analytical model only; the simulator's PLL is chosen by
-    ``SimOptions(pll=...)``): ``"continuous"`` (default) is the analog PLL of eq. (7);
-    ``"sampled"`` (opt-in) models the simulator's default digital SRF-PLL at
-    ``converter.sample_time_s`` (forward Euler, fed with v_s(t_k^-)): H_pll(z) with
-    ``z = e^{s T_s}`` plus the left-limit sampling of the PCC voltage
-    (docs/conventions.md, "PLL discretisation").
+    ``discretization`` is the PLL type (:mod:`dfiglab.pll`), the same in the analytical
+    model, the simulator, the scan and the sweeps: ``"continuous"`` (default) is the analog
+    PLL of eq. (7); ``"sampled"`` is the digital SRF-PLL at ``converter.sample_time_s``
+    (forward Euler, fed with v_s(t_k^-)): H_pll(z) with ``z = e^{s T_s}`` plus the
+    left-limit sampling of the PCC voltage (docs/conventions.md, "PLL discretisation").
+    Types registered with :func:`dfiglab.pll.register_pll` are allowed too.
     """
 
     kp_pu: float = 1.0
@@ -232,7 +232,7 @@ class PllParams:
         _check(f"{p}.kp_table", self.kp_table, low=0)
         _check(f"{p}.ki_table", self.ki_table, low=0, low_open=False)
         _check_choice(f"{p}.gain_basis", self.gain_basis, PLL_GAIN_BASES)
-        _check_choice(f"{p}.discretization", self.discretization, PLL_DISCRETIZATIONS)
+        _check_choice(f"{p}.discretization", self.discretization, pll_type_names())
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,292 @@
+"""Phase-locked loops: one registry of PLL types for the analytical model and the simulator.
+
+A PLL type is one class registered under the name that ``pll.discretization`` takes in a
+case (``"continuous"`` | ``"sampled"`` today). It gives the analytical pieces the admittance
+of eq. (8) needs and names the step functions of the EMT kernel that implement the same PLL
+in the time domain, so the analytical model, the simulator, the scan and the sweeps' EMT
+check read one option with one default (``"continuous"``, eq. (7) of [1]_)::
+
+    H_pll(s)                       ``h``             eq. (7) (the PLL's closed angle loop)
+    1 - V_sd0 H_pll                ``sensitivity``   (I - G_PLL^v)_22, used by reshaping
+    ideal G_z (I - G_PLL^v)        ``ideal_compensation``   eq. (11), regular at s = 0
+    hold factor on G^i, G^m        ``plant_angle_gain``     1, or the hold's sinh(x)/x
+    measurement feedthrough F(s)   ``measurement_feedthrough``  None when the PLL reads v_s
+    EMT step functions             ``kernel_steps``  (numba; imported only when simulating)
+
+Adding a PLL type means one class here (or in user code) decorated with
+:func:`register_pll` plus its kernel step functions (see :mod:`dfiglab.emt.pll_steps` for
+the signatures): nothing else. ``pll.discretization`` is the one key: a separate
+``pll.type`` key is not needed while every type is an SRF-PLL that differs in loop filter or
+implementation; a later type (a symmetrical PLL, say) registers under its own name in the
+same vocabulary, and :data:`dfiglab.constants.PLL_DISCRETIZATIONS` lists the built-ins.
+
+Importing this module does not import numba (the CLI's ``analyze`` never pays for it).
+
+References
+----------
+.. [1] X. Xiong et al., "Impedance Reshaping Method of DFIG System Based on Compensating
+   Rotor Current Dynamic to Eliminate PLL Influence."
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from dfiglab import constants as _constants
+
+__all__ = ["PllModel", "ContinuousSrfPll", "SampledSrfPll", "KernelSteps", "register_pll",
+           "unregister_pll", "pll_model", "pll_names", "PLL_REGISTRY", "DEFAULT_PLL",
+           "hold_gain"]
+
+DEFAULT_PLL = "continuous"
+"""The one default of ``pll.discretization`` (analysis, simulation, scan, sweeps)."""
+
+
+@dataclass(frozen=True)
+class KernelSteps:
+    """The numba step functions of one PLL type (signatures in :mod:`dfiglab.emt.pll_steps`).
+
+    rhs : ``rhs(y, vsd, vsq, p, dy)`` sets dy of the PLL states (``Y_THETA`` and the filter
+        states ``Y_XPLL``, ``Y_XPLL2``, ``Y_XPLL3``) inside the plant's RK4; zeros for a PLL
+        that only updates at the samples.
+    sample : ``sample(y, vq_c, vsd, vsq, p, ts) -> dw`` at each control sample t_k, after the
+        controller used ``theta_k``: returns the PLL frequency deviation omega_pll - omega_1
+        [rad/s] at t_k and applies a discrete update for t_{k+1} (no-op for a continuous PLL).
+    """
+
+    rhs: Callable[..., Any]
+    sample: Callable[..., Any]
+
+
+def _scalar(x: np.ndarray) -> np.ndarray:
+    return np.asarray(x)[..., None, None]
+
+
+def hold_gain(case, s: np.ndarray) -> np.ndarray:
+    """The zero-order hold's fundamental gain without its half-sample lag.
+
+    Parameters
+    ----------
+    case : Case
+        Uses ``converter.sample_time_s`` T_s [s].
+    s : ndarray, shape (n,)
+        Complex dq frequencies [rad/s].
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``sinh(x)/x``, ``x = s T_s/2`` (``(1 - e^{-s T_s})/(s T_s)`` times ``e^{x}``; G_d
+        holds the lag). Real on the axis, zeros at k f_s, entire.
+    """
+    x = 0.5 * case.converter.sample_time_s * np.asarray(s, dtype=complex)
+    small = np.abs(x) < 1e-8
+    return np.where(small, 1.0, np.sinh(x) / np.where(small, 1.0, x))
+
+
+class PllModel:
+    """Base class of a PLL type: analytical pieces plus the EMT kernel steps.
+
+    Subclasses set :attr:`name` and implement :meth:`h`, :meth:`sensitivity`,
+    :meth:`ideal_compensation` and :meth:`kernel_steps`; :meth:`plant_angle_gain`,
+    :meth:`measurement_feedthrough` and :meth:`kernel_params` have defaults (a PLL that sees
+    the continuous PCC voltage, gains K_p, K_i in the kernel's PLL parameter slots).
+    Instances are stateless: every method takes the case.
+    """
+
+    name: ClassVar[str] = ""
+    description: ClassVar[str] = ""
+
+    def h(self, case, op, s: np.ndarray) -> np.ndarray:
+        """H_pll at complex dq frequencies ``s`` (n,) [rad/s] -> (n,) [rad per p.u. V]."""
+        raise NotImplementedError
+
+    def sensitivity(self, case, op, s: np.ndarray) -> np.ndarray:
+        """1 - V_sd0 H_pll (n,): the 22 entry of I - G_PLL^v (V_sq0 = 0), in a form regular
+        at s = 0 (computed directly, not as 1 - V H, which would cancel)."""
+        raise NotImplementedError
+
+    def ideal_compensation(self, case, op, s: np.ndarray) -> np.ndarray:
+        """k_ideal(s) (1 - V_sd0 H_pll), k_ideal = (K_p s + K_i)/s^2 of eq. (11), with the
+        double pole at s = 0 cancelled analytically (n,)."""
+        raise NotImplementedError
+
+    def plant_angle_gain(self, case, s: np.ndarray) -> np.ndarray | float:
+        """Factor on H_pll in G_PLL^i and G_PLL^m (whose angle reaches the plant through the
+        hold); 1 for a continuous PLL."""
+        return 1.0
+
+    def measurement_feedthrough(self, case, s: np.ndarray, gd: np.ndarray,
+                                l_g: float) -> np.ndarray | None:
+        """F(s) (n,) of ``v_meas = v_s + F u`` (u: controller output in the system frame,
+        ``gd`` the converter delay G_d (n,), ``l_g`` the grid inductance [p.u. s]), or None
+        when the PLL sees the PCC voltage itself (no measurement loop)."""
+        return None
+
+    def kernel_params(self, case) -> tuple[float, ...]:
+        """Values of the kernel's PLL parameter slots ``P_PLL0 ...`` (at most
+        :data:`dfiglab.emt.kernels.N_PLL_P`); default (K_p, K_i) of eq. (7)."""
+        return case.pll_gains
+
+    def kernel_steps(self) -> KernelSteps:
+        """The numba step functions (imported lazily: numba loads only to simulate)."""
+        raise NotImplementedError
+
+
+PLL_REGISTRY: dict[str, type[PllModel]] = {}
+"""name -> PLL class; :func:`register_pll` adds to it."""
+
+
+def register_pll(cls: type[PllModel]) -> type[PllModel]:
+    """Class decorator: register a :class:`PllModel` subclass under ``cls.name``."""
+    if not cls.name or not isinstance(cls.name, str):
+        raise ValueError("register_pll: the class needs a non-empty name")
+    PLL_REGISTRY[cls.name] = cls
+    if cls.name not in _constants._EXTRA_PLL_TYPES:
+        _constants._EXTRA_PLL_TYPES.append(cls.name)
+    return cls
+
+
+def unregister_pll(name: str) -> None:
+    """Remove a registered type (tests that register a toy PLL clean up with this)."""
+    if name in _BUILTIN:
+        raise ValueError(f"unregister_pll: {name!r} is built in")
+    PLL_REGISTRY.pop(name, None)
+    if name in _constants._EXTRA_PLL_TYPES:
+        _constants._EXTRA_PLL_TYPES.remove(name)
+
+
+def pll_names() -> tuple[str, ...]:
+    """Registered PLL type names, built-ins first."""
+    return tuple(PLL_REGISTRY)
+
+
+def pll_model(case_or_name) -> PllModel:
+    """The PLL model of a case (``case.pll.discretization``) or of a name."""
+    name = case_or_name if isinstance(case_or_name, str) else case_or_name.pll.discretization
+    try:
+        return PLL_REGISTRY[name]()
+    except KeyError:
+        raise ValueError(f"pll.discretization: {name!r} is not one of "
+                         f"{', '.join(PLL_REGISTRY)}") from None
+
+
+@register_pll
+class ContinuousSrfPll(PllModel):
+    """The analog SRF-PLL of eq. (7) (the paper's model, the default)::
+
+        H_pll(s) = (K_p s + K_i) / (s^2 + V_sd0 (K_p s + K_i))
+
+    In the simulator the angle and the PI integrator are integrated with the plant from the
+    continuous PCC voltage; the controller samples the angle at t_k.
+    """
+
+    name = "continuous"
+    description = "analog SRF-PLL of eq. (7), integrated with the plant"
+
+    def h(self, case, op, s):
+        kp, ki = case.pll_gains
+        if ki == 0.0:
+            # K_p s/(s^2 + V_sd0 K_p s) = K_p/(s + V_sd0 K_p): the s cancels (no 0/0 at s = 0)
+            return kp / (s + op.v_sd0 * kp)
+        return (kp * s + ki) / (s**2 + op.v_sd0 * (kp * s + ki))
+
+    def sensitivity(self, case, op, s):
+        kp, ki = case.pll_gains
+        if ki == 0.0:
+            return s / (s + op.v_sd0 * kp)
+        return s**2 / (s**2 + op.v_sd0 * (kp * s + ki))
+
+    def ideal_compensation(self, case, op, s):
+        # (K_p s + K_i)/s^2 * s^2/den = H_pll exactly (eq. (11) cancels G_PLL^i)
+        return self.h(case, op, s)
+
+    def kernel_steps(self):
+        from dfiglab.emt import pll_steps
+        return KernelSteps(pll_steps.srf_continuous_rhs, pll_steps.no_sample_update)
+
+
+@register_pll
+class SampledSrfPll(PllModel):
+    """The digital SRF-PLL at T_s (forward Euler, fed with v_s(t_k^-)), z = e^{s T_s}::
+
+        H_pll(z) = T_s (K_p (z-1) + T_s K_i) / ((z-1)^2 + V_sd0 T_s (K_p (z-1) + T_s K_i))
+
+    (valid for |f_dq| < f_s/2; eq. (7) as T_s -> 0). G^i and G^m carry the hold's gain, and
+    the left-limit measurement adds the feedthrough F (docs/conventions.md, "PLL
+    discretisation").
+    """
+
+    name = "sampled"
+    description = "digital SRF-PLL at T_s, forward Euler, reads v_s(t_k^-)"
+
+    @staticmethod
+    def _terms(case, s):
+        """(z - 1, N(z)), N(z) = T_s (K_p (z - 1) + T_s K_i): C(z) = N/(z - 1)^2."""
+        kp, ki = case.pll_gains
+        ts = case.converter.sample_time_s
+        zm1 = np.expm1(ts * np.asarray(s, dtype=complex))
+        return zm1, ts * (kp * zm1 + ts * ki)
+
+    def h(self, case, op, s):
+        kp, ki = case.pll_gains
+        zm1, num = self._terms(case, s)
+        if ki == 0.0:
+            # T_s K_p (z-1)/((z-1)^2 + V T_s K_p (z-1)): the (z - 1) cancels (no 0/0 at z = 1)
+            ts = case.converter.sample_time_s
+            return ts * kp / (zm1 + op.v_sd0 * ts * kp)
+        return num / (zm1**2 + op.v_sd0 * num)
+
+    def sensitivity(self, case, op, s):
+        kp, ki = case.pll_gains
+        zm1, num = self._terms(case, s)
+        if ki == 0.0:
+            return zm1 / (zm1 + op.v_sd0 * case.converter.sample_time_s * kp)
+        return zm1**2 / (zm1**2 + op.v_sd0 * num)
+
+    def ideal_compensation(self, case, op, s):
+        # (K_p s + K_i)/s^2 (z-1)^2/den = (K_p s + K_i) ((z-1)/s)^2/den, regular at s = 0
+        kp, ki = case.pll_gains
+        ts = case.converter.sample_time_s
+        zm1, num = self._terms(case, s)
+        s = np.asarray(s, dtype=complex)
+        s0 = s == 0
+        ratio = np.where(s0, ts, zm1 / np.where(s0, 1.0, s))
+        if ki == 0.0:
+            # K_p/s (z-1)/(z - 1 + V T_s K_p) = K_p ((z-1)/s)/(z - 1 + V T_s K_p)
+            return kp * ratio / (zm1 + op.v_sd0 * ts * kp)
+        return (kp * s + ki) * ratio**2 / (zm1**2 + op.v_sd0 * num)
+
+    def plant_angle_gain(self, case, s):
+        return hold_gain(case, s)
+
+    def measurement_feedthrough(self, case, s, gd, l_g):
+        """F = D (e^{-(delay_samples + 1/2) s T_s} - G_d): the PCC voltage at t_k^- jumps with
+        the held converter voltage, ``D = l_g l_m / ((l_s + l_g) l_r - l_m^2)`` (the kernel's
+        ``-l_g c12``); the averaged model has G_d u where the left limit holds u_{k-n-1}."""
+        s = np.asarray(s, dtype=complex)
+        m, wb = case.machine, case.bases.omega_rad_s
+        l_s, l_r, l_m = m.l_s_pu / wb, m.l_r_pu / wb, m.l_m_pu / wb
+        d = l_g * l_m / ((l_s + l_g) * l_r - l_m**2)
+        held = np.exp(-(case.converter.delay_samples + 0.5) * case.converter.sample_time_s * s)
+        return d * (held - gd)
+
+    def kernel_steps(self):
+        from dfiglab.emt import pll_steps
+        return KernelSteps(pll_steps.no_rhs, pll_steps.srf_forward_euler_sample)
+
+
+_BUILTIN = frozenset(PLL_REGISTRY)
+_constants._EXTRA_PLL_TYPES[:] = [n for n in _constants._EXTRA_PLL_TYPES if n not in _BUILTIN]
+
+
+def pll_q_column(x0: float, y0: float, g: np.ndarray) -> np.ndarray:
+    """[[0, -x0 g], [0, y0 g]] as an (n, 2, 2) stack: the q-column form of eq. (6)."""
+    g = np.asarray(g)
+    out = np.zeros(g.shape + (2, 2), dtype=complex)
+    out[..., 0, 1] = -x0 * g
+    out[..., 1, 1] = y0 * g
+    return out
