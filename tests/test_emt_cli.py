@@ -18,7 +18,7 @@ def test_simulate_fig9_writes_everything(tmp_path, capsys):
                 "r_s_pu"):
         assert key in summary
     assert summary["simulated_s"] == pytest.approx(4.0) and summary["steps"] == 40000
-    assert summary["diverged"] is False and summary["pll"] == "sampled"
+    assert summary["diverged"] is False and summary["pll"] == "continuous"   # the case's default
     for f in ("waveforms.csv", "waveforms.npz", "waveforms.png", "spectrum.json",
               "summary.json"):
         assert (out / f).is_file()

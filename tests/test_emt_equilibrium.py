@@ -12,6 +12,7 @@ from dfiglab.emt import kernels as K
 from dfiglab.emt.model import (
     SimOptions,
     initial_state,
+    kernel_steps,
     pack_params,
     simulation_case,
     simulation_operating_point,
@@ -22,15 +23,15 @@ ONE_SECOND = 10_000  # samples at T_s = 100 us
 
 
 def _run_kernel(case, options, n):
-    case = simulation_case(case)
+    case = simulation_case(case, options)
     op = simulation_operating_point(case)
     p = pack_params(case, op, options)
     st = initial_state(case, p, op)
     y, ctrl, buf = st.y.copy(), st.ctrl.copy(), st.buf.copy()
     out = np.zeros((n, K.N_REC))
-    info = np.zeros(3, np.int64)
+    info = np.zeros(4, np.int64)
     status = K.run_samples(y, ctrl, buf, p, np.zeros(0), np.zeros((0, 2)), 0, n, 1, out,
-                           0, 0, np.zeros((0, 4)), info)
+                           0, 0, np.zeros((0, 4)), info, *kernel_steps(case))
     assert status == K.ST_OK
     return case, st, y, ctrl, buf, out
 

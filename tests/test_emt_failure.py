@@ -16,7 +16,8 @@ def test_divergence_stops_with_time_and_state_and_keeps_the_partial_result():
     with pytest.raises(SimulationDivergedError) as info:
         simulate_case(PAPER_CASE, 3.0, events=UNSTABLE, options=SimOptions(state_bound_pu=3.0))
     msg = str(info.value)
-    assert "diverged at t = " in msg and ("|i_s|" in msg or "|i_r|" in msg)
+    assert "diverged at t = " in msg
+    assert any(q in msg for q in ("|i_s|", "|i_r|", "|v_s|", "|P + jQ|", "|f_PLL - f_1|"))
     res = info.value.result
     assert res.diverged and 0 < res.simulated_s < 3.0
     assert res.timeseries.t_s.size == res.steps            # decimation 1: one row a sample
@@ -43,7 +44,9 @@ def test_voltage_limit_bounds_the_converter_voltage():
 
 def test_current_trip():
     with pytest.raises(SimulationDivergedError, match="over-current trip"):
-        simulate_case(PAPER_CASE, 3.0, events=UNSTABLE, options=SimOptions(current_trip_pu=2.0))
+        simulate_case(PAPER_CASE, 3.0, events=UNSTABLE,
+                      options=SimOptions(current_trip_pu=2.0, voltage_bound_pu=1e6,
+                                         power_bound_pu=1e6, pll_frequency_bound_hz=1e6))
 
 
 def test_limits_are_off_by_default():

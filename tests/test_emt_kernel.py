@@ -18,6 +18,7 @@ from dfiglab.emt import kernels as K
 from dfiglab.emt.model import (
     currents,
     initial_state,
+    kernel_steps,
     pack_params,
     simulation_case,
     simulation_operating_point,
@@ -65,9 +66,9 @@ def test_kernel_matches_independent_solve_ivp(updates):
     y, ctrl, buf = st.y.copy(), st.ctrl.copy(), st.buf.copy()
     n = 200
     out = np.zeros((n, K.N_REC))
-    info = np.zeros(3, np.int64)
+    info = np.zeros(4, np.int64)
     assert K.run_samples(y, ctrl, buf, p, np.zeros(0), np.zeros((0, 2)), 0, n, 1, out,
-                         0, 0, np.zeros((0, 4)), info) == K.ST_OK
+                         0, 0, np.zeros((0, 4)), info, *kernel_steps(case)) == K.ST_OK
     ts = case.converter.sample_time_s
     w1 = case.omega1
     i_s0, i_r0 = currents(p, st.y)

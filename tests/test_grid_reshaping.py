@@ -1,5 +1,7 @@
 """Grid impedance (issue 3 item 1) and the reshaping kernels of eqs. (11)-(14): identities."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -37,13 +39,45 @@ def test_gz1_kernel_is_hpf_times_double_integrator(kp257):
     np.testing.assert_allclose(_q_column_kernel(kp257, s, "gz1"), printed, rtol=1e-10)
 
 
-def test_gz2_is_gz1_without_ki_and_first_order(kp257):
-    # eq. (14): K_p/(s + w_HPF) = s/(s + w_HPF) * K_p/s
-    s = 2j * np.pi * np.geomspace(0.1, 2000, 50)
-    kp, _ = kp257.pll_gains
-    w = 2 * np.pi * kp257.reshaping.hpf_cutoff_hz
-    np.testing.assert_allclose(_q_column_kernel(kp257, s, "gz2"), s / (s + w) * kp / s,
-                               rtol=1e-12)
+def _table1_kp_pll(kp_pu: float) -> float:
+    """K_pPLL [rad/s per p.u. V] by hand: Table I's 0.48 rad/s per V times the voltage base
+    690 V sqrt(2/3) = 563.4 V peak phase (docs/conventions.md), times the paper's multiplier."""
+    return 0.48 * kp_pu * 690.0 * math.sqrt(2.0 / 3.0)
+
+
+def test_gz2_kernel_is_the_printed_eq14(kp257):
+    """eq. (14) evaluated with numbers typed from the paper (K_pPLL = 2.57 x 0.48 rad/s/V,
+    V_b = 563.4 V, omega_HPF = 2 pi 1 rad/s): K_p/(s + omega_HPF) = 695.0/(s + 6.283)."""
+    kp = _table1_kp_pll(2.57)
+    assert kp == pytest.approx(695.0, abs=0.1)
+    for f in (0.1, 1.0, 14.0, 64.0, 2000.0):
+        s = 2j * math.pi * f
+        by_hand = kp / (s + 2 * math.pi * 1.0)
+        assert _q_column_kernel(kp257, np.array([s]), "gz2")[0] == pytest.approx(by_hand,
+                                                                                 rel=1e-12)
+
+
+@pytest.mark.parametrize("mode", ["gz1", "gz2"])
+def test_emt_tustin_filter_has_the_analytic_kernels_response(kp257, mode):
+    """The simulator's reshaping filter, run as the kernel runs it (direct form II
+    transposed on a sampled complex exponential z^k, steady state), equals the analytical
+    k(s) at the bilinear (Tustin) frequency s_w = j (2/T_s) tan(omega T_s/2) to 1e-9: the
+    EMT and the analytical model implement the same G_z (eqs. (12)-(14))."""
+    from dfiglab.emt.model import reshaping_filter
+
+    c = with_overrides(kp257, {"reshaping.mode": mode})
+    op = operating_point(c)
+    b, a, g12, g22 = reshaping_filter(c, op)
+    assert (g12, g22) == (-op.i_rq0, op.i_rd0)
+    ts = c.converter.sample_time_s
+    for f in (0.3, 14.0, 64.0, 700.0):
+        z = np.exp(2j * np.pi * f * ts)
+        # DF2T: g = b0 u + f1, f1' = b1 u - a1 g + f2, f2' = b2 u - a2 g; u_k = z^k, in
+        # steady state g_k = G z^k, f1_k = F1 z^k, f2_k = F2 z^k
+        m = np.array([[1.0, -1.0, 0.0], [a[1], z, -1.0], [a[2], 0.0, z]], complex)
+        g, _, _ = np.linalg.solve(m, np.array([b[0], b[1], b[2]], complex))
+        s_w = 2j / ts * np.tan(np.pi * f * ts)
+        assert g == pytest.approx(_q_column_kernel(c, np.array([s_w]), mode)[0], rel=1e-9)
 
 
 def test_ideal_gz_cancels_g_pll_i_exactly(kp257):

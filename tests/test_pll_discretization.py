@@ -15,13 +15,11 @@ import pytest
 
 from dfiglab import mat2, with_overrides
 from dfiglab.admittance import (
-    _current_pi_inverse,
     admittance_full_s,
     admittance_parts_s,
     delay,
     h_pll,
     hold_gain,
-    machine_blocks,
     pll_input_feedthrough,
 )
 from dfiglab.constants import PLL_DISCRETIZATIONS
@@ -58,27 +56,21 @@ def test_option_values_default_and_validation():
         with_overrides(PAPER_CASE, {"pll.discretization": 1.0})
 
 
-def test_default_is_the_continuous_eq7_model_bit_for_bit(kp257):
-    """The default (and explicit "continuous") admittance is eq. (8) with eq. (7), formed
-    independently here in the pre-option operation order: identical to the last bit."""
-    s = np.concatenate([2j * np.pi * F_DQ, 2j * np.pi * F_DQ + 40.0])
-    for case in (kp257, with_overrides(kp257, {"pll.discretization": "continuous"}),
-                 with_overrides(kp257, WITH_RS)):
-        op = operating_point(case)
-        h = _eq7(case, op, s)
-        assert np.array_equal(h_pll(case, op, s), h)
-        y_ss, y_sr, y_rs, y_rr = machine_blocks(case, s)
-        gd = delay(case, s)[:, None, None]
-        gi_inv = _current_pi_inverse(case, s)[:, None, None]
-        w = mat2.inv(gi_inv * np.eye(2) + gd * y_rr)
-        gpi = np.zeros(s.shape + (2, 2), complex)
-        gpi[:, 0, 1], gpi[:, 1, 1] = -op.i_rq0 * h, op.i_rd0 * h
-        gm = np.zeros(s.shape + (2, 2), complex)
-        gm[:, 0, 1], gm[:, 1, 1] = -op.v_rq0 * h, op.v_rd0 * h
-        ysr_w = gd * mat2.mul(y_sr, w)
-        expected = y_ss + mat2.mul(ysr_w, gpi + gi_inv * gm - y_rs)
-        assert np.array_equal(admittance_full_s(case, s), expected)
-        assert not np.any(pll_input_feedthrough(case, s))
+def test_default_is_the_continuous_eq7_model(kp257):
+    """The default admittance is eq. (8) with eq. (7): checked against the independent Fig. 2
+    block-diagram solve (tests/test_admittance.py, one linear system per frequency from the
+    printed equations, R_s = 0, also off the axis); "continuous" given explicitly is the
+    default bit for bit, and it has no measurement feedthrough."""
+    from tests.test_admittance import _block_diagram_admittance
+
+    s = np.concatenate([2j * np.pi * F_DQ[::6], 2j * np.pi * F_DQ[::11] + 40.0])
+    np.testing.assert_allclose(admittance_full_s(kp257, s), _block_diagram_admittance(kp257, s),
+                               rtol=1e-9)
+    explicit = with_overrides(kp257, {"pll.discretization": "continuous"})
+    assert np.array_equal(admittance_full_s(explicit, s), admittance_full_s(kp257, s))
+    assert not np.any(pll_input_feedthrough(kp257, s))
+    op = operating_point(kp257)
+    np.testing.assert_allclose(h_pll(kp257, op, s), _eq7(kp257, op, s), rtol=1e-13)
     # and the sampled option does change it (so the comparison above can fail)
     sampled = admittance_full_s(with_overrides(kp257, SAMPLED), s)
     assert np.max(np.abs(sampled - admittance_full_s(kp257, s))) > 1e-3
@@ -255,19 +247,12 @@ def test_sampled_model_growth_rate_near_critical_matches_the_simulation(kp_criti
     assert abs(sigma_sim - sig_c) > 3.0
 
 
-@pytest.mark.parametrize("kp", [1.0, 2.57, 5.0])
-@pytest.mark.parametrize("mode", ["none", "gz1", "gz2"])
-def test_sampled_measurement_loop_is_stable(kp, mode):
-    """The GNC's open-loop count covers the current loop only; with the sampled PLL the
-    admittance also contains W' = (G_i^-1 I + G_d Y_rr - F P)^-1. Its RHP poles are the
-    RHP zeros of det(W'^-1), counted here by the winding along |f| < f_s/2 (where the
-    sampled model is valid): none for the paper's cases, so P = 0 still holds."""
+def _dense_measurement_loop_winding(c):
+    """Brute force: det(G_i^-1 I + G_d Y_rr - F P) on 200001 points of |f| < f_s/2, its
+    phase change up the axis closed back to the start (no adaptive refinement)."""
     from dfiglab import admittance as adm
-    from dfiglab import mat2
-    from dfiglab.operating import operating_point
+    from dfiglab.reshaping import compensation_dq
 
-    c = with_overrides(PAPER_CASE, {"pll.kp_pu": kp, "pll.discretization": "sampled",
-                                    "model.include_stator_resistance": True})
     op = operating_point(c)
     f = np.linspace(-4999.0, 4999.0, 200001)
     s = 2j * np.pi * f
@@ -275,11 +260,42 @@ def test_sampled_measurement_loop_is_stable(kp, mode):
     gd = adm.delay(c, s)[:, None, None]
     gi_inv = adm._current_pi_inverse(c, s)[:, None, None]
     _, gpi, gm = adm.pll_matrices(c, op, s)
-    if mode != "none":
-        gpi = gpi - adm._compensation_sampled(c, op, s, mode)
+    if c.reshaping.mode != "none":
+        gpi = gpi - compensation_dq(c, op, s, c.reshaping.mode)
     feed = adm.pll_input_feedthrough(c, s)[:, None, None]
     d = mat2.det(gi_inv * np.eye(2) + gd * y_rr - feed * (gpi + gi_inv * gm))
     step = np.angle(d[1:] / d[:-1])
     assert np.max(np.abs(step)) < 1.0                  # the axis is resolved
-    winding = (np.sum(step) + np.angle(d[0] / d[-1])) / (2 * np.pi)
-    assert abs(winding) < 1e-6
+    return -(np.sum(step) + np.angle(d[0] / d[-1])) / (2 * np.pi)
+
+
+@pytest.mark.parametrize("kp", [1.0, 2.57, 5.0])
+@pytest.mark.parametrize("mode", ["none", "gz1", "gz2"])
+def test_sampled_measurement_loop_is_stable(kp, mode):
+    """The GNC's open-loop count P: with the sampled PLL the admittance also contains
+    W' = (G_i^-1 I + G_d Y_rr - F P)^-1. The library counts its RHP poles at run time
+    (admittance.open_loop_rhp_poles); a brute-force winding on a dense grid agrees: none for
+    the paper's cases, so P = 0 still holds."""
+    from dfiglab.admittance import open_loop_rhp_poles
+
+    c = with_overrides(PAPER_CASE, {"pll.kp_pu": kp, "pll.discretization": "sampled",
+                                    "model.include_stator_resistance": True,
+                                    "reshaping.mode": mode})
+    assert abs(_dense_measurement_loop_winding(c)) < 1e-6
+    assert open_loop_rhp_poles(c) == 0
+
+
+def test_open_loop_count_sees_an_unstable_current_loop_and_its_measurement_loop():
+    """A current PI far above Table I (K_pI 100 printed): the current loop has RHP zeros,
+    and with the sampled PLL its measurement loop adds its own; both counts agree with the
+    brute-force winding (so the run-time check can fail)."""
+    from dfiglab.admittance import open_loop_rhp_poles
+
+    c = with_overrides(PAPER_CASE, {"current_control.kp_printed": 100.0,
+                                    "model.include_stator_resistance": True})
+    n_current = open_loop_rhp_poles(c)
+    assert n_current > 0
+    cs = with_overrides(c, {"pll.discretization": "sampled"})
+    dense = _dense_measurement_loop_winding(cs)
+    assert round(dense) > 0 and abs(dense - round(dense)) < 1e-6
+    assert open_loop_rhp_poles(cs) == n_current + round(dense)

@@ -25,6 +25,7 @@ References
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,7 +44,7 @@ __all__ = [
     "g1_dq", "g2_dq", "gp_dq", "current_pi", "delay", "h_pll", "pll_matrices",
     "pll_input_feedthrough", "hold_gain",
     "machine_blocks", "admittance_parts_s", "admittance_full_s", "admittance_dq", "admittance_alphabeta",
-    "admittance_parts_alphabeta", "SingularFrequencyError",
+    "admittance_parts_alphabeta", "SingularFrequencyError", "open_loop_rhp_poles",
 ]
 
 J = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -210,12 +211,13 @@ def pll_matrices(case: Case, op: OperatingPoint, s: np.ndarray
     instant t_k, and the converter delay G_d acts after the rotation (as in eq. (8)), so
     all three use the same H_pll, no extra delay for any of them.
 
-    The PLL type is ``case.pll.discretization`` (:mod:`dfiglab.pll`): G^i and G^m carry its
-    :meth:`~dfiglab.pll.PllModel.plant_angle_gain`. With ``"sampled"`` H_pll(z) is periodic in f (period f_s). G^v
-    stays H_pll(z) (the PLL's own loop, sample to sample); G^i and G^m, whose angle reaches
-    the plant only through the hold, carry the hold's gain :func:`hold_gain` as well, whose
-    zeros at k f_s cancel H_pll's aliases there as the hold does (without it the GNC
-    counts spurious encirclements above 10 kHz). Below 100 Hz it differs from 1 by
+    The PLL type is ``case.pll.discretization`` (:mod:`dfiglab.pll`): G^i and G^m carry
+    its :meth:`~dfiglab.pll.PllModel.plant_angle_gain`. With ``"sampled"`` H_pll(z) is
+    periodic in f (period f_s). G^v stays H_pll(z) (the PLL's own loop, sample to sample);
+    G^i and G^m, whose angle reaches the plant only through the hold, carry the hold's gain
+    :func:`hold_gain` as well, whose zeros at k f_s cancel H_pll's aliases there as the hold
+    does (without it the GNC counts spurious encirclements above 10 kHz). Below 100 Hz it
+    differs from 1 by
     < 2e-4. They act on the measured voltage (see :func:`pll_input_feedthrough`).
     """
     pll = pll_model(case)
@@ -427,3 +429,112 @@ def admittance_parts_alphabeta(case: Case, f_hz, op: OperatingPoint | None = Non
     parts = admittance_parts_s(case, 2j * np.pi * (f - case.machine.f1_hz), op)
     return {p: FrequencyResponse(f, dq_to_sequence(parts.combination(p)), "alphabeta",
                                  "admittance", p) for p in ADMITTANCE_PARTS}
+
+
+# --- open-loop stability of the device (the P of the GNC) -----------------------------------
+def _rhp_zeros_by_winding(fn, f: np.ndarray, close: bool = True) -> int:
+    """RHP zeros of the scalar ``fn(f)`` (f [Hz] on the dq axis, s = j 2 pi f) from its
+    phase change going up the axis, refined where a step turns by more than 0.3 rad; the
+    path is closed from the top end back to the bottom end (``angle(d[0]/d[-1])``).
+    Assumes ``fn`` has no RHP poles (its terms are stable by construction)."""
+    d = fn(f)
+    for _ in range(14):
+        turn = np.abs(np.angle(d[1:] / d[:-1]))
+        bad = turn > 0.3
+        if not np.any(bad):
+            break
+        mid = 0.5 * (f[:-1][bad] + f[1:][bad])
+        f = np.concatenate([f, mid])
+        order = np.argsort(f)
+        f = f[order]
+        d = np.concatenate([d, fn(mid)])[order]
+    total = float(np.sum(np.angle(d[1:] / d[:-1])))
+    if close:
+        total += float(np.angle(d[0] / d[-1]))
+    return max(0, int(round(-total / (2 * np.pi))))
+
+
+def _axis_hz(f_max_hz: float, f1_hz: float, exclude_f1: bool) -> np.ndarray:
+    """Symmetric dq axis: 40 points per decade from 0.05 Hz to ``f_max_hz``, 0, and a dense
+    band of +-3 Hz around +-f_1; without R_s the machine's +-f_1 poles are left out."""
+    pos = np.geomspace(0.05, f_max_hz, int(40 * np.log10(f_max_hz / 0.05)) + 1)
+    band = f1_hz + np.linspace(-3.0, 3.0, 121)
+    f = np.unique(np.concatenate([-pos, pos, [0.0], band, -band]))
+    if exclude_f1:
+        f = f[np.abs(np.abs(f) - f1_hz) > 1e-3]
+    return f
+
+
+@functools.lru_cache(maxsize=256)
+def _current_loop_rhp_zeros(machine, converter, current_control, model) -> int:
+    """RHP zeros of det(G_i^{-1} I + G_d Y_rr) by its winding along the dq axis."""
+    case = Case(machine=machine, converter=converter, current_control=current_control,
+                model=model)
+
+    def fn(f):
+        s = 2j * np.pi * f
+        _, _, _, y_rr = machine_blocks(case, s)
+        return mat2.det(_scalar(_current_pi_inverse(case, s)) * I2 + _scalar(delay(case, s)) * y_rr)
+
+    return _rhp_zeros_by_winding(fn, _axis_hz(20e3, machine.f1_hz,
+                                              not model.include_stator_resistance))
+
+
+@functools.lru_cache(maxsize=256)
+def _measurement_loop_rhp_zeros(case: Case) -> int:
+    """RHP zeros of det(G_i^-1 I + G_d Y_rr - F P), P = G_PLL^i_eff + G_i^-1 G_PLL^m, by the
+    winding along |f| < f_s/2 (where a sampled PLL model is valid; docs/conventions.md)."""
+    op = operating_point(case)
+    pll = pll_model(case)
+    l_g = _grid_inductance(case)
+
+    def fn(f):
+        s = 2j * np.pi * f
+        y_rr = machine_blocks(case, s)[3]
+        gd_s = delay(case, s)
+        gi_inv = _scalar(_current_pi_inverse(case, s))
+        _, gpi, gm = pll_matrices(case, op, s)
+        if case.reshaping.mode != "none":
+            gpi = gpi - compensation_dq(case, op, s, case.reshaping.mode)
+        feed = _scalar(pll.measurement_feedthrough(case, s, gd_s, l_g))
+        return mat2.det(gi_inv * I2 + _scalar(gd_s) * y_rr - feed * (gpi + gi_inv * gm))
+
+    f_half = 0.5 / case.converter.sample_time_s
+    f = np.unique(np.concatenate([np.linspace(-0.9999 * f_half, 0.9999 * f_half, 4001),
+                                  _axis_hz(0.9999 * f_half, case.machine.f1_hz,
+                                           not case.model.include_stator_resistance)]))
+    f = f[np.abs(f) < f_half]
+    return _rhp_zeros_by_winding(fn, f)
+
+
+def open_loop_rhp_poles(case: Case) -> int:
+    """RHP poles of the device admittance Y (eq. (8)), i.e. the open-loop count P of the GNC.
+
+    The PLL (positive gains, V_sd0 > 0), the reshaping filters (poles at -w_HPF) and the
+    machine with R_r > 0 are stable by construction. Counted at run time:
+
+    * the rotor-current loop: RHP zeros of det(G_i^{-1} I + G_d Y_rr) by its winding along
+      the dq axis (same RHP zeros as det(I + G_d G_i Y_rr), no pole at the PI integrator);
+    * for a PLL type with a measurement feedthrough F (``"sampled"``), the loop
+      W' = (G_i^-1 I + G_d Y_rr - F P)^-1 that it closes: RHP zeros of its determinant by
+      the winding along |f| < f_s/2, where the sampled model is valid.
+
+    Parameters
+    ----------
+    case : Case
+        Reshaping ``case.reshaping.mode`` and PLL ``case.pll.discretization`` included.
+
+    Returns
+    -------
+    int
+        Number of RHP poles (0 for every case of the paper).
+    """
+    # only these sections enter the current loop; bounded cache: a sweep over machine
+    # parameters must not grow memory with the number of points
+    n = _current_loop_rhp_zeros(case.machine, case.converter, case.current_control,
+                                case.model)
+    probe = np.array([1j])
+    if pll_model(case).measurement_feedthrough(case, probe, delay(case, probe),
+                                               _grid_inductance(case)) is not None:
+        n += _measurement_loop_rhp_zeros(case)
+    return n

@@ -14,7 +14,8 @@ A scenario file::
     overrides = { "pll.kp_pu" = 1.0 }   # optional dotted-key overrides
 
     [simulation]                        # optional SimOptions
-    pll = "sampled"                     # or "continuous"
+    pll = "sampled"                     # optional override of the case's
+                                        # pll.discretization (default: the case's)
     substeps = 2
     voltage_limit_pu = inf
     current_trip_pu = inf
@@ -56,7 +57,7 @@ _TOP_KEYS = ("name", "description", "duration_s", "decimation", "spectrum_window
              "initial", "simulation", "events")
 _INITIAL_KEYS = ("case", "overrides")
 _EVENT_KEYS = ("t_s", "label", "set", "grid_phase_step_deg")
-_FROZEN_KEYS = ("converter.sample_time_s", "converter.delay_samples")
+_FROZEN_KEYS = ("converter.sample_time_s", "converter.delay_samples", "pll.discretization")
 
 
 class ScenarioError(ParameterError):
@@ -117,7 +118,7 @@ def _options(src: str, data: Mapping[str, Any]) -> SimOptions:
     kwargs = {}
     for k, v in data.items():
         template = getattr(SimOptions(), k)
-        if isinstance(template, str):
+        if k == "pll" or isinstance(template, str):
             if not isinstance(v, str):
                 raise ScenarioError(f"{src}: simulation.{k}: expected a string, got {v!r}")
         elif isinstance(template, int):

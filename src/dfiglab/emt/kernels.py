@@ -24,34 +24,101 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import types
 
-JIT_FLAGS = {"cache": True, "nogil": True, "error_model": "numpy"}
+from dfiglab.emt.jit import JIT_FLAGS, jit
+from dfiglab.emt.layout import *  # noqa: F403  (the layout constants, re-exported)
+from dfiglab.emt.layout import (
+    C_F1,
+    C_F2,
+    C_VA_D,
+    C_VA_Q,
+    C_XI_D,
+    C_XI_Q,
+    P_A1,
+    P_A2,
+    P_B0,
+    P_B1,
+    P_B2,
+    P_BOUND,
+    P_C11,
+    P_C12,
+    P_C22,
+    P_FLUXBOUND,
+    P_G12,
+    P_G22,
+    P_IRD_REF,
+    P_IRQ_REF,
+    P_ITRIP,
+    P_KI_I,
+    P_KP_I,
+    P_LG,
+    P_NDELAY,
+    P_NSUB,
+    P_RG,
+    P_RR,
+    P_RS,
+    P_SBOUND,
+    P_T_INJ,
+    P_TS,
+    P_VBOUND,
+    P_VGD,
+    P_VGQ,
+    P_VLIM,
+    P_W1,
+    P_WBOUND,
+    P_WSL,
+    Q_CTRL,
+    Q_F_PLL,
+    Q_IR,
+    Q_IS,
+    Q_PSI_R,
+    Q_PSI_T,
+    Q_S,
+    Q_VS,
+    R_DW,
+    R_G12,
+    R_G22,
+    R_IRD,
+    R_IRQ,
+    R_ISD,
+    R_ISQ,
+    R_THETA,
+    R_THETA_SL,
+    R_VRD,
+    R_VRQ,
+    R_VSD,
+    R_VSQ,
+    R_VSQ_CTRL,
+    ST_BOUND,
+    ST_NONFINITE,
+    ST_OK,
+    ST_TRIP,
+    Y_PSI_RD,
+    Y_PSI_RQ,
+    Y_PSI_TD,
+    Y_PSI_TQ,
+    Y_THETA,
+    Y_THETA_SL,
+)
+from dfiglab.emt.pll_steps import RHS_SIGNATURE, SAMPLE_SIGNATURE, wrap_angle
 
-# --- continuous state y -------------------------------------------------------------------
-Y_PSI_TD, Y_PSI_TQ, Y_PSI_RD, Y_PSI_RQ, Y_THETA, Y_XPLL, Y_THETA_SL = range(7)
-N_Y = 7
+__all__ = ["JIT_FLAGS", "grid_source", "plant_rhs", "rk4_interval", "run_samples",
+           "RUN_SAMPLES_SIGNATURE"]
 
-# --- controller state ctrl ----------------------------------------------------------------
-C_XI_D, C_XI_Q, C_F1, C_F2, C_VA_D, C_VA_Q = range(6)
-N_CTRL = 6
-
-# --- parameters p -------------------------------------------------------------------------
-(P_W1, P_WSL, P_RS, P_RR, P_RG, P_LG, P_C11, P_C12, P_C22, P_VG, P_PHIG, P_KP_PLL, P_KI_PLL,
- P_KP_I, P_KI_I, P_TS, P_IRD_REF, P_IRQ_REF, P_B0, P_B1, P_B2, P_A1, P_A2, P_G12, P_G22,
- P_PLL_CONT, P_VLIM, P_ITRIP, P_BOUND, P_NSUB, P_NDELAY, P_T_INJ, P_VGD, P_VGQ) = range(34)
-N_P = 34
-
-# --- record columns (sync frame, at the sample instants t_k) ------------------------------
-(R_VSD, R_VSQ, R_ISD, R_ISQ, R_IRD, R_IRQ, R_THETA, R_DW, R_THETA_SL, R_VRD, R_VRQ,
- R_VSQ_CTRL, R_G12, R_G22) = range(14)
-N_REC = 14
-
-# --- status codes -------------------------------------------------------------------------
-ST_OK, ST_NONFINITE, ST_BOUND, ST_TRIP = 0, 1, 2, 3
+_f8 = types.float64
+_i8 = types.int64
+_vec = types.float64[::1]
+_mat = types.float64[:, ::1]
+_RHS = types.FunctionType(RHS_SIGNATURE)
+_SAMPLE = types.FunctionType(SAMPLE_SIGNATURE)
+RUN_SAMPLES_SIGNATURE = _i8(_vec, _vec, _mat, _vec, _vec, _mat, _i8, _i8, _i8, _mat, _i8, _i8,
+                            _mat, types.int64[::1], _RHS, _SAMPLE)
+"""run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out, rec_k0,
+rec_k1, rec, info, pll_rhs, pll_sample): every array C-contiguous float64 (info int64)."""
 
 
-@njit(**JIT_FLAGS)
+@jit()
 def grid_source(t, p, tone_f, tone_a):
     """Grid source v_g in the w1 frame: V_g e^{j phi_g} (precomputed as P_VGD, P_VGQ) plus,
     for t >= t_inj, the tones sum_k a_k e^{j (2 pi f_k - w1) t} (f_k signed, stationary
@@ -67,9 +134,10 @@ def grid_source(t, p, tone_f, tone_a):
     return vd, vq
 
 
-@njit(**JIT_FLAGS)
-def plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy):
-    """Right-hand side dy/dt of the plant (and of the continuous PLL when selected).
+@jit()
+def plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, pll_rhs):
+    """Right-hand side dy/dt of the plant and of the PLL's continuous states (``pll_rhs``,
+    :mod:`dfiglab.emt.pll_steps`).
 
     Returns the PCC voltage (v_sd, v_sq) in the w1 frame at (t, y) as a by-product.
     """
@@ -92,59 +160,55 @@ def plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy):
     lg, rg = p[P_LG], p[P_RG]
     vsd = vgd - rg * isd - lg * (disd - w1 * isq)
     vsq = vgq - rg * isq - lg * (disq + w1 * isd)
-    if p[P_PLL_CONT] > 0.5:
-        # continuous SRF-PLL (eq. (7) large signal): d theta/dt = K_p v_q^c + x, dx/dt = K_i v_q^c
-        th = y[Y_THETA]
-        vq_c = -math.sin(th) * vsd + math.cos(th) * vsq
-        dy[Y_THETA] = p[P_KP_PLL] * vq_c + y[Y_XPLL]
-        dy[Y_XPLL] = p[P_KI_PLL] * vq_c
-    else:
-        dy[Y_THETA] = 0.0
-        dy[Y_XPLL] = 0.0
+    pll_rhs(y, vsd, vsq, p, dy)
     dy[Y_THETA_SL] = wsl
     return vsd, vsq
 
 
-@njit(**JIT_FLAGS)
-def rk4_interval(t0, h_total, nsub, y, vr_d, vr_q, p, tone_f, tone_a, k1, k2, k3, k4, tmp):
+@jit()
+def rk4_interval(t0, h_total, nsub, y, vr_d, vr_q, p, tone_f, tone_a, k1, k2, k3, k4, tmp,
+                 pll_rhs):
     """Fixed-step RK4 over [t0, t0 + h_total] in ``nsub`` substeps, v_r held constant."""
     h = h_total / nsub
     n = y.shape[0]
     for m in range(nsub):
         t = t0 + m * h
-        plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, k1)
+        plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, k1, pll_rhs)
         for i in range(n):
             tmp[i] = y[i] + 0.5 * h * k1[i]
-        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k2)
+        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k2, pll_rhs)
         for i in range(n):
             tmp[i] = y[i] + 0.5 * h * k2[i]
-        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k3)
+        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k3, pll_rhs)
         for i in range(n):
             tmp[i] = y[i] + h * k3[i]
-        plant_rhs(t + h, tmp, vr_d, vr_q, p, tone_f, tone_a, k4)
+        plant_rhs(t + h, tmp, vr_d, vr_q, p, tone_f, tone_a, k4, pll_rhs)
         for i in range(n):
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(**JIT_FLAGS)
-def _wrap(x):
-    return x - 2.0 * math.pi * math.floor((x + math.pi) / (2.0 * math.pi))
-
-
-@njit(**JIT_FLAGS)
+@jit(RUN_SAMPLES_SIGNATURE)
 def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
-                rec_k0, rec_k1, rec, info):
+                rec_k0, rec_k1, rec, info, pll_rhs, pll_sample):
     """Advance the plant and the digital rotor-side controller by ``n_samples`` samples.
 
     At each sample t_k = k T_s: measure i_r(t_k) and the PCC voltage v_s(t_k^-) (left
-    limit, with the converter voltage of the previous interval); PLL; reshaping branch
-    (eqs. (12)-(14), Tustin); Tustin current PI in the PLL frame (no decoupling terms);
-    the new voltage, frozen in the PLL frame of t_k, is applied n_delay samples later for
-    one sample (integer computation delay + zero-order hold). Then RK4 over one sample.
+    limit, with the converter voltage of the previous interval); PLL angle theta_k;
+    reshaping branch (eqs. (12)-(14), Tustin); Tustin current PI in the PLL frame (no
+    decoupling terms); the new voltage, frozen in the PLL frame of t_k, is applied n_delay
+    samples later for one sample (integer computation delay + zero-order hold); the PLL's
+    sample step (``pll_sample``: frequency at t_k, discrete update); then RK4 over one
+    sample with the PLL's continuous part ``pll_rhs`` (:mod:`dfiglab.emt.pll_steps`).
+
+    Divergence (checked at every sample): any plant, PLL or controller state not finite;
+    |v_s|, |S| = |v_s| |i_s|, |omega_pll - omega_1| at t_k, and |i_s|, |i_r|, |psi_t|,
+    |psi_r| (times omega_b) at t_{k+1} beyond their bounds (``P_VBOUND``, ``P_SBOUND``,
+    ``P_WBOUND``, ``P_BOUND``, ``P_FLUXBOUND``).
 
     ``out[k // dec]`` receives the record row when ``k % dec == 0``; ``rec[k - rec_k0]``
     receives (v_s alpha, v_s beta, i_s alpha, i_s beta) for ``rec_k0 <= k < rec_k1``.
-    ``info`` <- (status, k, state index). Returns the status (0 = ok).
+    ``info`` (4,) <- (status, samples whose records are kept, what failed: a state index or
+    a ``Q_*`` code, the sample k of the failure). Returns the status (0 = ok).
     """
     ts = p[P_TS]
     nsub = int(p[P_NSUB])
@@ -157,12 +221,12 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
     tmp = np.empty(n_y)
     kpi, kii = p[P_KP_I], p[P_KI_I]
     kp_tustin = kpi + 0.5 * kii * ts
-    cont = p[P_PLL_CONT] > 0.5
     for i in range(n_samples):
         k = k_start + i
         t = k * ts
         # --- measurements at t_k (PCC voltage: left limit, previous converter voltage)
-        vsd, vsq = plant_rhs(t, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a, k1)
+        vsd, vsq = plant_rhs(t, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a, k1,
+                             pll_rhs)
         c11, c12, c22 = p[P_C11], p[P_C12], p[P_C22]
         isd = c11 * y[Y_PSI_TD] + c12 * y[Y_PSI_RD]
         isq = c11 * y[Y_PSI_TQ] + c12 * y[Y_PSI_RQ]
@@ -172,12 +236,12 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             info[0] = ST_TRIP
             info[1] = k
             info[2] = -1
+            info[3] = k
             return ST_TRIP
         th = y[Y_THETA]
         co, si = math.cos(th), math.sin(th)
         # --- PLL input (eq. (7)): v_sq in the PLL frame
         vq_c = -si * vsd + co * vsq
-        dw = p[P_KP_PLL] * vq_c + y[Y_XPLL]   # omega_pll - omega_1 [rad/s]
         # --- rotor current in the PLL (control) frame
         ird_c = co * ird + si * irq
         irq_c = -si * ird + co * irq
@@ -214,6 +278,8 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
                 buf[m, 1] = buf[m + 1, 1]
             buf[ndelay - 1, 0] = vrd_new
             buf[ndelay - 1, 1] = vrq_new
+        # --- PLL sample step: omega_pll - omega_1 at t_k [rad/s], discrete update
+        dw = pll_sample(y, vq_c, vsd, vsq, p, ts)
         # --- records
         if k % dec == 0:
             r = k // dec
@@ -239,39 +305,60 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             rec[j, 1] = sw * vsd + cw * vsq
             rec[j, 2] = cw * isd - sw * isq
             rec[j, 3] = sw * isd + cw * isq
-        # --- sampled PLL: forward Euler (the angle of t_{k+1} uses v_sq of t_k)
-        if not cont:
-            y[Y_THETA] = _wrap(th + ts * dw)
-            y[Y_XPLL] += ts * p[P_KI_PLL] * vq_c
-        # --- plant over [t_k, t_k + T_s]
+        # --- divergence at t_k: PCC voltage, apparent power, PLL frequency, controller
+        v2 = vsd * vsd + vsq * vsq
+        what = -1
+        if not (math.isfinite(vsd) and math.isfinite(vsq)) or v2 > p[P_VBOUND] * p[P_VBOUND]:
+            what = Q_VS
+        elif v2 * (isd * isd + isq * isq) > p[P_SBOUND] * p[P_SBOUND]:
+            what = Q_S
+        elif not math.isfinite(dw) or abs(dw) > p[P_WBOUND]:
+            what = Q_F_PLL
+        else:
+            for m in range(ctrl.shape[0]):
+                if not math.isfinite(ctrl[m]):
+                    what = Q_CTRL
+        if what >= 0:
+            info[0] = ST_BOUND
+            info[1] = k + 1
+            info[2] = what
+            info[3] = k
+            return ST_BOUND
+        # --- plant (and continuous PLL states) over [t_k, t_k + T_s]
         rk4_interval(t, ts, nsub, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a,
-                     k1, k2, k3, k4, tmp)
-        if cont:
-            y[Y_THETA] = _wrap(y[Y_THETA])
-        y[Y_THETA_SL] = _wrap(y[Y_THETA_SL])
-        # --- divergence checks
+                     k1, k2, k3, k4, tmp, pll_rhs)
+        y[Y_THETA] = wrap_angle(y[Y_THETA])
+        y[Y_THETA_SL] = wrap_angle(y[Y_THETA_SL])
+        # --- divergence at t_{k+1}: every state finite, currents and fluxes bounded
         for m in range(n_y):
             if not math.isfinite(y[m]):
                 info[0] = ST_NONFINITE
                 info[1] = k + 1
                 info[2] = m
+                info[3] = k + 1
                 return ST_NONFINITE
         bound = p[P_BOUND]
         isd = c11 * y[Y_PSI_TD] + c12 * y[Y_PSI_RD]
         isq = c11 * y[Y_PSI_TQ] + c12 * y[Y_PSI_RQ]
         ird = c12 * y[Y_PSI_TD] + c22 * y[Y_PSI_RD]
         irq = c12 * y[Y_PSI_TQ] + c22 * y[Y_PSI_RQ]
+        fb = p[P_FLUXBOUND]
         if isd * isd + isq * isq > bound * bound:
+            what = Q_IS
+        elif ird * ird + irq * irq > bound * bound:
+            what = Q_IR
+        elif y[Y_PSI_TD] * y[Y_PSI_TD] + y[Y_PSI_TQ] * y[Y_PSI_TQ] > fb * fb:
+            what = Q_PSI_T
+        elif y[Y_PSI_RD] * y[Y_PSI_RD] + y[Y_PSI_RQ] * y[Y_PSI_RQ] > fb * fb:
+            what = Q_PSI_R
+        if what >= 0:
             info[0] = ST_BOUND
             info[1] = k + 1
-            info[2] = 100
-            return ST_BOUND
-        if ird * ird + irq * irq > bound * bound:
-            info[0] = ST_BOUND
-            info[1] = k + 1
-            info[2] = 101
+            info[2] = what
+            info[3] = k + 1
             return ST_BOUND
     info[0] = ST_OK
     info[1] = k_start + n_samples
     info[2] = -1
+    info[3] = -1
     return ST_OK

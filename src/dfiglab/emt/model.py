@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from scipy.signal import cont2discrete
@@ -25,49 +25,81 @@ from dfiglab.params import Case, ParameterError, with_overrides
 from dfiglab.timeseries import TimeSeries  # noqa: F401  (re-exported)
 
 __all__ = [
-    "PllOption", "PLL_OPTIONS", "SimOptions", "SimEvent", "Tone", "Injection", "RecordWindow",
+    "SimOptions", "SimEvent", "Tone", "Injection", "RecordWindow",
     "TimeSeries", "STATE_NAMES", "simulation_case", "simulation_operating_point",
     "delay_split", "reshaping_filter", "pack_params", "initial_state", "InitialState",
+    "simulation_pll", "kernel_steps", "QUANTITY_NAMES", "estimate_run",
 ]
 
-PllOption = Literal["sampled", "continuous"]
-PLL_OPTIONS: tuple[str, ...] = ("sampled", "continuous")
-
 STATE_NAMES: tuple[str, ...] = ("psi_t_d", "psi_t_q", "psi_r_d", "psi_r_q", "theta_pll",
-                                "x_pll", "theta_slip")
-"""Names of the continuous state ``y`` (index = position); 100/101 in a divergence report
-mean |i_s| / |i_r| beyond the bound."""
+                                "x_pll", "theta_slip", "x_pll_2", "x_pll_3")
+"""Names of the continuous state ``y`` (index = position)."""
+
+QUANTITY_NAMES: dict[int, tuple[str, str]] = {
+    K.Q_IS: ("|i_s|", "state_bound_pu"), K.Q_IR: ("|i_r|", "state_bound_pu"),
+    K.Q_VS: ("|v_s|", "voltage_bound_pu"), K.Q_PSI_T: ("|psi_s + l_g i_s|", "flux_bound_pu"),
+    K.Q_PSI_R: ("|psi_r|", "flux_bound_pu"), K.Q_S: ("|P + jQ|", "power_bound_pu"),
+    K.Q_F_PLL: ("|f_PLL - f_1|", "pll_frequency_bound_hz"),
+    K.Q_CTRL: ("a controller state (PI, reshaping filter, converter voltage)", ""),
+}
+"""Divergence codes of the kernel (``info[2]`` >= 100): what went beyond which bound."""
+
+MAX_SAMPLES = 100_000_000
+"""Most control samples one run may take (1e4 s at the default T_s = 0.1 ms; about 40 s of
+kernel time at 0.4 us per sample)."""
+
+MAX_RECORD_BYTES = 2 * 1024**3
+"""Most memory the records of one run (kernel rows and output columns) may take [bytes]."""
+
+_BYTES_PER_ROW = 8 * (K.N_REC + 21 + 24)
+"""Kernel row + the 21 output columns + the complex temporaries of their conversion."""
 
 
 @dataclass(frozen=True)
 class SimOptions:
     """Numerical options of the simulator (not part of the case).
 
-    pll : "sampled" (default: digital SRF-PLL at T_s, forward Euler, about half a sample
-        of extra lag) or "continuous" (analog PLL integrated with the plant, as in the
-        analytical model of eq. (7)).
+    pll : None (default) simulates the case's own PLL type ``case.pll.discretization``
+        (:mod:`dfiglab.pll`; default "continuous", as in the analysis); a name overrides it
+        for this run (the scenario TOML ``pll = ...`` and ``simulate --pll``), and the run
+        then reports that name.
     substeps : RK4 substeps per control sample.
     voltage_limit_pu : optional limit of |v_r^ctrl| [p.u.] with conditional-integration
         anti-windup (inf = off, the paper's model).
     current_trip_pu : optional rotor over-current trip [p.u.]: the run stops (inf = off).
     state_bound_pu : |i_s| or |i_r| beyond this [p.u.] counts as divergence.
+    voltage_bound_pu : |v_s| at the PCC beyond this [p.u.] counts as divergence.
+    flux_bound_pu : |psi_s + l_g i_s| or |psi_r| beyond this [p.u.] counts as divergence.
+    power_bound_pu : |P + jQ| beyond this [p.u.] counts as divergence.
+    pll_frequency_bound_hz : |f_PLL - f_1| beyond this [Hz] counts as divergence.
+
+    Every bound is a physical plausibility limit (rated values are 1 p.u., 50 Hz): a state
+    beyond it is a numerical blow-up, never an operating condition of the paper's model.
     """
 
-    pll: str = "sampled"
+    pll: str | None = None
     substeps: int = 2
     voltage_limit_pu: float = math.inf
     current_trip_pu: float = math.inf
     state_bound_pu: float = 50.0
+    voltage_bound_pu: float = 10.0
+    flux_bound_pu: float = 10.0
+    power_bound_pu: float = 100.0
+    pll_frequency_bound_hz: float = 500.0
 
     def __post_init__(self) -> None:
-        if self.pll not in PLL_OPTIONS:
+        from dfiglab.pll import pll_names
+
+        if self.pll is not None and self.pll not in pll_names():
             raise ParameterError(f"simulation.pll: {self.pll!r} is not one of "
-                                 f"{', '.join(PLL_OPTIONS)}")
+                                 f"{', '.join(pll_names())}")
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) \
                 or not 1 <= self.substeps <= 100:
             raise ParameterError(f"simulation.substeps: expected an integer in [1, 100], "
                                  f"got {self.substeps!r}")
-        for name in ("voltage_limit_pu", "current_trip_pu", "state_bound_pu"):
+        for name in ("voltage_limit_pu", "current_trip_pu", "state_bound_pu",
+                     "voltage_bound_pu", "flux_bound_pu", "power_bound_pu",
+                     "pll_frequency_bound_hz"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
                 raise ParameterError(f"simulation.{name}: expected a number > 0 (inf = off), "
@@ -128,12 +160,52 @@ class InitialState:
     theta0_rad: float = field(default=0.0)
 
 
-def simulation_case(case: Case) -> Case:
+def simulation_case(case: Case, options: SimOptions | None = None) -> Case:
     """The case as the simulator sees it: R_s = machine.r_s_pu is always kept, so the
-    analytical operating point is computed with model.include_stator_resistance = true."""
-    if case.model.include_stator_resistance:
-        return case
-    return with_overrides(case, {"model.include_stator_resistance": True})
+    analytical operating point is computed with model.include_stator_resistance = true; an
+    explicit ``options.pll`` replaces ``pll.discretization`` (one case, one system: the
+    simulated PLL is always ``case.pll.discretization`` of the returned case)."""
+    updates: dict[str, Any] = {}
+    if not case.model.include_stator_resistance:
+        updates["model.include_stator_resistance"] = True
+    if options is not None and options.pll is not None \
+            and options.pll != case.pll.discretization:
+        updates["pll.discretization"] = options.pll
+    return with_overrides(case, updates) if updates else case
+
+
+def simulation_pll(case: Case, options: SimOptions | None = None) -> str:
+    """The PLL type a run of ``case`` with ``options`` simulates."""
+    return simulation_case(case, options).pll.discretization
+
+
+def kernel_steps(case: Case):
+    """(rhs, sample) kernel steps of the case's PLL type (:meth:`dfiglab.pll.PllModel.kernel_steps`)."""
+    from dfiglab.pll import pll_model
+
+    steps = pll_model(case).kernel_steps()
+    return steps.rhs, steps.sample
+
+
+def estimate_run(case: Case, duration_s: float, decimation: int = 1) -> tuple[int, int]:
+    """(control samples, record bytes) of a run; raises ParameterError, naming the field and
+    the estimate, when it exceeds :data:`MAX_SAMPLES` or :data:`MAX_RECORD_BYTES`."""
+    ts = case.converter.sample_time_s
+    n = int(round(duration_s / ts))
+    rows = (n + decimation - 1) // decimation
+    nbytes = rows * _BYTES_PER_ROW
+    if n > MAX_SAMPLES:
+        raise ParameterError(
+            f"duration_s: {duration_s:g} s at converter.sample_time_s = {ts:g} s is {n:.3g} "
+            f"control samples (about {n * 0.4e-6 / 60:.0f} min of kernel time); at most "
+            f"{MAX_SAMPLES:.0e} per run: shorten the run or lengthen the sample time")
+    if nbytes > MAX_RECORD_BYTES:
+        need = -(-rows * _BYTES_PER_ROW * decimation // MAX_RECORD_BYTES)
+        raise ParameterError(
+            f"decimation: {decimation} keeps {rows:.3g} record rows of {duration_s:g} s, about "
+            f"{nbytes / 1024**3:.1f} GiB (limit {MAX_RECORD_BYTES / 1024**3:.0f} GiB): use "
+            f"decimation >= {need} or a shorter duration_s")
+    return n, nbytes
 
 
 def simulation_operating_point(case: Case) -> OperatingPoint:
@@ -155,28 +227,26 @@ def delay_split(case: Case) -> int:
 
 def reshaping_filter(case: Case, op: OperatingPoint, mode: str | None = None
                      ) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Tustin discretisation of the reshaping kernel k(s) (eqs. (12)-(14)).
+    """Tustin discretisation of the reshaping kernel k(s) (eqs. (12)-(14)), from the one
+    definition :func:`dfiglab.reshaping.kernel_coefficients`.
 
     Returns (b[3], a[3] with a[0] = 1, G12 gain, G22 gain) with g12 = -I_rqref k v_sq,
-    g22 = I_rdref k v_sq. gz1: A (K_p s + K_i)/(s^2 + w s/Q + w^2); gz2: K_p/(s + w);
-    none: zero. "ideal" (eq. (11), a double integrator) is analytical only.
+    g22 = I_rdref k v_sq; none: zero. "ideal" (eq. (11), a double integrator) is
+    analytical only.
     """
+    from dfiglab.reshaping import kernel_coefficients
+
     mode = case.reshaping.mode if mode is None else mode
     zero = np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.0, 0.0
     if mode == "none":
         return zero
-    kp, ki = case.pll_gains
-    r = case.reshaping
-    w = 2 * math.pi * r.hpf_cutoff_hz
-    if mode == "gz1":       # eq. (12), HPF x double integrator simplified analytically
-        num, den = [r.hpf_gain * kp, r.hpf_gain * ki], [1.0, w / r.hpf_q, w * w]
-    elif mode == "gz2":     # eq. (14)
-        num, den = [kp], [1.0, w]
-    else:
+    if mode not in ("gz1", "gz2"):
         raise ParameterError(f"reshaping.mode: {mode!r} is not simulated (only none, gz1, "
                              f"gz2; the ideal G_z of eq. (11) has an undamped double "
                              f"integrator)")
-    bd, ad, _ = cont2discrete((num, den), case.converter.sample_time_s, method="bilinear")
+    num, den = kernel_coefficients(case, mode)
+    bd, ad, _ = cont2discrete((list(num), list(den)), case.converter.sample_time_s,
+                              method="bilinear")
     bd = np.atleast_1d(np.squeeze(bd))
     ad = np.atleast_1d(np.squeeze(ad))
     bd = np.pad(bd, (ad.size - bd.size, 0))      # same order: b0 z^n + ... over a0 z^n + ...
@@ -191,14 +261,20 @@ def reshaping_filter(case: Case, op: OperatingPoint, mode: str | None = None
 def pack_params(case: Case, op: OperatingPoint, options: SimOptions,
                 grid_phase_rad: float = 0.0, injection_start_s: float = math.inf
                 ) -> np.ndarray:
-    """Flat parameter array of the kernels (indices ``kernels.P_*``)."""
+    """Flat parameter array of the kernels (indices ``kernels.P_*``) for the case's PLL type
+    (``case.pll.discretization``; pass the case through :func:`simulation_case` first)."""
+    from dfiglab.pll import pll_model
+
     m = case.machine
     wb = case.bases.omega_rad_s
     l_s, l_r, l_m = m.l_s_pu / wb, m.l_r_pu / wb, m.l_m_pu / wb
     r_g, l_g = grid_rl(case)
     lt = l_s + l_g
     det = lt * l_r - l_m * l_m
-    kp_pll, ki_pll = case.pll_gains
+    pll_p = tuple(pll_model(case).kernel_params(case))
+    if len(pll_p) > K.N_PLL_P:
+        raise ParameterError(f"pll.discretization: {case.pll.discretization!r} needs "
+                             f"{len(pll_p)} kernel parameters, at most {K.N_PLL_P}")
     kp_i, ki_i = case.current_pi_gains
     b, a, g12, g22 = reshaping_filter(case, op)
     p = np.zeros(K.N_P)
@@ -215,8 +291,7 @@ def pack_params(case: Case, op: OperatingPoint, options: SimOptions,
     p[K.P_PHIG] = grid_phase_rad
     p[K.P_VGD] = case.grid.voltage_pu * math.cos(grid_phase_rad)
     p[K.P_VGQ] = case.grid.voltage_pu * math.sin(grid_phase_rad)
-    p[K.P_KP_PLL] = kp_pll
-    p[K.P_KI_PLL] = ki_pll
+    p[K.P_PLL0:K.P_PLL0 + len(pll_p)] = pll_p
     p[K.P_KP_I] = kp_i
     p[K.P_KI_I] = ki_i
     p[K.P_TS] = case.converter.sample_time_s
@@ -226,10 +301,13 @@ def pack_params(case: Case, op: OperatingPoint, options: SimOptions,
     p[K.P_A1], p[K.P_A2] = a[1], a[2]
     p[K.P_G12] = g12
     p[K.P_G22] = g22
-    p[K.P_PLL_CONT] = 1.0 if options.pll == "continuous" else 0.0
     p[K.P_VLIM] = options.voltage_limit_pu
     p[K.P_ITRIP] = options.current_trip_pu
     p[K.P_BOUND] = options.state_bound_pu
+    p[K.P_VBOUND] = options.voltage_bound_pu
+    p[K.P_FLUXBOUND] = options.flux_bound_pu / wb
+    p[K.P_SBOUND] = options.power_bound_pu
+    p[K.P_WBOUND] = 2 * math.pi * options.pll_frequency_bound_hz
     p[K.P_NSUB] = options.substeps
     p[K.P_NDELAY] = delay_split(case)
     p[K.P_T_INJ] = injection_start_s

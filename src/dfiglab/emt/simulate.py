@@ -21,6 +21,7 @@ import numpy as np
 
 from dfiglab.emt import kernels as K
 from dfiglab.emt.model import (
+    QUANTITY_NAMES,
     STATE_NAMES,
     Injection,
     RecordWindow,
@@ -29,8 +30,10 @@ from dfiglab.emt.model import (
     TimeSeries,
     currents,
     delay_split,
+    estimate_run,
     fluxes_from_currents,
     initial_state,
+    kernel_steps,
     pack_params,
     simulation_case,
     simulation_operating_point,
@@ -64,7 +67,8 @@ class SimulationEventError(ParameterError):
 
 
 class SimulationDivergedError(RuntimeError):
-    """The run diverged (NaN/overflow or a state beyond the bound) or tripped.
+    """The run diverged (NaN/overflow or a state or derived quantity beyond its bound) or
+    tripped.
 
     ``result`` holds everything computed until then.
     """
@@ -132,17 +136,18 @@ def _tone_arrays(injection: Injection | None) -> tuple[np.ndarray, np.ndarray, f
 def equilibrium_offset(case: Case, options: SimOptions | None = None) -> float:
     """Max change of any plant/controller state [p.u.] over one control sample started at
     the analytical operating point (0 up to round-off when it is the discrete equilibrium).
-    theta_slip, which advances by design, is excluded."""
+    theta_slip, which advances by design, is excluded. The PLL is the case's
+    (``pll.discretization``) unless ``options.pll`` overrides it."""
     options = SimOptions() if options is None else options
-    case = simulation_case(case)
+    case = simulation_case(case, options)
     op = simulation_operating_point(case)
     p = pack_params(case, op, options)
     st = initial_state(case, p, op)
     y, ctrl, buf = st.y.copy(), st.ctrl.copy(), st.buf.copy()
     out = np.zeros((1, K.N_REC))
-    info = np.zeros(3, np.int64)
+    info = np.zeros(4, np.int64)
     K.run_samples(y, ctrl, buf, p, np.zeros(0), np.zeros((0, 2)), 0, 1, 1, out, 0, 0,
-                  np.zeros((0, 4)), info)
+                  np.zeros((0, 4)), info, *kernel_steps(case))
     dy = np.abs(y - st.y)
     dy[K.Y_THETA_SL] = 0.0
     # fluxes are in p.u. s: express them in p.u. (times omega_b)
@@ -175,6 +180,22 @@ def _to_timeseries(raw: np.ndarray, t: np.ndarray, w1: float) -> TimeSeries:
     return TimeSeries(t, np.column_stack(cols), names, units)
 
 
+def _failure_message(status: int, what: int, t_fail: float, options: SimOptions) -> str:
+    """One line naming the time, the state or quantity, and the bound."""
+    if status == K.ST_TRIP:
+        return (f"rotor over-current trip at t = {t_fail:.5f} s "
+                f"(|i_r| > {options.current_trip_pu:g} p.u.)")
+    if status == K.ST_NONFINITE:
+        return (f"diverged at t = {t_fail:.5f} s: state {STATE_NAMES[what]} is not finite "
+                f"(NaN/overflow)")
+    name, option = QUANTITY_NAMES[what]
+    if not option:
+        return f"diverged at t = {t_fail:.5f} s: {name} is not finite (NaN/overflow)"
+    unit = "Hz" if option.endswith("_hz") else "p.u."
+    return (f"diverged at t = {t_fail:.5f} s: {name} exceeds the bound "
+            f"{getattr(options, option):g} {unit} (simulation.{option}) or is not finite")
+
+
 def _apply_event(ev: SimEvent, case: Case, options: SimOptions, p: np.ndarray,
                  y: np.ndarray, ctrl: np.ndarray, phi_g: float, t_inj: float
                  ) -> tuple[Case, np.ndarray, float]:
@@ -182,7 +203,8 @@ def _apply_event(ev: SimEvent, case: Case, options: SimOptions, p: np.ndarray,
     if ev.set:
         updates = dict(ev.set)
         for key in updates:
-            if key in ("converter.sample_time_s", "converter.delay_samples"):
+            if key in ("converter.sample_time_s", "converter.delay_samples",
+                       "pll.discretization"):
                 raise SimulationEventError(f"event at t = {ev.t_s:g} s: {key} cannot change "
                                            f"during a run")
         try:
@@ -226,8 +248,9 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
     record : RecordWindow, optional
         Also return v_s and i_s in the stationary frame at every sample in the window.
     options : SimOptions, optional
-        PLL option (sampled/continuous), RK4 substeps, optional limits (default
-        ``SimOptions()``: sampled PLL, 2 substeps, no limits).
+        RK4 substeps, optional limits, divergence bounds, and an explicit PLL override
+        (default ``SimOptions()``: the case's PLL ``case.pll.discretization``, 2 substeps,
+        no limits).
     decimation : int
         Keep every ``decimation``-th sample in :attr:`SimulationResult.timeseries`.
     progress : bool
@@ -235,16 +258,28 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
     raise_on_divergence : bool
         Raise :class:`SimulationDivergedError` (carrying the partial result) on divergence;
         otherwise return the partial result with ``diverged = True``.
+
+    Returns
+    -------
+    SimulationResult
+        ``pll`` names the simulated PLL type.
+
+    Raises
+    ------
+    ParameterError
+        Bad arguments, or a run longer than ``MAX_SAMPLES`` samples or with records above
+        ``MAX_RECORD_BYTES`` (refused before anything is allocated, with the estimate).
     """
     if isinstance(decimation, bool) or not isinstance(decimation, int) or decimation < 1:
         raise ParameterError(f"decimation: expected an integer >= 1, got {decimation!r}")
     if not duration_s > 0 or not math.isfinite(duration_s):
         raise ParameterError(f"duration_s: expected a positive number, got {duration_s!r}")
     options = SimOptions() if options is None else options
-    case = simulation_case(case)
+    case = simulation_case(case, options)
     delay_split(case)
     ts = case.converter.sample_time_s
-    n = int(round(duration_s / ts))
+    n, _ = estimate_run(case, duration_s, decimation)
+    steps = kernel_steps(case)
     op0 = simulation_operating_point(case)
     tone_f, tone_a, t_inj = _tone_arrays(injection)
     phi_g = 0.0
@@ -274,7 +309,7 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
     else:
         rk0 = rk1 = 0
     rec = np.zeros((rk1 - rk0, 4))
-    info = np.zeros(3, np.int64)
+    info = np.zeros(4, np.int64)
     applied: list[tuple[float, str]] = []
     bar = None
     if progress:
@@ -290,7 +325,7 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
                 applied.append((k0 * ts, ev.describe()))
             t0 = time.perf_counter()
             status = K.run_samples(y, ctrl, buf, p, tone_f, tone_a, k0, k1 - k0, decimation,
-                                   out, rk0, rk1, rec, info)
+                                   out, rk0, rk1, rec, info, *steps)
             wall += time.perf_counter() - t0
             if bar is not None:
                 bar.update(k1 - k0)
@@ -303,18 +338,7 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
     k_done = int(info[1]) if status != K.ST_OK else n
     message = ""
     if status != K.ST_OK:
-        t_fail = k_done * ts
-        idx = int(info[2])
-        if status == K.ST_TRIP:
-            message = (f"rotor over-current trip at t = {t_fail:.5f} s "
-                       f"(|i_r| > {options.current_trip_pu:g} p.u.)")
-        elif status == K.ST_BOUND:
-            which = {100: "|i_s|", 101: "|i_r|"}.get(idx) or STATE_NAMES[idx]
-            message = (f"diverged at t = {t_fail:.5f} s: {which} exceeds the bound "
-                       f"{options.state_bound_pu:g} p.u.")
-        else:
-            message = (f"diverged at t = {t_fail:.5f} s: state {STATE_NAMES[idx]} is not "
-                       f"finite (NaN/overflow)")
+        message = _failure_message(status, int(info[2]), int(info[3]) * ts, options)
     rows = min(n_rows, (k_done + decimation - 1) // decimation)
     t = np.arange(rows) * decimation * ts
     ts_out = _to_timeseries(out[:rows], t, case.omega1)
@@ -326,7 +350,7 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
     result = SimulationResult(
         timeseries=ts_out, stationary=stationary, simulated_s=k_done * ts, wall_s=wall,
         steps=k_done, diverged=status != K.ST_OK, message=message,
-        equilibrium_offset_pu=eq_off, pll=options.pll, r_s_pu=case.machine.r_s_pu,
+        equilibrium_offset_pu=eq_off, pll=case.pll.discretization, r_s_pu=case.machine.r_s_pu,
         sample_time_s=ts, decimation=decimation, initial_operating_point=op0,
         events_applied=tuple(applied), final_case=case)
     if status != K.ST_OK and raise_on_divergence:
