@@ -188,3 +188,33 @@ def test_default_60_point_scan_matches_model_5_hz_to_1_khz():
             if e.relevant and 5.0 <= e.f_hz <= 1000.0]
     assert max(abs(e.error_db) for e in errs) < TOL_DB
     assert max(abs(e.error_deg) for e in errs) < TOL_DEG
+
+
+@pytest.mark.parametrize("freqs, bad", [(["0"], "0 Hz"), (["50"], "50 Hz"),
+                                        (["0", "50", "100"], "0 Hz"), (["100"], "100 Hz"),
+                                        (["-20"], "-20 Hz"), (["6000"], "6000 Hz")])
+def test_cli_scan_refuses_singular_frequencies(tmp_path, capsys, freqs, bad):
+    """--freqs 0 and 50 crashed, and 0 50 100 exited 0 with a 32 dB error: now one line,
+    exit 2, naming the field, the value and the allowed range, before anything runs."""
+    from dfiglab.cli import main
+    out = tmp_path / "scan"
+    assert main(["scan", "--out", str(out), "--serial", "--freqs", *freqs]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "scan.f_hz" in err[0] and bad in err[0] and "allowed" in err[0]
+    assert not out.exists()
+
+
+def test_scan_pll_is_the_cases_and_reported(tmp_path):
+    """One case, one system: the scan simulates and models the case's pll.discretization;
+    scan.json says which. The sampled model is compared with a sampled-PLL scan."""
+    import json
+
+    from dfiglab.cli import main
+    out = tmp_path / "scan"
+    assert main(["scan", "--out", str(out), "--serial", "--freqs", "23", "139", "--json",
+                 "--set", "pll.discretization=sampled"]) == 0
+    meta = json.loads((out / "scan.json").read_text())
+    assert meta["summary"]["pll"] == "sampled"
+    assert meta["summary"]["max_error_db"] < 1.0
+    r = frequency_scan(PAPER_CASE, ScanSpec(f_hz=(23.0,)))
+    assert r.pll == "continuous"

@@ -48,6 +48,7 @@ from dfiglab.params import Case, ParameterError, with_overrides
 from dfiglab.response import FrequencyResponse
 
 __all__ = ["ScanSpec", "ScanRun", "ScanResult", "default_scan_frequencies", "plan_runs",
+           "check_scan_frequencies", "scan_case",
            "run_injection", "assemble", "frequency_scan", "model_for_scan", "scan_errors",
            "ElementError", "PCC_VOLTAGE_OPTIONS"]
 
@@ -83,7 +84,9 @@ class ScanSpec:
     resolution_hz : frequency grid; the measurement window is 1/resolution_hz [s].
     settle_s : simulated time before the window (transient of the injection).
     tones_per_run : scan frequencies sharing one run (multi-tone).
-    pll : simulator PLL option ("continuous" is like for like with eq. (7)).
+    pll : None (default): the case's own PLL type ``pll.discretization`` in the simulator
+        and in the model it is compared with; a name overrides it for both (one case, one
+        system).
     pcc_voltage : "exact" (default): the PCC voltage phasor is V_g(f) - Z_g(f) I_s(f), the
         Fourier component of the continuous PCC voltage; "sampled": the phasor of the
         recorded samples v_s(t_k^-) (left limit at the hold steps: biased by half a sample
@@ -95,7 +98,7 @@ class ScanSpec:
     resolution_hz: float = 1.0
     settle_s: float = 0.6
     tones_per_run: int = 6
-    pll: str = "continuous"
+    pll: str | None = None
     pcc_voltage: str = "exact"
 
     def __post_init__(self) -> None:
@@ -135,6 +138,41 @@ class ScanRun:
     side: str
     points_hz: tuple[float, ...]
     inject_hz: tuple[float, ...]
+
+
+def scan_case(case: Case, spec: ScanSpec) -> Case:
+    """The case the scan simulates and models: ``spec.pll``, when given, replaces
+    ``pll.discretization`` (the simulator also keeps R_s, see :func:`model_for_scan`)."""
+    if spec.pll is None or spec.pll == case.pll.discretization:
+        return case
+    return with_overrides(case, {"pll.discretization": spec.pll})
+
+
+def check_scan_frequencies(case: Case, spec: ScanSpec) -> None:
+    """Refuse scan frequencies the injection cannot measure, naming the allowed range.
+
+    Allowed: 0 < f < f_s/2 with the coupled 2 f_1 - f also below f_s/2 in magnitude, and f
+    at least one resolution step from f_1 and 2 f_1. At f = f_1 the two channels (f and
+    2 f_1 - f) coincide with each other and with the fundamental: the 2x2 solve is
+    singular; at f = 0 or 2 f_1 one channel sits at 0 Hz, the stator-flux (DC-offset) mode,
+    where the model without R_s has a pole and the transient does not settle in the window.
+
+    Raises
+    ------
+    ParameterError
+        One line naming ``scan.f_hz``, the offending value and the allowed range.
+    """
+    f1 = case.machine.f1_hz
+    f_half = 0.5 / case.converter.sample_time_s
+    res = spec.resolution_hz
+    allowed = (f"allowed 0 < f < {f_half:g} Hz (f_s/2) with |2 f_1 - f| < {f_half:g} Hz, "
+               f"except within {res:g} Hz of f_1 = {f1:g} Hz (the two channels coincide: "
+               f"singular) and of 0 and 2 f_1 = {2 * f1:g} Hz (a channel at 0 Hz, the "
+               f"stator-flux pole)")
+    for f in spec.f_hz:
+        if (not 0 < f < f_half or abs(2 * f1 - f) >= f_half or abs(f - f1) < res - 1e-9
+                or abs(f - 2 * f1) < res - 1e-9 or f < res - 1e-9):
+            raise ParameterError(f"scan.f_hz: {f:g} Hz cannot be scanned; {allowed}")
 
 
 def plan_runs(spec: ScanSpec, f1_hz: float) -> list[ScanRun]:
@@ -193,7 +231,7 @@ def run_injection(case: Case, spec: ScanSpec, run: ScanRun) -> dict:
     t_end = spec.settle_s + spec.window_s
     res = simulate_case(case, t_end, injection=Injection(tones, 0.0),
                         record=RecordWindow(spec.settle_s, t_end),
-                        options=SimOptions(pll=spec.pll), decimation=1000)
+                        options=SimOptions(), decimation=1000)
     st = res.stationary
     fp = np.asarray(run.points_hz)
     fc = 2 * f1 - fp
@@ -258,6 +296,7 @@ class ScanResult:
     simulated_s: float
     kernel_wall_s: float
     wall_s: float
+    pll: str = "continuous"
 
 
 def frequency_scan(case: Case, spec: ScanSpec = ScanSpec(), executor=None,
@@ -267,10 +306,28 @@ def frequency_scan(case: Case, spec: ScanSpec = ScanSpec(), executor=None,
     A run that fails is retried by the executor; one that still fails is reported in
     ``failed`` and its points are left out of the response (never silently: the CLI prints
     them and exits non-zero).
+
+    Parameters
+    ----------
+    case : Case
+        The system; its PLL type ``pll.discretization`` unless ``spec.pll`` overrides it.
+    spec : ScanSpec
+        Frequencies [Hz] (checked by :func:`check_scan_frequencies`), amplitude, window.
+    executor : optional
+        A :mod:`dfiglab.executors` executor (default serial).
+    progress : callable, optional
+        ``progress(done, total)`` after each run.
+
+    Returns
+    -------
+    ScanResult
+        ``response`` is the (n, 2, 2) alpha-beta admittance [p.u.]; ``pll`` the PLL type.
     """
     from dfiglab.executors import SerialExecutor
 
     t0 = time.perf_counter()
+    case = scan_case(case, spec)
+    check_scan_frequencies(case, spec)
     runs = plan_runs(spec, case.machine.f1_hz)
     ex = executor or SerialExecutor()
     outcomes, failed, bad_points = [], [], set()
@@ -290,11 +347,15 @@ def frequency_scan(case: Case, spec: ScanSpec = ScanSpec(), executor=None,
     resp = assemble(ok) if ok else FrequencyResponse(np.zeros(0), np.zeros((0, 2, 2)),
                                                      "alphabeta", "admittance", "scan")
     return ScanResult(resp, len(runs), tuple(failed), sum(o["simulated_s"] for o in outcomes),
-                      sum(o["wall_s"] for o in outcomes), time.perf_counter() - t0)
+                      sum(o["wall_s"] for o in outcomes), time.perf_counter() - t0,
+                      case.pll.discretization)
 
 
-def model_for_scan(case: Case, f_hz) -> FrequencyResponse:
-    """The analytical Y_ab (eq. (9)) with the simulator's R_s, on the scan frequencies."""
+def model_for_scan(case: Case, f_hz, spec: ScanSpec | None = None) -> FrequencyResponse:
+    """The analytical Y_ab (eq. (9)) with the simulator's R_s and the scan's PLL type, on
+    the scan frequencies ``f_hz`` [Hz] (shape (n,)) -> (n, 2, 2) [p.u.]."""
+    if spec is not None:
+        case = scan_case(case, spec)
     c = with_overrides(case, {"model.include_stator_resistance": True})
     return admittance_alphabeta(c, f_hz)
 

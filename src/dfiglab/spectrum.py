@@ -25,7 +25,7 @@ import numpy as np
 from scipy.signal import get_window
 
 __all__ = ["WindowName", "WINDOWS", "Spectrum", "Peak", "space_vector", "spectrum",
-           "find_peaks", "amplitude_at"]
+           "find_peaks", "amplitude_at", "ModeFit", "fit_mode"]
 
 WindowName = Literal["hann", "flattop"]
 WINDOWS: tuple[str, ...] = ("hann", "flattop")
@@ -158,3 +158,96 @@ def amplitude_at(spec: Spectrum, f_hz: float, half_width_hz: float) -> Peak:
     m = np.abs(spec.f_hz - f_hz) <= half_width_hz
     i = int(np.flatnonzero(m)[np.argmax(spec.amplitude[m])])
     return Peak(float(spec.f_hz[i]), float(spec.amplitude[i]))
+
+
+@dataclass(frozen=True)
+class ModeFit:
+    """One growing (or decaying) small-signal mode fitted to a space-vector signal.
+
+    f_hz : positive-sequence frequency of the pair [Hz] (its partner is at 2 f_1 - f_hz).
+    growth_per_s : real part sigma of the mode [1/s] (> 0 grows).
+    amplitude : |c_+| at the window start [signal units]; partner : |c_-| there.
+    residual_rms : RMS of what the model leaves [signal units].
+    """
+
+    f_hz: float
+    growth_per_s: float
+    amplitude: float
+    partner: float
+    residual_rms: float
+
+
+def fit_mode(t_s: np.ndarray, x: np.ndarray, t_start_s: float, t_end_s: float,
+             f1_hz: float = 50.0, f_guess_hz: float | None = None) -> ModeFit:
+    """Least-squares fit of one dq mode s = sigma + j 2 pi (f - f_1) to a complex space
+    vector over ``t_start_s <= t < t_end_s``.
+
+    Model: ``x(t) = c_1 e^{j 2 pi f_1 t} + c_0 + e^{sigma tau} (c_+ e^{j 2 pi f tau}
+    + c_- e^{j 2 pi (2 f_1 - f) tau})``, tau = t - t_start: the fundamental, a constant
+    offset, and the pair in which one dq mode appears in the stationary frame (eq. (9)).
+    The c's are linear (solved inside); (sigma, f) by ``scipy.optimize.least_squares``
+    (variable projection), started from the largest FFT peak away from f_1 (or
+    ``f_guess_hz``) and sigma = 0. Unlike an FFT peak, the result has no window-resolution
+    or growth bias (docs/simulator.md).
+
+    Parameters
+    ----------
+    t_s : ndarray, shape (n,)
+        Uniform sample times [s].
+    x : ndarray, shape (n,)
+        Complex space vector (e.g. :func:`space_vector` of v_abc) [signal units].
+    t_start_s, t_end_s : float
+        Fit window [s]; at least 64 samples.
+    f1_hz : float
+        Fundamental [Hz].
+    f_guess_hz : float, optional
+        Start frequency of the mode [Hz] (default: the largest FFT peak more than 5 Hz from
+        f_1 and from 0).
+
+    Returns
+    -------
+    ModeFit
+    """
+    from scipy.optimize import least_squares
+
+    t = np.asarray(t_s, dtype=float)
+    x = np.asarray(x, dtype=complex)
+    m = (t >= t_start_s - 1e-12) & (t < t_end_s - 1e-12)
+    t, x = t[m], x[m]
+    if t.size < 64:
+        raise ValueError(f"window [{t_start_s}, {t_end_s}) s holds {t.size} samples; need 64")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x: non-finite samples in the fit window (diverged run?)")
+    tau = t - t[0]
+    if f_guess_hz is None:
+        peaks = [p for p in find_peaks(spectrum(t, x), 12)
+                 if abs(p.f_hz - f1_hz) > 5.0 and abs(p.f_hz) > 5.0]
+        if not peaks:
+            raise ValueError("no oscillation peak away from f_1 in the window")
+        f_guess_hz = peaks[0].f_hz
+    # fit the positive-sequence member (f > f_1) of the pair
+    f0 = f_guess_hz if f_guess_hz > f1_hz else 2 * f1_hz - f_guess_hz
+    fund = np.exp(2j * np.pi * f1_hz * t)
+    scale = float(np.max(np.abs(x))) or 1.0
+
+    def basis(p):
+        sigma, f = p
+        env = np.exp(sigma * tau)
+        return np.column_stack([fund, np.ones_like(fund),
+                                env * np.exp(2j * np.pi * f * tau),
+                                env * np.exp(2j * np.pi * (2 * f1_hz - f) * tau)])
+
+    def residual(p):
+        a = basis(p)
+        c, *_ = np.linalg.lstsq(a, x, rcond=None)
+        r = (a @ c - x) / scale
+        return np.concatenate([r.real, r.imag])
+
+    span = float(tau[-1]) if tau[-1] > 0 else 1.0
+    df = 1.0 / span
+    sol = least_squares(residual, [0.0, f0], x_scale=[1.0 / span, df],
+                        bounds=([-200.0, f0 - 3 * df], [200.0, f0 + 3 * df]))
+    a = basis(sol.x)
+    c, *_ = np.linalg.lstsq(a, x, rcond=None)
+    rms = float(np.sqrt(np.mean(np.abs(a @ c - x) ** 2)))
+    return ModeFit(float(sol.x[1]), float(sol.x[0]), float(abs(c[2])), float(abs(c[3])), rms)

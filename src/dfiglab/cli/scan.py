@@ -25,11 +25,14 @@ from dfiglab.io.frequency_response import write_frequency_response_csv
 from dfiglab.io.jsonable import to_jsonable
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import ParameterError, case_to_dict
+from dfiglab.pll import pll_names
 from dfiglab.scan import (
     ScanSpec,
+    check_scan_frequencies,
     default_scan_frequencies,
     frequency_scan,
     model_for_scan,
+    scan_case,
     scan_errors,
 )
 
@@ -61,8 +64,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="frequency grid [Hz]; the window is 1/resolution s (default 1)")
     p.add_argument("--settle", type=float, default=0.6, help="settling time [s]")
     p.add_argument("--tones-per-run", type=int, default=6, help="multi-tone injection")
-    p.add_argument("--pll", choices=("continuous", "sampled"), default="continuous",
-                   help="simulator PLL (continuous = like for like with eq. (7))")
+    p.add_argument("--pll", default=None, metavar="TYPE",
+                   help="override the case's pll.discretization in the simulator and the "
+                        "model (continuous | sampled; default: the case's, continuous)")
     p.add_argument("--scheduler", default=None, metavar="ADDR",
                    help="existing Dask scheduler tcp://HOST:PORT (default: local cluster)")
     p.add_argument("--workers", type=int, default=2, help="local cluster workers")
@@ -77,8 +81,11 @@ def run(args: argparse.Namespace) -> int:
         f = (np.asarray(args.freqs, float) if args.freqs else
              default_scan_frequencies(args.points, args.f_min, args.f_max, args.resolution,
                                       case.machine.f1_hz))
+        if args.pll is not None and args.pll not in pll_names():
+            raise ParameterError(f"--pll: {args.pll!r} is not one of {', '.join(pll_names())}")
         spec = ScanSpec(tuple(float(x) for x in f), args.amplitude, args.resolution,
                         args.settle, args.tones_per_run, args.pll)
+        check_scan_frequencies(scan_case(case, spec), spec)
         out = prepare_out_dir(args.out, args.force, marker="scan.json")
         executor = make_executor(serial=args.serial, scheduler=args.scheduler,
                                  n_workers=args.workers)
@@ -92,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
     except (ParameterError, NoOperatingPointError) as exc:
         return fail(str(exc), getattr(args, "json", False))
     scan = result.response
+    case = scan_case(case, spec)
     model = model_for_scan(case, scan.f_hz)
     meta = {"dfiglab_version": __version__, "case": case_to_dict(case),
             "conventions": CONVENTIONS, "spec": to_jsonable(spec.__dict__)}
@@ -118,7 +126,10 @@ def run(args: argparse.Namespace) -> int:
     fig.savefig(out / "scan_vs_model.png", dpi=110)
     rel = [e for e in errs if e.relevant]
     summary = {
-        "points": int(scan.n_freq), "runs": result.runs, "failed_runs": list(result.failed),
+        "points": int(scan.n_freq), "runs": result.runs, "pll": result.pll,
+        "model_options": {"pll.discretization": result.pll,
+                          "model.include_stator_resistance": True,
+                          "converter.hold_model": case.converter.hold_model}, "failed_runs": list(result.failed),
         "simulated_s": result.simulated_s, "kernel_wall_s": result.kernel_wall_s,
         "wall_s": result.wall_s, "executor": getattr(executor, "description", "serial"),
         "max_error_db": max((abs(e.error_db) for e in rel), default=math.nan),

@@ -26,8 +26,9 @@ def register(subparsers) -> None:
     p.add_argument("--force", action="store_true", help="write into a non-empty --out")
     p.add_argument("--decimation", type=int, default=None, metavar="N",
                    help="keep every N-th control sample (default: the scenario's, 1)")
-    p.add_argument("--pll", choices=("sampled", "continuous"), default=None,
-                   help="PLL implementation (default: the scenario's, sampled)")
+    p.add_argument("--pll", default=None, metavar="TYPE",
+                   help="override the case's pll.discretization for this run (continuous | "
+                        "sampled; default: the scenario's, else the case's: continuous)")
     p.add_argument("--fft", nargs=2, type=float, default=None, metavar=("T0", "T1"),
                    help="spectrum window [s] (default: the scenario's, else the last 0.4 s)")
     p.add_argument("--window", choices=("hann", "flattop"), default="hann",
@@ -38,16 +39,29 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _spectrum_json(ts, t0: float, t1: float, window: str) -> dict:
-    from dfiglab.spectrum import find_peaks, space_vector, spectrum
+_SIGNAL = ("stator (PCC) voltage space vector v_alpha + j v_beta [p.u.]; signed "
+           "frequencies: + positive, - negative sequence")
+
+
+def _spectrum_json(ts, t0: float, t1: float, window: str, f1_hz: float) -> dict:
+    from dfiglab.spectrum import find_peaks, fit_mode, space_vector, spectrum
     x = space_vector(ts.column("v_sa"), ts.column("v_sb"), ts.column("v_sc"))
     spec = spectrum(ts.t_s, x, t0, t1, window)
     peaks = find_peaks(spec, max_peaks=12, min_magnitude=1e-9)
-    return {"signal": "stator (PCC) voltage space vector v_alpha + j v_beta [p.u.]; signed "
-                      "frequencies: + positive, - negative sequence",
+    try:
+        fit = fit_mode(ts.t_s, x, t0, t1, f1_hz)
+        mode = {"f_hz": fit.f_hz, "partner_hz": 2 * f1_hz - fit.f_hz,
+                "growth_per_s": fit.growth_per_s, "amplitude_pu": fit.amplitude,
+                "residual_rms_pu": fit.residual_rms,
+                "method": "least-squares fit of one dq mode (pair f, 2 f1 - f) with the "
+                          "fundamental over the window"}
+    except ValueError as exc:
+        mode = {"error": str(exc)}
+    return {"signal": _SIGNAL, "diverged": False,
             "window": window, "t_start_s": spec.t_start_s, "t_end_s": spec.t_end_s,
             "resolution_hz": spec.resolution_hz,
-            "peaks": [{"f_hz": pk.f_hz, "magnitude_pu": pk.magnitude} for pk in peaks]}
+            "peaks": [{"f_hz": pk.f_hz, "magnitude_pu": pk.magnitude} for pk in peaks],
+            "mode": mode}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,6 +82,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         scenario = load_scenario(args.scenario)
         out = prepare_out_dir(args.out, args.force, marker=SUMMARY)
+        if args.pll is not None:
+            from dfiglab.pll import pll_names
+            if args.pll not in pll_names():
+                raise ParameterError(f"--pll: {args.pll!r} is not one of "
+                                     f"{', '.join(pll_names())}")
         options = scenario.options if args.pll is None else replace(scenario.options,
                                                                     pll=args.pll)
         dec = scenario.decimation if args.decimation is None else args.decimation
@@ -103,12 +122,22 @@ def run(args: argparse.Namespace) -> int:
             t0, t1 = scenario.spectrum_window_s
         else:
             t0, t1 = max(0.0, t_end - 0.4), t_end
-        try:
-            spec = _spectrum_json(ts, t0, min(t1, t_end), args.window)
+        if result.diverged:
+            # a blow-up is no oscillation spectrum: flagged, no peaks reported
+            spec = {"signal": _SIGNAL, "diverged": True, "message": result.message,
+                    "peaks": [], "mode": None,
+                    "note": "the run diverged; its spectrum is not reported as oscillation "
+                            "peaks (waveforms.* hold the partial result)"}
             (out / "spectrum.json").write_text(json.dumps(to_jsonable(spec), indent=2))
             files["spectrum"] = "spectrum.json"
-        except ValueError as exc:          # window outside what was computed
-            spec = {"error": str(exc)}
+        else:
+            try:
+                spec = _spectrum_json(ts, t0, min(t1, t_end), args.window,
+                                      result.final_case.machine.f1_hz)
+                (out / "spectrum.json").write_text(json.dumps(to_jsonable(spec), indent=2))
+                files["spectrum"] = "spectrum.json"
+            except ValueError as exc:          # window outside what was computed
+                spec = {"error": str(exc)}
     if not args.no_plot and ts.t_s.size:
         from dfiglab.plots.timeseries import plot_timeseries
         fig = plot_timeseries(ts, result.events_applied,
