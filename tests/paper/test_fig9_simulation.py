@@ -126,3 +126,61 @@ def test_fig9a_kp1_is_stable_disturbance_decays(fig9, pll):
     m_early = (t >= 0.5) & (t < 0.6)
     m_late = (t >= 1.6)
     assert np.abs(f[m_late] - 50.0).max() < 0.05 * np.abs(f[m_early] - 50.0).max()
+
+
+# --- one case, one system: analyze and simulate agree (issue 9, section 2) -------------------
+@pytest.mark.parametrize("pll", ["continuous", "sampled"])
+def test_analyze_and_simulate_fig9_agree_on_frequency_and_growth(tmp_path, capsys, pll):
+    """Acceptance: `analyze` (least-damped closed-loop pole at K_pPLL = 2.57 p.u., R_s kept
+    as the simulator keeps it) and `simulate fig9` (least-squares mode fit of v_s over
+    2.5-2.9 s, spectrum.json) with the same PLL model agree within 1 Hz and 1 1/s (the
+    brief's tolerance; measured: 0.02 Hz and 0.01 1/s for both). For the sampled PLL the
+    earlier "139.86 Hz analytic vs 139.3 Hz simulated" compared the GNC crossing (where the
+    eigenlocus crosses the real axis, 0.5 Hz above the pole for a growth of 4.6 1/s) with an
+    FFT peak: the pole itself is at 139.35 Hz, as simulated."""
+    import json
+
+    from dfiglab.cli import main
+
+    sets = ["--set", "pll.kp_pu=2.57", "--set", "model.include_stator_resistance=true"]
+    if pll == "sampled":
+        sets += ["--set", "pll.discretization=sampled"]
+    assert main(["analyze", *sets, "--json"]) == 0
+    analysis = json.loads(capsys.readouterr().out)
+    pole = max((p for p in analysis["closed_loop_poles"] if p["alphabeta_hz"] > 50.0),
+               key=lambda p: p["real_per_s"])
+    out = tmp_path / "sim"
+    argv = ["simulate", "fig9", "--out", str(out), "--no-plot", "--no-progress", "--json"]
+    if pll == "sampled":
+        argv += ["--pll", "sampled"]
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["pll"] == pll
+    mode = json.loads((out / "spectrum.json").read_text())["mode"]
+    assert mode["f_hz"] == pytest.approx(pole["alphabeta_hz"], abs=1.0)
+    assert mode["growth_per_s"] == pytest.approx(pole["real_per_s"], abs=1.0)
+    # tighter than the acceptance: the two methods really agree, not just within 1 Hz
+    assert mode["f_hz"] == pytest.approx(pole["alphabeta_hz"], abs=0.1)
+    assert mode["growth_per_s"] == pytest.approx(pole["real_per_s"], abs=0.1)
+    if pll == "sampled":
+        # the GNC crossing is not the pole frequency of a fast-growing mode
+        crossing = max(analysis["gnc"]["oscillation_hz"])
+        assert crossing - pole["alphabeta_hz"] > 0.3
+
+
+def test_fit_mode_recovers_a_synthetic_growing_pair():
+    """The time-side estimator on a known signal: fundamental + pair at 139.35 / -39.35 Hz
+    growing at 4.6 1/s + noise: frequency to 1e-3 Hz, growth to 1e-2 1/s."""
+    from dfiglab.spectrum import fit_mode
+
+    rng = np.random.default_rng(9)
+    t = np.arange(25000, 29000) * 1e-4
+    tau = t - t[0]
+    x = (0.7 * np.exp(2j * np.pi * 50 * t)
+         + np.exp(4.6 * tau) * (3e-3 * np.exp(2j * np.pi * 139.35 * tau + 0.3j)
+                                + 8e-4 * np.exp(2j * np.pi * -39.35 * tau - 1.1j))
+         + 1e-6 * (rng.normal(size=t.size) + 1j * rng.normal(size=t.size)))
+    fit = fit_mode(t, x, 2.5, 2.9)
+    assert fit.f_hz == pytest.approx(139.35, abs=1e-3)
+    assert fit.growth_per_s == pytest.approx(4.6, abs=1e-2)
+    assert fit.amplitude == pytest.approx(3e-3, rel=1e-3)

@@ -1,0 +1,144 @@
+"""The PLL registry (issue 10 item 2): a PLL type is one analytical class plus its kernel
+steps, nothing else. A toy type is registered here, in the test, and gives both an
+admittance and an EMT run that agree with each other."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dfiglab import PAPER_CASE, with_overrides
+from dfiglab.admittance import admittance_full_s, h_pll, open_loop_rhp_poles
+from dfiglab.constants import PLL_DISCRETIZATIONS
+from dfiglab.emt import SimEvent, SimOptions, simulate_case
+from dfiglab.emt.jit import jit
+from dfiglab.emt.layout import P_PLL0, Y_THETA, Y_XPLL, Y_XPLL2, Y_XPLL3
+from dfiglab.emt.pll_steps import RHS_SIGNATURE, SAMPLE_SIGNATURE
+from dfiglab.operating import operating_point
+from dfiglab.params import ParameterError
+from dfiglab.pll import (
+    DEFAULT_PLL,
+    PLL_REGISTRY,
+    KernelSteps,
+    PllModel,
+    pll_model,
+    register_pll,
+    unregister_pll,
+)
+from dfiglab.poles import closed_loop_poles
+from dfiglab.spectrum import fit_mode, space_vector
+
+W_LPF = 2 * math.pi * 200.0       # [rad/s] the toy's loop-filter corner
+
+
+# --- a toy PLL: the SRF-PLL with a first-order low-pass on v_q^c before the PI ------------------
+@jit(RHS_SIGNATURE)
+def _lpf_rhs(y, vsd, vsq, p, dy):
+    th = y[Y_THETA]
+    vq = -math.sin(th) * vsd + math.cos(th) * vsq
+    e = y[Y_XPLL2]                                   # filtered v_q^c
+    dy[Y_XPLL2] = p[P_PLL0 + 2] * (vq - e)
+    dy[Y_THETA] = p[P_PLL0] * e + y[Y_XPLL]
+    dy[Y_XPLL] = p[P_PLL0 + 1] * e
+    dy[Y_XPLL3] = 0.0
+    return 0.0
+
+
+@jit(SAMPLE_SIGNATURE)
+def _lpf_sample(y, vq_c, vsd, vsq, p, ts):
+    return p[P_PLL0] * y[Y_XPLL2] + y[Y_XPLL]
+
+
+class LowPassSrfPll(PllModel):
+    """With C = (K_p s + K_i)/s^2 and the filter F = w/(s + w) on v_q^c:
+    H = C F / (1 + V_sd0 C F) = w (K_p s + K_i) / (s^2 (s + w) + V_sd0 w (K_p s + K_i))."""
+
+    name = "test-lowpass"
+
+    def _den(self, case, op, s):
+        kp, ki = case.pll_gains
+        return s**2 * (s + W_LPF) + op.v_sd0 * W_LPF * (kp * s + ki)
+
+    def h(self, case, op, s):
+        kp, ki = case.pll_gains
+        return W_LPF * (kp * s + ki) / self._den(case, op, s)
+
+    def sensitivity(self, case, op, s):
+        return s**2 * (s + W_LPF) / self._den(case, op, s)
+
+    def ideal_compensation(self, case, op, s):
+        kp, ki = case.pll_gains
+        return (kp * s + ki) * (s + W_LPF) / self._den(case, op, s)
+
+    def kernel_params(self, case):
+        return (*case.pll_gains, W_LPF)
+
+    def kernel_steps(self):
+        return KernelSteps(_lpf_rhs, _lpf_sample)
+
+
+@pytest.fixture
+def toy():
+    register_pll(LowPassSrfPll)
+    yield "test-lowpass"
+    unregister_pll("test-lowpass")
+
+
+def test_registry_holds_the_builtins_and_one_default():
+    assert tuple(PLL_REGISTRY)[:2] == PLL_DISCRETIZATIONS == ("continuous", "sampled")
+    assert DEFAULT_PLL == PAPER_CASE.pll.discretization == "continuous"
+    assert SimOptions().pll is None                 # the simulator takes the case's
+    with pytest.raises(ParameterError, match="pll.discretization"):
+        with_overrides(PAPER_CASE, {"pll.discretization": "test-lowpass"})
+    with pytest.raises(ValueError, match="built in"):
+        unregister_pll("continuous")
+
+
+def test_toy_pll_gives_an_admittance_that_tends_to_eq7(toy):
+    case = with_overrides(PAPER_CASE, {"pll.kp_pu": 2.0, "pll.discretization": toy})
+    assert isinstance(pll_model(case), LowPassSrfPll)
+    f = np.concatenate([-np.geomspace(0.5, 2000, 60)[::-1], np.geomspace(0.5, 2000, 60)])
+    s = 2j * np.pi * f[np.abs(np.abs(f) - 50) > 1e-3]
+    y = admittance_full_s(case, s)
+    y_cont = admittance_full_s(with_overrides(case, {"pll.discretization": "continuous"}), s)
+    assert np.all(np.isfinite(y))
+    assert np.max(np.abs(y - y_cont)) > 1e-2          # the loop filter matters ...
+    op = operating_point(case)
+    # ... and H -> eq. (7) well below the corner (first order in s/w)
+    low = s[np.abs(s) < 2 * np.pi * 2.0]
+    kp, ki = case.pll_gains
+    eq7 = (kp * low + ki) / (low**2 + op.v_sd0 * (kp * low + ki))
+    assert np.max(np.abs(h_pll(case, op, low) / eq7 - 1)) < 0.02
+    # reshaping through the same registry: G_z (I - G^v) with this PLL's G^v, formed both
+    # ways (the closed form of ideal_compensation / sensitivity vs the matrix product)
+    from dfiglab.admittance import pll_matrices
+    from dfiglab.reshaping import compensation_dq, gz_dq
+    gv, _, _ = pll_matrices(case, op, s)
+    for mode in ("ideal", "gz1", "gz2"):
+        np.testing.assert_allclose(compensation_dq(case, op, s, mode),
+                                   gz_dq(case, op, s, mode) @ (np.eye(2) - gv), rtol=1e-9,
+                                   atol=1e-14)
+    assert open_loop_rhp_poles(case) == 0
+
+
+def test_toy_pll_simulates_and_agrees_with_its_admittance(toy):
+    """The EMT run with the toy's kernel steps and the closed-loop pole of the toy's
+    admittance (same case, R_s kept; K_pPLL 2.15 p.u. puts the toy's mode near the axis):
+    mode frequency within 0.1 Hz, growth within 0.1 1/s (measured 0.004 Hz, 0.04 1/s)."""
+    case = with_overrides(PAPER_CASE, {"pll.kp_pu": 2.15, "pll.discretization": toy,
+                                       "model.include_stator_resistance": True})
+    pole = max((p for p in closed_loop_poles(case).least_damped(4) if p.s.imag > 0),
+               key=lambda p: p.s.real)
+    f_pole = 50.0 + pole.s.imag / (2 * np.pi)
+    res = simulate_case(case, 1.6, events=[SimEvent(0.1, grid_phase_step_deg=0.02)])
+    assert res.pll == toy and not res.diverged
+    ts = res.timeseries
+    x = space_vector(ts.column("v_sa"), ts.column("v_sb"), ts.column("v_sc"))
+    fit = fit_mode(ts.t_s, x, 0.4, 1.6)
+    assert fit.f_hz == pytest.approx(f_pole, abs=0.1)
+    assert fit.growth_per_s == pytest.approx(pole.s.real, abs=0.1)
+    # and the toy differs from the built-in PLL at the same gain (the check can fail)
+    base = with_overrides(case, {"pll.discretization": "continuous"})
+    other = max((p for p in closed_loop_poles(base).least_damped(4) if p.s.imag > 0),
+                key=lambda p: p.s.real)
+    assert abs(50.0 + other.s.imag / (2 * np.pi) - f_pole) > 5.0
