@@ -46,7 +46,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from dfiglab.emt.model import SimEvent, SimOptions, delay_split, simulation_operating_point
+from dfiglab.emt.model import (
+    SimEvent,
+    SimOptions,
+    delay_split,
+    simulation_operating_point,
+)
+from dfiglab.emt.model import short_repr as _short
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import Case, ParameterError, load_case, with_overrides
 
@@ -94,14 +100,20 @@ def builtin_scenarios() -> dict[str, str]:
 
 
 def _number(src: str, key: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
-        raise ScenarioError(f"{src}: {key}: expected a number, got {value!r}")
-    return float(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{src}: {key}: expected a number, got {_short(value)}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ScenarioError(f"{src}: {key}: {_short(value)} is beyond the float range") from None
+    if math.isnan(x):
+        raise ScenarioError(f"{src}: {key}: expected a number, got nan")
+    return x
 
 
 def _table(src: str, key: str, value: Any) -> Mapping[str, Any]:
     if not isinstance(value, Mapping):
-        raise ScenarioError(f"{src}: {key}: expected a table, got {value!r}")
+        raise ScenarioError(f"{src}: {key}: expected a table, got {_short(value)}")
     return value
 
 
@@ -120,10 +132,10 @@ def _options(src: str, data: Mapping[str, Any]) -> SimOptions:
         template = getattr(SimOptions(), k)
         if k == "pll" or isinstance(template, str):
             if not isinstance(v, str):
-                raise ScenarioError(f"{src}: simulation.{k}: expected a string, got {v!r}")
+                raise ScenarioError(f"{src}: simulation.{k}: expected a string, got {_short(v)}")
         elif isinstance(template, int):
             if isinstance(v, bool) or not isinstance(v, int):
-                raise ScenarioError(f"{src}: simulation.{k}: expected an integer, got {v!r}")
+                raise ScenarioError(f"{src}: simulation.{k}: expected an integer, got {_short(v)}")
         else:
             v = _number(src, f"simulation.{k}", v)
         kwargs[k] = v
@@ -145,18 +157,18 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>",
     _unknown(src, "", data, _TOP_KEYS)
     name = data.get("name", Path(source).stem)
     if not isinstance(name, str):
-        raise ScenarioError(f"{src}: name: expected a string, got {name!r}")
+        raise ScenarioError(f"{src}: name: expected a string, got {_short(name)}")
     desc = data.get("description", "")
     if not isinstance(desc, str):
-        raise ScenarioError(f"{src}: description: expected a string, got {desc!r}")
+        raise ScenarioError(f"{src}: description: expected a string, got {_short(desc)}")
     if "duration_s" not in data:
         raise ScenarioError(f"{src}: duration_s: missing (simulated time [s])")
     duration = _number(src, "duration_s", data["duration_s"])
     if not 0 < duration <= 1e4:
-        raise ScenarioError(f"{src}: duration_s: {duration!r} is out of range, allowed (0, 1e4]")
+        raise ScenarioError(f"{src}: duration_s: {_short(duration)} is out of range, allowed (0, 1e4]")
     dec = data.get("decimation", 1)
     if isinstance(dec, bool) or not isinstance(dec, int) or dec < 1:
-        raise ScenarioError(f"{src}: decimation: expected an integer >= 1, got {dec!r}")
+        raise ScenarioError(f"{src}: decimation: expected an integer >= 1, got {_short(dec)}")
 
     window = data.get("spectrum_window_s")
     if window is not None:
@@ -164,14 +176,14 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>",
                 or not 0 <= _number(src, "spectrum_window_s", window[0])
                 < _number(src, "spectrum_window_s", window[1]) <= duration):
             raise ScenarioError(f"{src}: spectrum_window_s: expected [start, end] with "
-                                f"0 <= start < end <= duration_s, got {window!r}")
+                                f"0 <= start < end <= duration_s, got {_short(window)}")
         window = (float(window[0]), float(window[1]))
 
     initial = _table(src, "initial", data.get("initial", {}))
     _unknown(src, "initial.", initial, _INITIAL_KEYS)
     case_ref = initial.get("case", "paper")
     if not isinstance(case_ref, str):
-        raise ScenarioError(f"{src}: initial.case: expected a string, got {case_ref!r}")
+        raise ScenarioError(f"{src}: initial.case: expected a string, got {_short(case_ref)}")
     overrides = dict(_table(src, "initial.overrides", initial.get("overrides", {})))
     path: str | Path = case_ref
     if case_ref != "paper" and base_dir is not None and not Path(case_ref).is_absolute():
@@ -204,7 +216,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>",
         last = t
         label = ev.get("label", "")
         if not isinstance(label, str):
-            raise ScenarioError(f"{src}: {where}label: expected a string, got {label!r}")
+            raise ScenarioError(f"{src}: {where}label: expected a string, got {_short(label)}")
         updates = dict(_table(src, where + "set", ev.get("set", {})))
         for key in updates:
             if key in _FROZEN_KEYS:
@@ -232,18 +244,51 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>",
     return Scenario(name, desc, duration, case, tuple(events), options, dec, source, window)
 
 
+MAX_FILE_BYTES = 1_000_000
+"""Largest scenario file read [bytes] (a scenario is a few hundred bytes)."""
+
+
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A built-in scenario by name (``fig9`` ...) or a scenario TOML file."""
+    """A built-in scenario by name (``fig9`` ...) or a scenario TOML file.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the file (and the field): unknown name, unreadable, not UTF-8,
+        larger than :data:`MAX_FILE_BYTES`, not TOML, nested too deeply, or invalid.
+    """
     text = str(name_or_path)
     builtin = _pkg_dir() / f"{text}.toml"
-    if not text.endswith(".toml") and builtin.is_file():
+    if text and not text.endswith(".toml") and "/" not in text and builtin.is_file():
         return scenario_from_dict(tomllib.loads(builtin.read_text()), f"{text} (built-in)")
     p = Path(name_or_path)
-    if not p.is_file():
-        names = ", ".join(builtin_scenarios())
-        raise ScenarioError(f"scenario {text!r}: neither a built-in ({names}) nor a file")
     try:
-        data = tomllib.loads(p.read_text())
+        is_file = p.is_file()
+    except (OSError, ValueError):
+        is_file = False
+    if not is_file:
+        names = ", ".join(builtin_scenarios())
+        raise ScenarioError(f"scenario {_short(text)}: neither a built-in ({names}) nor a file")
+    try:
+        if p.stat().st_size > MAX_FILE_BYTES:
+            raise ScenarioError(f"{p}: {p.stat().st_size} bytes, larger than a scenario "
+                                f"file may be ({MAX_FILE_BYTES} bytes)")
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(f"{p}: cannot be read ({exc.strerror or exc})") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{p}: not UTF-8 text (byte {exc.start}); scenario files are "
+                            f"UTF-8 TOML") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{p}: not valid TOML: {exc}") from None
-    return scenario_from_dict(data, str(p), p.parent)
+    except RecursionError:
+        raise ScenarioError(f"{p}: nested too deeply to be a scenario (tables/arrays "
+                            f"within tables)") from None
+    except ValueError as exc:             # e.g. an integer of more than 4300 digits
+        raise ScenarioError(f"{p}: not valid TOML: {str(exc).splitlines()[0][:120]}") from None
+    try:
+        return scenario_from_dict(data, str(p), p.parent)
+    except RecursionError:
+        raise ScenarioError(f"{p}: nested too deeply to be a scenario") from None

@@ -81,7 +81,6 @@ def run(args: argparse.Namespace) -> int:
         return fail("simulate: --out DIR is required", args.json)
     try:
         scenario = load_scenario(args.scenario)
-        out = prepare_out_dir(args.out, args.force, marker=SUMMARY)
         if args.pll is not None:
             from dfiglab.pll import pll_names
             if args.pll not in pll_names():
@@ -92,6 +91,9 @@ def run(args: argparse.Namespace) -> int:
         dec = scenario.decimation if args.decimation is None else args.decimation
         if dec < 1:
             raise ParameterError(f"--decimation: expected an integer >= 1, got {dec}")
+        from dfiglab.emt.model import estimate_run, simulation_case
+        estimate_run(simulation_case(scenario.case, options), scenario.duration_s, dec)
+        out = prepare_out_dir(args.out, args.force, marker=SUMMARY)
     except ParameterError as exc:
         return fail(str(exc), args.json)
 

@@ -28,7 +28,7 @@ __all__ = [
     "SimOptions", "SimEvent", "Tone", "Injection", "RecordWindow",
     "TimeSeries", "STATE_NAMES", "simulation_case", "simulation_operating_point",
     "delay_split", "reshaping_filter", "pack_params", "initial_state", "InitialState",
-    "simulation_pll", "kernel_steps", "QUANTITY_NAMES", "estimate_run",
+    "simulation_pll", "kernel_steps", "QUANTITY_NAMES", "estimate_run", "short_repr",
 ]
 
 STATE_NAMES: tuple[str, ...] = ("psi_t_d", "psi_t_q", "psi_r_d", "psi_r_q", "theta_pll",
@@ -53,6 +53,18 @@ MAX_RECORD_BYTES = 2 * 1024**3
 
 _BYTES_PER_ROW = 8 * (K.N_REC + 21 + 24)
 """Kernel row + the 21 output columns + the complex temporaries of their conversion."""
+
+
+def short_repr(value: Any, limit: int = 60) -> str:
+    """repr of a value cut to one short line (huge integers, long strings, nested data):
+    error messages stay one readable line whatever the input."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 200:
+        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+    try:
+        text = repr(value)
+    except ValueError:                      # e.g. an integer beyond the str conversion limit
+        text = f"a {type(value).__name__}"
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 @dataclass(frozen=True)
@@ -91,19 +103,19 @@ class SimOptions:
         from dfiglab.pll import pll_names
 
         if self.pll is not None and self.pll not in pll_names():
-            raise ParameterError(f"simulation.pll: {self.pll!r} is not one of "
+            raise ParameterError(f"simulation.pll: {short_repr(self.pll)} is not one of "
                                  f"{', '.join(pll_names())}")
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) \
                 or not 1 <= self.substeps <= 100:
             raise ParameterError(f"simulation.substeps: expected an integer in [1, 100], "
-                                 f"got {self.substeps!r}")
+                                 f"got {short_repr(self.substeps)}")
         for name in ("voltage_limit_pu", "current_trip_pu", "state_bound_pu",
                      "voltage_bound_pu", "flux_bound_pu", "power_bound_pu",
                      "pll_frequency_bound_hz"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
                 raise ParameterError(f"simulation.{name}: expected a number > 0 (inf = off), "
-                                     f"got {v!r}")
+                                     f"got {short_repr(v)}")
 
 
 @dataclass(frozen=True)
