@@ -23,16 +23,22 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from dfiglab.emt import SimOptions, simulate_scenario
+from dfiglab.emt import SimOptions, pll_steps, simulate_scenario
 from dfiglab.emt import kernels as K
-from dfiglab.emt.model import initial_state, pack_params, simulation_operating_point
+from dfiglab.emt.model import (
+    initial_state,
+    pack_params,
+    simulation_case,
+    simulation_operating_point,
+)
 from dfiglab.scenarios import load_scenario
 
 
 def kernel_time(repeats: int = 7) -> tuple[float, float]:
     sc = load_scenario("fig9")
-    simulate_scenario(sc)                               # JIT / cache load
-    best = min(simulate_scenario(sc).wall_s for _ in range(repeats))
+    opts = SimOptions(pll="sampled")                    # like the solve_ivp baseline below
+    simulate_scenario(sc, options=opts)                 # JIT / cache load
+    best = min(simulate_scenario(sc, options=opts).wall_s for _ in range(repeats))
     return best, sc.duration_s
 
 
@@ -41,8 +47,10 @@ def solve_ivp_time(slice_s: float = 0.05) -> float:
     sc = load_scenario("fig9")
     case = sc.case.with_updates({"model.include_stator_resistance": True})
     op = simulation_operating_point(case)
-    opts = SimOptions()
+    opts = SimOptions(pll="sampled")
+    case = simulation_case(case, opts)
     p = pack_params(case, op, opts, grid_phase_rad=math.radians(0.1))
+    no_rhs = pll_steps.no_rhs                           # the sampled PLL: updated below
     st = initial_state(case, p, op)
     y = st.y.copy()
     xi = st.ctrl[[K.C_XI_D, K.C_XI_Q]].copy()
@@ -54,14 +62,14 @@ def solve_ivp_time(slice_s: float = 0.05) -> float:
     kp, ki = p[K.P_KP_I], p[K.P_KI_I]
 
     def rhs(t, yy, vr):
-        K.plant_rhs(t, yy, vr[0], vr[1], p, tf, ta, dy)
+        K.plant_rhs(t, yy, vr[0], vr[1], p, tf, ta, dy, no_rhs)
         return dy.copy()
 
     n = int(round(slice_s / ts))
     t0 = time.perf_counter()
     for k in range(n):
         t = k * ts
-        vsd, vsq = K.plant_rhs(t, y, va[0], va[1], p, tf, ta, dy)
+        vsd, vsq = K.plant_rhs(t, y, va[0], va[1], p, tf, ta, dy, no_rhs)
         c12, c22 = p[K.P_C12], p[K.P_C22]
         ird = c12 * y[0] + c22 * y[2]
         irq = c12 * y[1] + c22 * y[3]

@@ -76,6 +76,6 @@ def test_unwritable_numba_cache_falls_back_to_no_cache(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "cannot cache" not in proc.stderr
     out = json.loads(proc.stdout)
-    assert "run_samples" in out["fallbacks"]
+    assert any(name.startswith("run_samples") for name in out["fallbacks"])
     np.testing.assert_allclose(np.asarray(out["continuous"]), _jitted()["continuous"],
                                rtol=0, atol=1e-12)

@@ -12,7 +12,6 @@ from dfiglab.admittance import admittance_full_s, h_pll, open_loop_rhp_poles
 from dfiglab.constants import PLL_DISCRETIZATIONS
 from dfiglab.emt import SimEvent, SimOptions, simulate_case
 from dfiglab.emt.jit import jit
-from dfiglab.emt.layout import P_PLL0, Y_THETA, Y_XPLL, Y_XPLL2, Y_XPLL3
 from dfiglab.emt.pll_steps import RHS_SIGNATURE, SAMPLE_SIGNATURE
 from dfiglab.operating import operating_point
 from dfiglab.params import ParameterError
@@ -33,20 +32,15 @@ W_LPF = 2 * math.pi * 200.0       # [rad/s] the toy's loop-filter corner
 
 # --- a toy PLL: the SRF-PLL with a first-order low-pass on v_q^c before the PI ------------------
 @jit(RHS_SIGNATURE)
-def _lpf_rhs(y, vsd, vsq, p, dy):
-    th = y[Y_THETA]
+def _lpf_rhs(th, x, e, x3, vsd, vsq, kp, ki, w, p3, p4, p5):
+    # states: angle, PI integrator x, filtered v_q^c e; parameters K_p, K_i, w
     vq = -math.sin(th) * vsd + math.cos(th) * vsq
-    e = y[Y_XPLL2]                                   # filtered v_q^c
-    dy[Y_XPLL2] = p[P_PLL0 + 2] * (vq - e)
-    dy[Y_THETA] = p[P_PLL0] * e + y[Y_XPLL]
-    dy[Y_XPLL] = p[P_PLL0 + 1] * e
-    dy[Y_XPLL3] = 0.0
-    return 0.0
+    return kp * e + x, ki * e, w * (vq - e), 0.0
 
 
 @jit(SAMPLE_SIGNATURE)
-def _lpf_sample(y, vq_c, vsd, vsq, p, ts):
-    return p[P_PLL0] * y[Y_XPLL2] + y[Y_XPLL]
+def _lpf_sample(th, x, e, x3, vq_c, vsd, vsq, kp, ki, w, p3, p4, p5, ts):
+    return kp * e + x, th, x, e, x3
 
 
 class LowPassSrfPll(PllModel):

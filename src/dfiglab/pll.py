@@ -50,12 +50,12 @@ DEFAULT_PLL = "continuous"
 class KernelSteps:
     """The numba step functions of one PLL type (signatures in :mod:`dfiglab.emt.pll_steps`).
 
-    rhs : ``rhs(y, vsd, vsq, p, dy)`` sets dy of the PLL states (``Y_THETA`` and the filter
-        states ``Y_XPLL``, ``Y_XPLL2``, ``Y_XPLL3``) inside the plant's RK4; zeros for a PLL
-        that only updates at the samples.
-    sample : ``sample(y, vq_c, vsd, vsq, p, ts) -> dw`` at each control sample t_k, after the
-        controller used ``theta_k``: returns the PLL frequency deviation omega_pll - omega_1
-        [rad/s] at t_k and applies a discrete update for t_{k+1} (no-op for a continuous PLL).
+    rhs : ``rhs(th, x1, x2, x3, vsd, vsq, p0, ..., p5) -> (dth, dx1, dx2, dx3)``, the PLL
+        states' derivatives inside the plant's RK4 (zeros for a PLL that only updates at the
+        samples).
+    sample : ``sample(th, x1, x2, x3, vq_c, vsd, vsq, p0, ..., p5, ts) -> (dw, th', x1',
+        x2', x3')`` at each control sample: the frequency deviation omega_pll - omega_1
+        [rad/s] at t_k and the states for t_{k+1}.
     """
 
     rhs: Callable[..., Any]

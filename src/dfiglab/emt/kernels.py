@@ -21,10 +21,12 @@ References
 
 from __future__ import annotations
 
+import hashlib
 import math
+import types as _pytypes
+from dataclasses import dataclass
 
 import numpy as np
-from numba import types
 
 from dfiglab.emt.jit import JIT_FLAGS, jit
 from dfiglab.emt.layout import *  # noqa: F403  (the layout constants, re-exported)
@@ -55,6 +57,7 @@ from dfiglab.emt.layout import (
     P_LG,
     P_NDELAY,
     P_NSUB,
+    P_PLL0,
     P_RG,
     P_RR,
     P_RS,
@@ -100,22 +103,14 @@ from dfiglab.emt.layout import (
     Y_PSI_TQ,
     Y_THETA,
     Y_THETA_SL,
+    Y_XPLL,
+    Y_XPLL2,
+    Y_XPLL3,
 )
-from dfiglab.emt.pll_steps import RHS_SIGNATURE, SAMPLE_SIGNATURE, wrap_angle
+from dfiglab.emt.pll_steps import wrap_angle
 
-__all__ = ["JIT_FLAGS", "grid_source", "plant_rhs", "rk4_interval", "run_samples",
-           "RUN_SAMPLES_SIGNATURE"]
-
-_f8 = types.float64
-_i8 = types.int64
-_vec = types.float64[::1]
-_mat = types.float64[:, ::1]
-_RHS = types.FunctionType(RHS_SIGNATURE)
-_SAMPLE = types.FunctionType(SAMPLE_SIGNATURE)
-RUN_SAMPLES_SIGNATURE = _i8(_vec, _vec, _mat, _vec, _vec, _mat, _i8, _i8, _i8, _mat, _i8, _i8,
-                            _mat, types.int64[::1], _RHS, _SAMPLE)
-"""run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out, rec_k0,
-rec_k1, rec, info, pll_rhs, pll_sample): every array C-contiguous float64 (info int64)."""
+__all__ = ["JIT_FLAGS", "grid_source", "plant_rhs", "run_samples",
+           "Kernels", "kernels_for"]
 
 
 @jit()
@@ -134,10 +129,9 @@ def grid_source(t, p, tone_f, tone_a):
     return vd, vq
 
 
-@jit()
-def plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, pll_rhs):
-    """Right-hand side dy/dt of the plant and of the PLL's continuous states (``pll_rhs``,
-    :mod:`dfiglab.emt.pll_steps`).
+def _plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy):
+    """Right-hand side dy/dt of the plant and of the PLL's continuous states (the PLL
+    type's ``pll_rhs``, :mod:`dfiglab.emt.pll_steps`; template, see :func:`kernels_for`).
 
     Returns the PCC voltage (v_sd, v_sq) in the w1 frame at (t, y) as a by-product.
     """
@@ -160,36 +154,36 @@ def plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, pll_rhs):
     lg, rg = p[P_LG], p[P_RG]
     vsd = vgd - rg * isd - lg * (disd - w1 * isq)
     vsq = vgq - rg * isq - lg * (disq + w1 * isd)
-    pll_rhs(y, vsd, vsq, p, dy)
+    q = P_PLL0
+    (dy[Y_THETA], dy[Y_XPLL], dy[Y_XPLL2], dy[Y_XPLL3]) = pll_rhs(  # noqa: F405 (bound per PLL type by kernels_for)
+        y[Y_THETA], y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3], vsd, vsq,
+        p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4], p[q + 5])
     dy[Y_THETA_SL] = wsl
     return vsd, vsq
 
 
-@jit()
-def rk4_interval(t0, h_total, nsub, y, vr_d, vr_q, p, tone_f, tone_a, k1, k2, k3, k4, tmp,
-                 pll_rhs):
+def _rk4_interval(t0, h_total, nsub, y, vr_d, vr_q, p, tone_f, tone_a, k1, k2, k3, k4, tmp):
     """Fixed-step RK4 over [t0, t0 + h_total] in ``nsub`` substeps, v_r held constant."""
     h = h_total / nsub
     n = y.shape[0]
     for m in range(nsub):
         t = t0 + m * h
-        plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, k1, pll_rhs)
+        plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, k1)
         for i in range(n):
             tmp[i] = y[i] + 0.5 * h * k1[i]
-        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k2, pll_rhs)
+        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k2)
         for i in range(n):
             tmp[i] = y[i] + 0.5 * h * k2[i]
-        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k3, pll_rhs)
+        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k3)
         for i in range(n):
             tmp[i] = y[i] + h * k3[i]
-        plant_rhs(t + h, tmp, vr_d, vr_q, p, tone_f, tone_a, k4, pll_rhs)
+        plant_rhs(t + h, tmp, vr_d, vr_q, p, tone_f, tone_a, k4)
         for i in range(n):
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@jit(RUN_SAMPLES_SIGNATURE)
-def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
-                rec_k0, rec_k1, rec, info, pll_rhs, pll_sample):
+def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
+                 rec_k0, rec_k1, rec, info):
     """Advance the plant and the digital rotor-side controller by ``n_samples`` samples.
 
     At each sample t_k = k T_s: measure i_r(t_k) and the PCC voltage v_s(t_k^-) (left
@@ -225,8 +219,7 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
         k = k_start + i
         t = k * ts
         # --- measurements at t_k (PCC voltage: left limit, previous converter voltage)
-        vsd, vsq = plant_rhs(t, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a, k1,
-                             pll_rhs)
+        vsd, vsq = plant_rhs(t, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a, k1)
         c11, c12, c22 = p[P_C11], p[P_C12], p[P_C22]
         isd = c11 * y[Y_PSI_TD] + c12 * y[Y_PSI_RD]
         isq = c11 * y[Y_PSI_TQ] + c12 * y[Y_PSI_RQ]
@@ -279,7 +272,10 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             buf[ndelay - 1, 0] = vrd_new
             buf[ndelay - 1, 1] = vrq_new
         # --- PLL sample step: omega_pll - omega_1 at t_k [rad/s], discrete update
-        dw = pll_sample(y, vq_c, vsd, vsq, p, ts)
+        q = P_PLL0
+        dw, y[Y_THETA], y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3] = pll_sample(  # noqa: F405 (bound per PLL type by kernels_for)
+            th, y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3], vq_c, vsd, vsq,
+            p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4], p[q + 5], ts)
         # --- records
         if k % dec == 0:
             r = k // dec
@@ -325,8 +321,8 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             info[3] = k
             return ST_BOUND
         # --- plant (and continuous PLL states) over [t_k, t_k + T_s]
-        rk4_interval(t, ts, nsub, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a,
-                     k1, k2, k3, k4, tmp, pll_rhs)
+        rk4_interval(t, ts, nsub, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a,  # noqa: F405 (bound per PLL type by kernels_for)
+                     k1, k2, k3, k4, tmp)
         y[Y_THETA] = wrap_angle(y[Y_THETA])
         y[Y_THETA_SL] = wrap_angle(y[Y_THETA_SL])
         # --- divergence at t_{k+1}: every state finite, currents and fluxes bounded
@@ -362,3 +358,73 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
     info[2] = -1
     info[3] = -1
     return ST_OK
+
+
+# --- one specialised, disk-cached kernel per PLL type -------------------------------------------
+@dataclass(frozen=True)
+class Kernels:
+    """The time-loop functions of one PLL type (its step functions called directly, so
+    numba inlines them; cached on disk per type)."""
+
+    plant_rhs: object
+    rk4_interval: object
+    run_samples: object
+
+
+_KERNELS: dict[tuple, Kernels] = {}
+
+
+def _fingerprint(*fns) -> str:
+    """Stable id of the step functions' code (a changed step gets a new cache entry)."""
+    h = hashlib.sha1()
+    for fn in fns:
+        py = getattr(fn, "py_func", fn)
+        code = py.__code__
+        h.update(f"{py.__module__}.{py.__qualname__}".encode())
+        h.update(code.co_code)
+        h.update(repr(code.co_consts).encode())
+        h.update(repr(code.co_names).encode())
+    return h.hexdigest()[:12]
+
+
+def _specialise(template, namespace: dict, tag: str):
+    fn = _pytypes.FunctionType(template.__code__, namespace, template.__name__[1:],
+                               template.__defaults__)
+    fn.__qualname__ = f"{template.__name__[1:]}__{tag}"
+    fn.__doc__ = template.__doc__
+    fn.__module__ = __name__
+    return jit()(fn)
+
+
+def kernels_for(pll_rhs, pll_sample) -> Kernels:
+    """The kernels with ``pll_rhs`` / ``pll_sample`` (:mod:`dfiglab.emt.pll_steps`) in the
+    time loop: the templates ``_plant_rhs``, ``_rk4_interval``, ``_run_samples`` rebound to a
+    namespace holding the two steps (module globals, not closures, so numba inlines them and
+    caches each type on disk under its own name; built once per process and type)."""
+    key = (pll_rhs, pll_sample)
+    if key not in _KERNELS:
+        tag = _fingerprint(pll_rhs, pll_sample)
+        ns = dict(globals())
+        ns["pll_rhs"], ns["pll_sample"] = pll_rhs, pll_sample
+        ns["plant_rhs"] = _specialise(_plant_rhs, ns, tag)
+        ns["rk4_interval"] = _specialise(_rk4_interval, ns, tag)
+        ns["run_samples"] = _specialise(_run_samples, ns, tag)
+        _KERNELS[key] = Kernels(ns["plant_rhs"], ns["rk4_interval"], ns["run_samples"])
+    return _KERNELS[key]
+
+
+def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out, rec_k0,
+                rec_k1, rec, info, pll_rhs, pll_sample):
+    """Advance the plant and controller by ``n_samples`` samples with the given PLL steps
+    (see ``_run_samples``; ``info`` has 4 entries). Returns the status (0 = ok)."""
+    return kernels_for(pll_rhs, pll_sample).run_samples(
+        y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out, rec_k0, rec_k1, rec,
+        info)
+
+
+def plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, pll_rhs):
+    """dy/dt of the plant with the PLL type's continuous step ``pll_rhs`` (for tests and
+    benchmarks; returns the PCC voltage (v_sd, v_sq) in the omega_1 frame)."""
+    from dfiglab.emt.pll_steps import no_sample_update
+    return kernels_for(pll_rhs, no_sample_update).plant_rhs(t, y, vr_d, vr_q, p, tone_f,
+                                                            tone_a, dy)

@@ -1,22 +1,23 @@
-"""EMT kernel steps of the PLL types of :mod:`dfiglab.pll` (numba, first-class functions).
+"""EMT kernel steps of the PLL types of :mod:`dfiglab.pll` (numba functions).
 
-Each PLL type gives two functions, compiled eagerly with the signatures below so that the
-kernel :func:`dfiglab.emt.kernels.run_samples` takes them as arguments (one cached kernel for
-every PLL type; a new type compiles only its own two steps):
+Each PLL type gives two functions with the signatures below (compiled eagerly, scalars in
+and out); :func:`dfiglab.emt.kernels.kernels_for` builds the time loop around them, so numba
+inlines them, and caches that loop on disk once per PLL type. PLL states: the angle offset
+``th`` from the omega_1 frame [rad] (``Y_THETA``) and three loop-filter states ``x1, x2, x3``
+(``Y_XPLL``, ``Y_XPLL2``, ``Y_XPLL3``); parameters ``p0 .. p5`` are
+``p[P_PLL0 : P_PLL0 + N_PLL_P]``, filled from :meth:`dfiglab.pll.PllModel.kernel_params`
+(the built-ins: K_p, K_i of eq. (7)).
 
-``rhs(y, vsd, vsq, p, dy) -> 0.0`` (:data:`RHS_SIGNATURE`)
-    Inside the plant's RK4: set ``dy`` of the PLL states ``Y_THETA`` (angle offset from the
-    omega_1 frame [rad]) and ``Y_XPLL``, ``Y_XPLL2``, ``Y_XPLL3`` (loop-filter states) from the
-    continuous PCC voltage (vsd, vsq) in the omega_1 frame [p.u.]; zeros for a PLL that
-    only updates at the control samples.
-``sample(y, vq_c, vsd, vsq, p, ts) -> dw`` (:data:`SAMPLE_SIGNATURE`)
-    At each control sample t_k, after the controller used theta_k: ``vq_c`` is the measured
-    v_sq in the PLL frame, (vsd, vsq) the PCC voltage v_s(t_k^-) [p.u.]. Return the PLL
-    frequency deviation omega_pll - omega_1 [rad/s] at t_k and apply the discrete update
-    for t_{k+1} (nothing for a continuous PLL).
-
-The PLL's parameters are ``p[P_PLL0 : P_PLL0 + N_PLL_P]``, filled from
-:meth:`dfiglab.pll.PllModel.kernel_params` (the built-ins: K_p, K_i of eq. (7)).
+``rhs(th, x1, x2, x3, vsd, vsq, p0, ..., p5) -> (dth, dx1, dx2, dx3)`` (:data:`RHS_SIGNATURE`)
+    Inside the plant's RK4: time derivatives of the PLL states from the continuous PCC
+    voltage (vsd, vsq) in the omega_1 frame [p.u.]; zeros for a PLL that only updates at the
+    control samples.
+``sample(th, x1, x2, x3, vq_c, vsd, vsq, p0, ..., p5, ts) -> (dw, th', x1', x2', x3')``
+    (:data:`SAMPLE_SIGNATURE`) At each control sample t_k, after the controller used th:
+    ``vq_c`` is the measured v_sq in the PLL frame, (vsd, vsq) the PCC voltage v_s(t_k^-)
+    [p.u.], ``ts`` the sample time [s]. Returns the PLL frequency deviation
+    omega_pll - omega_1 [rad/s] at t_k and the states for t_{k+1} (unchanged for a
+    continuous PLL).
 """
 
 from __future__ import annotations
@@ -26,15 +27,13 @@ import math
 from numba import types
 
 from dfiglab.emt.jit import jit
-from dfiglab.emt.layout import P_PLL0, Y_THETA, Y_XPLL, Y_XPLL2, Y_XPLL3
 
 __all__ = ["RHS_SIGNATURE", "SAMPLE_SIGNATURE", "srf_continuous_rhs", "no_rhs",
            "no_sample_update", "srf_forward_euler_sample", "wrap_angle"]
 
-_vec = types.float64[::1]
-RHS_SIGNATURE = types.float64(_vec, types.float64, types.float64, _vec, _vec)
-SAMPLE_SIGNATURE = types.float64(_vec, types.float64, types.float64, types.float64, _vec,
-                                 types.float64)
+_f8 = types.float64
+RHS_SIGNATURE = types.UniTuple(_f8, 4)(*([_f8] * 12))
+SAMPLE_SIGNATURE = types.UniTuple(_f8, 5)(*([_f8] * 14))
 
 
 @jit()
@@ -44,37 +43,26 @@ def wrap_angle(x):
 
 
 @jit(RHS_SIGNATURE)
-def srf_continuous_rhs(y, vsd, vsq, p, dy):
+def srf_continuous_rhs(th, x1, x2, x3, vsd, vsq, p0, p1, p2, p3, p4, p5):
     """Analog SRF-PLL (eq. (7) large signal): d theta/dt = K_p v_q^c + x, dx/dt = K_i v_q^c."""
-    th = y[Y_THETA]
     vq_c = -math.sin(th) * vsd + math.cos(th) * vsq
-    dy[Y_THETA] = p[P_PLL0] * vq_c + y[Y_XPLL]
-    dy[Y_XPLL] = p[P_PLL0 + 1] * vq_c
-    dy[Y_XPLL2] = 0.0
-    dy[Y_XPLL3] = 0.0
-    return 0.0
+    return p0 * vq_c + x1, p1 * vq_c, 0.0, 0.0
 
 
 @jit(RHS_SIGNATURE)
-def no_rhs(y, vsd, vsq, p, dy):
+def no_rhs(th, x1, x2, x3, vsd, vsq, p0, p1, p2, p3, p4, p5):
     """A PLL that only changes at the samples: no continuous dynamics."""
-    dy[Y_THETA] = 0.0
-    dy[Y_XPLL] = 0.0
-    dy[Y_XPLL2] = 0.0
-    dy[Y_XPLL3] = 0.0
-    return 0.0
+    return 0.0, 0.0, 0.0, 0.0
 
 
 @jit(SAMPLE_SIGNATURE)
-def no_sample_update(y, vq_c, vsd, vsq, p, ts):
+def no_sample_update(th, x1, x2, x3, vq_c, vsd, vsq, p0, p1, p2, p3, p4, p5, ts):
     """Continuous SRF-PLL at a sample: omega_pll - omega_1 = K_p v_q^c + x, no update."""
-    return p[P_PLL0] * vq_c + y[Y_XPLL]
+    return p0 * vq_c + x1, th, x1, x2, x3
 
 
 @jit(SAMPLE_SIGNATURE)
-def srf_forward_euler_sample(y, vq_c, vsd, vsq, p, ts):
+def srf_forward_euler_sample(th, x1, x2, x3, vq_c, vsd, vsq, p0, p1, p2, p3, p4, p5, ts):
     """Digital SRF-PLL, forward Euler (the angle of t_{k+1} uses v_sq of t_k)."""
-    dw = p[P_PLL0] * vq_c + y[Y_XPLL]
-    y[Y_THETA] = wrap_angle(y[Y_THETA] + ts * dw)
-    y[Y_XPLL] += ts * p[P_PLL0 + 1] * vq_c
-    return dw
+    dw = p0 * vq_c + x1
+    return dw, wrap_angle(th + ts * dw), x1 + ts * p1 * vq_c, x2, x3
