@@ -3,10 +3,10 @@
 
 The paper reports 114 Hz / 14 Hz. The impedance model (dfiglab.stability) predicts the pair
 near +144 / -44 Hz; the simulation is the arbiter, and it is compared at test time with
-the analytical GNC crossings computed with the *same* R_s and the *same* (continuous) PLL:
-the analytical model has an analog PLL, so the like-for-like runs use
-``SimOptions(pll="continuous")``. The default sampled PLL adds about half a sample of lag,
-which makes the mode grow faster and moves it by a few Hz (checked separately).
+the analytical GNC crossings computed with the *same* R_s and the *same* PLL: the case's
+``pll.discretization`` (default continuous, eq. (7)) is what both simulate; the runs below
+name it explicitly. The sampled PLL adds about half a sample of lag, which makes the mode
+grow faster and moves it by a few Hz; the last tests check analyze against simulate for both.
 """
 
 import numpy as np

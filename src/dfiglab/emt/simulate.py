@@ -107,6 +107,7 @@ class SimulationResult:
     initial_operating_point: OperatingPoint
     events_applied: tuple[tuple[float, str], ...]
     final_case: Case = field(repr=False)
+    options: SimOptions | None = field(default=None, repr=False)
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -119,6 +120,14 @@ class SimulationResult:
                                 else math.inf),
             "initial_operating_point": self.initial_operating_point.as_dict(),
             "events": [{"t_s": t, "what": w} for t, w in self.events_applied],
+            "model_options": {
+                "pll.discretization": self.pll, "model.include_stator_resistance": True,
+                "reshaping.mode (at the end)": self.final_case.reshaping.mode,
+                "converter.delay_samples": self.final_case.converter.delay_samples},
+            "divergence_bounds": ({} if self.options is None else {
+                k: getattr(self.options, k) for k in (
+                    "state_bound_pu", "voltage_bound_pu", "flux_bound_pu",
+                    "power_bound_pu", "pll_frequency_bound_hz")}),
         }
 
 
@@ -352,7 +361,7 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
         steps=k_done, diverged=status != K.ST_OK, message=message,
         equilibrium_offset_pu=eq_off, pll=case.pll.discretization, r_s_pu=case.machine.r_s_pu,
         sample_time_s=ts, decimation=decimation, initial_operating_point=op0,
-        events_applied=tuple(applied), final_case=case)
+        events_applied=tuple(applied), final_case=case, options=options)
     if status != K.ST_OK and raise_on_divergence:
         raise SimulationDivergedError(message, result)
     return result
