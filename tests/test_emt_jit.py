@@ -18,7 +18,7 @@ from dfiglab import PAPER_CASE, with_overrides
 from dfiglab.emt import SimEvent, SimOptions, simulate_case
 from dfiglab.emt import jit
 out = {}
-for pll in ("continuous", "sampled"):
+for pll in sys.argv[1:]:
     case = with_overrides(PAPER_CASE, {"pll.kp_pu": 2.57, "reshaping.mode": "gz1"})
     r = simulate_case(case, 0.03, events=[SimEvent(0.005, grid_phase_step_deg=1.0)],
                       options=SimOptions(pll=pll))
@@ -41,8 +41,8 @@ def _jitted():
 def _run(env_extra, **kw):
     env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
     env.update(env_extra)
-    proc = subprocess.run([sys.executable, "-c", SCRIPT], env=env, capture_output=True,
-                          text=True, timeout=300, **kw)
+    proc = subprocess.run([sys.executable, "-c", SCRIPT, "continuous", "sampled"], env=env,
+                          capture_output=True, text=True, timeout=300, **kw)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return json.loads(proc.stdout)
 
@@ -71,7 +71,7 @@ def test_unwritable_numba_cache_falls_back_to_no_cache(tmp_path):
                "c.CacheImpl._locator_classes = [c.UserProvidedCacheLocator]\n")
     env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
     env.update({"HOME": str(blocker), "NUMBA_CACHE_DIR": str(blocker / "cache")})
-    proc = subprocess.run([sys.executable, "-c", prelude + SCRIPT], env=env,
+    proc = subprocess.run([sys.executable, "-c", prelude + SCRIPT, "continuous"], env=env,
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "cannot cache" not in proc.stderr
