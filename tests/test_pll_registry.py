@@ -25,6 +25,7 @@ from dfiglab.pll import (
     unregister_pll,
 )
 from dfiglab.poles import closed_loop_poles
+from dfiglab.system import build_system
 from dfiglab.spectrum import fit_mode, space_vector
 
 W_LPF = 2 * math.pi * 200.0       # [rad/s] the toy's loop-filter corner
@@ -115,14 +116,19 @@ def test_toy_pll_gives_an_admittance_that_tends_to_eq7(toy):
     assert open_loop_rhp_poles(case) == 0
 
 
+def _least_damped(case):
+    sy = build_system(case)
+    return max((p for p in closed_loop_poles(sy.device, sy.grid).poles if p.s.imag > 0),
+               key=lambda p: p.s.real)
+
+
 def test_toy_pll_simulates_and_agrees_with_its_admittance(toy):
     """The EMT run with the toy's kernel steps and the closed-loop pole of the toy's
     admittance (same case, R_s kept; K_pPLL 2.15 p.u. puts the toy's mode near the axis):
     mode frequency within 0.1 Hz, growth within 0.1 1/s (measured 0.004 Hz, 0.04 1/s)."""
     case = with_overrides(PAPER_CASE, {"pll.kp_pu": 2.15, "pll.discretization": toy,
                                        "model.include_stator_resistance": True})
-    pole = max((p for p in closed_loop_poles(case).least_damped(4) if p.s.imag > 0),
-               key=lambda p: p.s.real)
+    pole = _least_damped(case)
     f_pole = 50.0 + pole.s.imag / (2 * np.pi)
     res = simulate_case(case, 1.6, events=[SimEvent(0.1, grid_phase_step_deg=0.02)])
     assert res.pll == toy and not res.diverged
@@ -133,6 +139,5 @@ def test_toy_pll_simulates_and_agrees_with_its_admittance(toy):
     assert fit.growth_per_s == pytest.approx(pole.s.real, abs=0.1)
     # and the toy differs from the built-in PLL at the same gain (the check can fail)
     base = with_overrides(case, {"pll.discretization": "continuous"})
-    other = max((p for p in closed_loop_poles(base).least_damped(4) if p.s.imag > 0),
-                key=lambda p: p.s.real)
+    other = _least_damped(base)
     assert abs(50.0 + other.s.imag / (2 * np.pi) - f_pole) > 5.0

@@ -38,6 +38,7 @@ from dfiglab.params import Case
 from dfiglab.pll import hold_gain, pll_model, pll_q_column
 from dfiglab.reshaping import compensation_dq
 from dfiglab.response import FrequencyResponse
+from dfiglab.winding import refine_path, turns_to_count, winding_angle
 
 __all__ = [
     "AdmittanceParts",
@@ -289,17 +290,8 @@ def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint | None):
     return y_ss, y_rs, gd * mat2.mul(y_sr, w), gi_inv, mat2.mul(gpi, m), mat2.mul(gm, m)
 
 
-def _transitional_mode(case: Case, mode: str | None) -> Case:
-    """Transitional: callers not yet on ``case.reshaping.mode`` (stability/poles on main
-    before the PCC seam) pass the mode positionally; removed once none does."""
-    if mode is None or mode == case.reshaping.mode:
-        return case
-    from dfiglab.params import with_overrides
-    return with_overrides(case, {"reshaping.mode": mode})
-
-
-def admittance_full_s(case: Case, s: np.ndarray, op: OperatingPoint | None = None,
-                      _mode: str | None = None) -> np.ndarray:
+def admittance_full_s(case: Case, s: np.ndarray, op: OperatingPoint | None = None
+                      ) -> np.ndarray:
     """Y_dq^dfrc of eq. (8) at complex dq frequencies, without forming the three parts:
     ``Y = Y_ss + G_d Y_sr W (G_PLL^i_eff + G_i^-1 G_PLL^m - Y_rs)`` (one product instead of
     three; the stability functions evaluate it many times).
@@ -319,7 +311,6 @@ def admittance_full_s(case: Case, s: np.ndarray, op: OperatingPoint | None = Non
     ndarray, shape (n, 2, 2)
         The dq admittance [p.u.], motor convention.
     """
-    case = _transitional_mode(case, _mode)
     y_ss, y_rs, ysr_w, gi_inv, gpi, gm = _loop_terms(case, s, op)
     return y_ss + mat2.mul(ysr_w, gpi + gi_inv * gm - y_rs)
 
@@ -432,34 +423,21 @@ def admittance_parts_alphabeta(case: Case, f_hz, op: OperatingPoint | None = Non
 
 
 # --- open-loop stability of the device (the P of the GNC) -----------------------------------
-def _rhp_zeros_by_winding(fn, f: np.ndarray, close: bool = True) -> int:
-    """RHP zeros of the scalar ``fn(f)`` (f [Hz] on the dq axis, s = j 2 pi f) from its
-    phase change going up the axis, refined where a step turns by more than 0.3 rad; the
-    path is closed from the top end back to the bottom end (``angle(d[0]/d[-1])``).
-    Assumes ``fn`` has no RHP poles (its terms are stable by construction)."""
-    d = fn(f)
-    for _ in range(14):
-        turn = np.abs(np.angle(d[1:] / d[:-1]))
-        bad = turn > 0.3
-        if not np.any(bad):
-            break
-        mid = 0.5 * (f[:-1][bad] + f[1:][bad])
-        f = np.concatenate([f, mid])
-        order = np.argsort(f)
-        f = f[order]
-        d = np.concatenate([d, fn(mid)])[order]
-    total = float(np.sum(np.angle(d[1:] / d[:-1])))
-    if close:
-        total += float(np.angle(d[0] / d[-1]))
-    return max(0, int(round(-total / (2 * np.pi))))
+def _rhp_zeros_by_winding(fn, f: np.ndarray) -> int:
+    """RHP zeros of the scalar ``fn(f)`` (f [Hz] on the dq axis, s = j 2 pi f; no RHP poles,
+    its terms are stable by construction) from its phase change going up the axis, refined
+    where a step turns by more than 0.3 rad and closed from the top end back to the bottom
+    (:mod:`dfiglab.winding`)."""
+    f, d, _ = refine_path(f, fn(f), fn, tol_rad=0.3, max_passes=14)
+    count, _ = turns_to_count(winding_angle(d) + float(np.angle(d[0] / d[-1])))
+    return max(0, -count)
 
 
 def _axis_hz(f_max_hz: float, f1_hz: float, exclude_f1: bool) -> np.ndarray:
-    """Symmetric dq axis: 40 points per decade from 0.05 Hz to ``f_max_hz``, 0, and a dense
-    band of +-3 Hz around +-f_1; without R_s the machine's +-f_1 poles are left out."""
+    """Symmetric dq axis: 40 points per decade from 0.05 Hz to ``f_max_hz`` and 0; without
+    R_s the machine's +-f_1 poles are left out."""
     pos = np.geomspace(0.05, f_max_hz, int(40 * np.log10(f_max_hz / 0.05)) + 1)
-    band = f1_hz + np.linspace(-3.0, 3.0, 121)
-    f = np.unique(np.concatenate([-pos, pos, [0.0], band, -band]))
+    f = np.unique(np.concatenate([-pos, pos, [0.0]]))
     if exclude_f1:
         f = f[np.abs(np.abs(f) - f1_hz) > 1e-3]
     return f

@@ -134,10 +134,10 @@ def test_analyze_and_simulate_fig9_agree_on_frequency_and_growth(tmp_path, capsy
     """Acceptance: `analyze` (least-damped closed-loop pole at K_pPLL = 2.57 p.u., R_s kept
     as the simulator keeps it) and `simulate fig9` (least-squares mode fit of v_s over
     2.5-2.9 s, spectrum.json) with the same PLL model agree within 1 Hz and 1 1/s (the
-    brief's tolerance; measured: 0.02 Hz and 0.01 1/s for both). For the sampled PLL the
-    earlier "139.86 Hz analytic vs 139.3 Hz simulated" compared the GNC crossing (where the
-    eigenlocus crosses the real axis, 0.5 Hz above the pole for a growth of 4.6 1/s) with an
-    FFT peak: the pole itself is at 139.35 Hz, as simulated."""
+    brief's tolerance; measured: 0.02 Hz and 0.01 1/s for both), and so does the GNC's
+    oscillation frequency. For the sampled PLL the earlier "139.86 Hz analytic vs 139.3 Hz
+    simulated" came from the former GNC crossing search (linear interpolation across ~5 Hz
+    axis steps); the pole and today's GNC crossing are at 139.35 Hz, as simulated."""
     import json
 
     from dfiglab.cli import main
@@ -162,10 +162,8 @@ def test_analyze_and_simulate_fig9_agree_on_frequency_and_growth(tmp_path, capsy
     # tighter than the acceptance: the two methods really agree, not just within 1 Hz
     assert mode["f_hz"] == pytest.approx(pole["alphabeta_hz"], abs=0.1)
     assert mode["growth_per_s"] == pytest.approx(pole["real_per_s"], abs=0.1)
-    if pll == "sampled":
-        # the GNC crossing is not the pole frequency of a fast-growing mode
-        crossing = max(analysis["gnc"]["oscillation_hz"])
-        assert crossing - pole["alphabeta_hz"] > 0.3
+    crossing = max(analysis["gnc"]["oscillation_hz"])
+    assert mode["f_hz"] == pytest.approx(crossing, abs=1.0)
 
 
 def test_fit_mode_recovers_a_synthetic_growing_pair():
