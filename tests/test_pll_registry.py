@@ -25,8 +25,8 @@ from dfiglab.pll import (
     unregister_pll,
 )
 from dfiglab.poles import closed_loop_poles
-from dfiglab.system import build_system
 from dfiglab.spectrum import fit_mode, space_vector
+from dfiglab.system import build_system
 
 W_LPF = 2 * math.pi * 200.0       # [rad/s] the toy's loop-filter corner
 
