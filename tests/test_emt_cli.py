@@ -53,6 +53,12 @@ def test_scenario_file_and_divergence_writes_partial_output(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["diverged"] is True and summary["simulated_s"] < 2.0
     assert (out / "waveforms.csv").is_file()
+    # a blow-up is no oscillation spectrum: flagged, no peaks, and no NaN/Infinity in JSON
+    text = (out / "spectrum.json").read_text()
+    spec = json.loads(text)
+    assert spec["diverged"] is True and spec["peaks"] == [] and spec["mode"] is None
+    assert "NaN" not in text and "Infinity" not in text
+    assert summary["divergence_bounds"]["state_bound_pu"] == 3.0
 
 
 def test_bad_scenario_is_exit_2(tmp_path):

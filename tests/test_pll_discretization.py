@@ -299,3 +299,16 @@ def test_open_loop_count_sees_an_unstable_current_loop_and_its_measurement_loop(
     dense = _dense_measurement_loop_winding(cs)
     assert round(dense) > 0 and abs(dense - round(dense)) < 1e-6
     assert open_loop_rhp_poles(cs) == n_current + round(dense)
+
+
+@pytest.mark.parametrize("ki_pu", [0.0, 1.0])
+def test_sampled_pll_is_regular_at_dq_zero_also_with_ki_zero(kp257, ki_pu):
+    """pll.ki_pu = 0 gave 0/0 at dq s = 0 (alpha-beta exactly f_1) in the sampled terms, as
+    it did in eq. (7) before: the common (z - 1) cancels analytically now. The values at
+    s = 0 are the limits of those just beside it."""
+    case = with_overrides(kp257, {**SAMPLED, "pll.ki_pu": ki_pu})
+    for mode in ("none", "gz1", "gz2", "ideal"):
+        c = with_overrides(case, {"reshaping.mode": mode})
+        y = admittance_full_s(c, np.array([0.0 + 0j, 1e-7j]))
+        assert np.all(np.isfinite(y))
+        np.testing.assert_allclose(y[0], y[1], rtol=1e-5, atol=1e-7)   # O(s) change
