@@ -41,8 +41,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dfiglab.admittance import admittance_alphabeta
-from dfiglab.emt.model import Injection, RecordWindow, SimOptions, Tone
-from dfiglab.emt.simulate import simulate_case
 from dfiglab.grid import grid_rl
 from dfiglab.params import Case, ParameterError, with_overrides
 from dfiglab.response import FrequencyResponse
@@ -222,6 +220,9 @@ def _phasors_ls(x: np.ndarray, t: np.ndarray, f_hz: np.ndarray, slow_order: int 
 def run_injection(case: Case, spec: ScanSpec, run: ScanRun) -> dict:
     """Simulate one run and return the phasors of v_s and i_s at f_p and f_c of each point
     (the unit of work that goes to a Dask worker)."""
+    from dfiglab.emt.model import Injection, RecordWindow, SimOptions, Tone
+    from dfiglab.emt.simulate import simulate_case  # numba loads only when a scan runs
+
     f1 = case.machine.f1_hz
     # equal phases would add up to a large crest: spread them (Schroeder-like)
     n = len(run.inject_hz)
