@@ -141,7 +141,19 @@ PLL_REGISTRY: dict[str, type[PllModel]] = {}
 
 
 def register_pll(cls: type[PllModel]) -> type[PllModel]:
-    """Class decorator: register a :class:`PllModel` subclass under ``cls.name``."""
+    """Class decorator: register a :class:`PllModel` subclass under ``cls.name``.
+
+    Parameters
+    ----------
+    cls : type
+        A :class:`PllModel` subclass with a non-empty ``name``; that name becomes a valid
+        ``pll.discretization`` (analysis, simulation, scan, sweeps).
+
+    Returns
+    -------
+    type
+        ``cls`` itself.
+    """
     if not cls.name or not isinstance(cls.name, str):
         raise ValueError("register_pll: the class needs a non-empty name")
     PLL_REGISTRY[cls.name] = cls
@@ -165,7 +177,22 @@ def pll_names() -> tuple[str, ...]:
 
 
 def pll_model(case_or_name) -> PllModel:
-    """The PLL model of a case (``case.pll.discretization``) or of a name."""
+    """The PLL model of a case (``case.pll.discretization``) or of a name.
+
+    Parameters
+    ----------
+    case_or_name : Case or str
+
+    Returns
+    -------
+    PllModel
+        A new instance of the registered class.
+
+    Raises
+    ------
+    ValueError
+        The name is not registered (naming ``pll.discretization`` and the allowed names).
+    """
     name = case_or_name if isinstance(case_or_name, str) else case_or_name.pll.discretization
     try:
         return PLL_REGISTRY[name]()

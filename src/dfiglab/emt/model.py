@@ -200,8 +200,27 @@ def kernel_steps(case: Case):
 
 
 def estimate_run(case: Case, duration_s: float, decimation: int = 1) -> tuple[int, int]:
-    """(control samples, record bytes) of a run; raises ParameterError, naming the field and
-    the estimate, when it exceeds :data:`MAX_SAMPLES` or :data:`MAX_RECORD_BYTES`."""
+    """Size of a run, refused before it starts when too large.
+
+    Parameters
+    ----------
+    case : Case
+        ``converter.sample_time_s`` T_s [s].
+    duration_s : float
+        Simulated time [s].
+    decimation : int
+        Keep every ``decimation``-th sample.
+
+    Returns
+    -------
+    (n_samples, record_bytes) : tuple of int
+
+    Raises
+    ------
+    ParameterError
+        More than :data:`MAX_SAMPLES` control samples or records above
+        :data:`MAX_RECORD_BYTES`; one line with the estimate and what to change.
+    """
     ts = case.converter.sample_time_s
     n = int(round(duration_s / ts))
     rows = (n + decimation - 1) // decimation
