@@ -63,3 +63,12 @@ def test_scenario_file_and_divergence_writes_partial_output(tmp_path, capsys):
 
 def test_bad_scenario_is_exit_2(tmp_path):
     assert main(["simulate", "nope", "--out", str(tmp_path / "o")]) == 2
+
+
+@pytest.mark.parametrize("cmd", [["simulate", "fig9"], ["scan", "--serial", "--freqs", "23"]])
+def test_unknown_pll_override_is_one_line_exit_2(tmp_path, capsys, cmd):
+    out = tmp_path / "o"
+    assert main([*cmd, "--out", str(out), "--pll", "analog"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--pll" in err[0] and "continuous, sampled" in err[0]
+    assert not out.exists()
