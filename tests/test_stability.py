@@ -4,7 +4,7 @@ on the paper's cases and on seeded random hard cases (strongly unstable ones inc
 import numpy as np
 import pytest
 
-from dfiglab.device import current_loop_rhp_zeros
+from dfiglab.admittance import open_loop_rhp_poles
 from dfiglab.nyquist import NEAR_POLE_HZ
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import with_overrides
@@ -98,7 +98,7 @@ def test_open_loop_is_stable(paper):
 def test_open_loop_count_detects_an_unstable_current_loop(paper):
     # taken literally (15.75 p.u.) the current loop is unstable with the delay (notes)
     c = with_overrides(paper, {"current_control.gain_basis": "referred"})
-    assert current_loop_rhp_zeros(c) > 0
+    assert open_loop_rhp_poles(c) > 0
 
 
 def test_grid_resistance_indentation(paper):

@@ -23,23 +23,20 @@ References
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from dfiglab import mat2
-from dfiglab.admittance import _current_pi_inverse, admittance_full_s, delay, machine_blocks
+from dfiglab.admittance import admittance_full_s, open_loop_rhp_poles
 from dfiglab.errors import CoverageError
 from dfiglab.frames import dq_to_sequence, sequence_to_dq
 from dfiglab.operating import OperatingPoint
 from dfiglab.params import Case
 from dfiglab.response import FrequencyResponse
-from dfiglab.winding import refine_path, turns_to_count, winding_angle
 
 __all__ = ["Device", "DFIGDevice", "ParallelDevice", "ScaledDevice", "ResponseDevice",
-           "admittance", "current_loop_rhp_zeros"]
+           "admittance"]
 
 
 @runtime_checkable
@@ -116,12 +113,11 @@ class DFIGDevice:
         return (0.0, 2.0 * self.f1_hz)
 
     def open_loop_rhp_poles(self) -> int:
-        """RHP poles of Y: those of the rotor-current loop (:func:`current_loop_rhp_zeros`).
-
-        The PLL (positive gains, V_sd0 > 0), the reshaping filters (poles at -w_HPF) and the
-        machine with R_r > 0 are stable by construction.
-        """
-        return current_loop_rhp_zeros(self.case)
+        """RHP poles of Y (:func:`dfiglab.admittance.open_loop_rhp_poles`): the rotor-current
+        loop's and, with the sampled PLL, the measurement-feedthrough loop's, checked at run
+        time. The PLL, the reshaping filters and the machine with R_r > 0 are stable by
+        construction."""
+        return open_loop_rhp_poles(self.case)
 
     def describe(self) -> dict:
         c = self.case
@@ -303,37 +299,3 @@ def admittance(device, f_hz, frame: str = "alphabeta") -> FrequencyResponse:
         y = device.admittance_s(2j * np.pi * (f - device.f1_hz))
         return FrequencyResponse(f, dq_to_sequence(y), "alphabeta", "admittance")
     raise ValueError(f"frame: {frame!r} is not 'dq' or 'alphabeta'")
-
-
-def current_loop_rhp_zeros(case: Case) -> int:
-    """RHP zeros of det(G_i^{-1} I + G_d Y_rr): the rotor-current loop's unstable poles.
-
-    Same RHP zeros as det(I + G_d G_i Y_rr), with no pole at the PI integrator and stable
-    open-loop poles (R_r > 0), counted by the winding along the dq axis. Only the machine,
-    converter, current control and model sections enter; cached on them (bounded, so a
-    sweep over machine parameters does not grow memory).
-    """
-    return _current_loop_rhp_zeros(case.machine, case.converter, case.current_control,
-                                   case.model)
-
-
-@functools.lru_cache(maxsize=256)
-def _current_loop_rhp_zeros(machine, converter, current_control, model) -> int:
-    case = Case(machine=machine, converter=converter, current_control=current_control,
-                model=model)
-
-    def fn(f):
-        s = 2j * np.pi * f
-        _, _, _, y_rr = machine_blocks(case, s)
-        return mat2.det(_current_pi_inverse(case, s)[:, None, None] * np.eye(2)
-                        + delay(case, s)[:, None, None] * y_rr)
-
-    n = 40 * 6 + 1
-    pos = np.geomspace(0.05, 20e3, n)
-    f = np.unique(np.concatenate([-pos[::-1], [0.0], pos]))
-    if not case.model.include_stator_resistance:
-        f = f[np.abs(np.abs(f) - case.machine.f1_hz) > 1e-3]
-    f, d, _ = refine_path(f, fn(f), fn, tol_rad=0.3, max_passes=12)
-    total = winding_angle(d) + float(np.angle(d[0] / d[-1]))
-    count, _ = turns_to_count(total)
-    return max(0, -count)
