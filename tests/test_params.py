@@ -48,10 +48,10 @@ def test_parse_override():
 
 
 @pytest.mark.parametrize("key,value,needle", [
-    ("machine.l_ls_pu", 0.0, r"machine.l_ls_pu.*allowed \(0"),
+    ("machine.l_ls_pu", 0.0, r"machine.l_ls_pu.*allowed \[0.0001, 2\]"),
     ("machine.l_m_pu", -1.0, r"machine.l_m_pu.*allowed"),
     ("converter.sample_time_s", 0.0, r"converter.sample_time_s.*allowed"),
-    ("grid.scr", 0.0, r"grid.scr.*allowed \(0"),
+    ("grid.scr", 0.0, r"grid.scr.*allowed \[1, 1000\]"),
     ("grid.scr", -2.0, r"grid.scr"),
     ("pll.kp_pu", float("nan"), r"pll.kp_pu: NaN"),
     ("grid.scr", "two", r"grid.scr: expected a number"),
@@ -70,9 +70,14 @@ def test_sigma_must_be_positive():
     # L_m^2 >= L_s L_r is impossible for positive leakages; build it through a huge L_m and
     # negative leakage is already refused, so check the message of the sigma guard directly
     from dfiglab.params import MachineParams
+    # within the ranges of PARAMETERS sigma > 0 always holds; the magnitudes that would break
+    # it are refused by the range checks first
     m = MachineParams(l_ls_pu=1e-12, l_lr_pu=1e-12, l_m_pu=1e12)
-    with pytest.raises(ParameterError, match="sigma"):
+    with pytest.raises(ParameterError, match=r"machine.l_ls_pu.*allowed"):
         m.validate()
+    tight = MachineParams(l_ls_pu=1e-4, l_lr_pu=1e-4, l_m_pu=50.0)
+    assert 0 < tight.sigma < 1e-5
+    tight.validate()
 
 
 def test_bad_toml_and_missing_file(tmp_path):

@@ -32,7 +32,7 @@ def test_round_trip(tmp_path, ts, write, read, name):
     np.testing.assert_array_equal(back.t_s, ts.t_s)          # lossless (17 digits in CSV)
     np.testing.assert_array_equal(back.values, ts.values)
     assert back.names == ts.names and back.units == ts.units
-    assert meta == {**META, "limit": "inf"}
+    assert meta == {**META, "limit": None}          # strict JSON: non-finite -> null
 
 
 def test_csv_header_is_readable(tmp_path, ts):

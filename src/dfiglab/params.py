@@ -16,6 +16,9 @@ References
 ----------
 .. [1] X. Xiong, B. Luo, L. Li, Z. Sun and F. Blaabjerg, "Impedance Reshaping Method of
    DFIG System Based on Compensating Rotor Current Dynamic to Eliminate PLL Influence."
+.. [2] G. Abad, J. Lopez, M. A. Rodriguez, L. Marroyo and G. Iwanski, *Doubly Fed Induction
+   Machine: Modeling and Control for Wind Energy Generation*, Wiley-IEEE Press, 2011
+   (the 2 MW example machine).
 """
 
 from __future__ import annotations
@@ -23,7 +26,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -34,6 +36,19 @@ from dfiglab.constants import (
     PLL_GAIN_BASES,
     RESHAPING_MODES,
     pll_type_names,
+)
+from dfiglab.paramspec import (
+    _INTEGER,
+    MAX_CASE_FILE_BYTES,
+    MAX_VALUE_CHARS,
+    TINY,
+    ParameterError,
+    ParamSpec,
+    _cut,
+    _short,
+    parse_number,
+    parse_value,
+    read_toml,
 )
 
 __all__ = [
@@ -49,6 +64,16 @@ __all__ = [
     "Case",
     "Bases",
     "PAPER_CASE",
+    "GENERIC_2MW_CASE",
+    "BUILTIN_CASES",
+    "PARAMETERS",
+    "ParamSpec",
+    "read_toml",
+    "parse_value",
+    "parse_number",
+    "TINY",
+    "MAX_VALUE_CHARS",
+    "MAX_CASE_FILE_BYTES",
     "load_case",
     "case_from_dict",
     "with_overrides",
@@ -57,36 +82,101 @@ __all__ = [
 ]
 
 
-class ParameterError(ValueError):
-    """An invalid case parameter; the message names the dotted key and the allowed range."""
+HOLD_MODELS: tuple[str, ...] = ("delay", "sampled")
+"""Values of ``converter.hold_model`` (see :class:`ConverterParams`)."""
 
 
-# --- validation helpers ------------------------------------------------------------------
-def _check(key: str, value: Any, *, low: float | None = None, high: float | None = None,
-           low_open: bool = True, high_open: bool = False, allow_inf: bool = False) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{key}: expected a number, got {type(value).__name__} {value!r}")
-    if math.isnan(value):
-        raise ParameterError(f"{key}: NaN is not allowed")
-    if math.isinf(value) and not allow_inf:
-        raise ParameterError(f"{key}: must be finite, got {value}")
-    if low is not None and (value <= low if low_open else value < low):
-        rng = _range_text(low, high, low_open, high_open)
-        raise ParameterError(f"{key}: {value!r} is out of range, allowed {rng}")
-    if high is not None and (value >= high if high_open else value > high):
-        rng = _range_text(low, high, low_open, high_open)
-        raise ParameterError(f"{key}: {value!r} is out of range, allowed {rng}")
+# --- the parameter table: one definition per key drives validation, `case init` and docs ---
+_Z = "stator base impedance Z_b = V_b / I_b (reactance at f_1: X = omega_b L)"
+PARAMETERS: dict[str, ParamSpec] = {s.key: s for s in (
+    # machine (Table I of [1]_); rotor quantities referred to the stator
+    ParamSpec("machine.rated_voltage_v", "V", "rated stator voltage, line-line rms (sets V_b)",
+              low=100, high=50e3),
+    ParamSpec("machine.rated_power_w", "W", "rated power, the power base S_b",
+              low=1e3, high=1e8),
+    ParamSpec("machine.f1_hz", "Hz", "grid (stator) frequency f_1, the frequency base (50 or "
+              "60 Hz grids, with margin)", low=40, high=70),
+    ParamSpec("machine.rotor_frequency_hz", "Hz",
+              "rotor electrical frequency n_p omega_mech / (2 pi); f_1 - f_r is the slip frequency "
+              "(0 = standstill, < 0 reverse rotation)", low=-150, high=150),
+    ParamSpec("machine.pole_pairs", "1 (integer)", "pole pairs n_p", low=1, high=50),
+    ParamSpec("machine.dc_voltage_v", "V", "DC-link voltage of the back-to-back converter",
+              low=1, high=1e5),
+    ParamSpec("machine.l_ls_pu", "p.u.", "stator leakage inductance L_ls", _Z, low=1e-4, high=2),
+    ParamSpec("machine.l_lr_pu", "p.u.", "rotor leakage inductance L_lr, referred to the stator",
+              _Z, low=1e-4, high=2),
+    ParamSpec("machine.l_m_pu", "p.u.", "magnetising inductance L_m", _Z, low=0.1, high=50),
+    ParamSpec("machine.r_s_pu", "p.u.", "stator resistance R_s (0 = lossless stator)", _Z,
+              low=1e-12, high=0.5, zero_ok=True),
+    ParamSpec("machine.r_r_pu", "p.u.", "rotor resistance R_r, referred to the stator", _Z,
+              low=1e-12, high=0.5, zero_ok=True),
+    ParamSpec("machine.turns_ratio", "1", "stator/rotor turns ratio N_s/N_r (reads "
+              "current_control gains with gain_basis = rotor_actual)", low=0.05, high=20),
+    # converter
+    ParamSpec("converter.sample_time_s", "s", "control sample time T_s of the rotor-side converter",
+              low=1e-6, high=1e-2),
+    ParamSpec("converter.delay_samples", "1", "converter delay in samples: G_d = exp(-n T_s s) "
+              "(1.5 = one sample of computation + half a sample of PWM hold)", low=0, high=10),
+    ParamSpec("converter.hold_model", "-", "analytical hold model: delay (paper) or sampled "
+              "(adds the folded images of the held voltage)", choices=HOLD_MODELS),
+    # current control
+    ParamSpec("current_control.kp_printed", "p.u.", "rotor-current PI proportional gain as printed",
+              "p.u. rotor voltage per p.u. rotor current, read through gain_basis",
+              low=1e-6, high=1e4),
+    ParamSpec("current_control.ki_printed", "p.u./s", "rotor-current PI integral gain as printed "
+              "(0 = P control)", "p.u. rotor voltage per p.u. rotor current per second",
+              low=1e-9, high=1e7, zero_ok=True),
+    ParamSpec("current_control.gain_basis", "-", "rotor_actual: stator-referred gain = "
+              "turns_ratio^2 x printed; referred: taken literally", choices=CURRENT_GAIN_BASES),
+    # PLL
+    ParamSpec("pll.kp_pu", "1", "PLL proportional gain as a multiple m of kp_table "
+              "(the paper's \"K_pPLL = m p.u.\")", "not a per-unit quantity: a multiplier",
+              low=1e-12, high=100),
+    ParamSpec("pll.ki_pu", "1", "PLL integral gain as a multiple of ki_table (0 = P-only PLL)",
+              "not a per-unit quantity: a multiplier", low=1e-9, high=100, zero_ok=True),
+    ParamSpec("pll.kp_table", "rad/s per V", "Table I PLL proportional gain (per p.u. V with "
+              "gain_basis = per_unit)", low=1e-9, high=1e3),
+    ParamSpec("pll.ki_table", "rad/s^2 per V", "Table I PLL integral gain (per p.u. V with "
+              "gain_basis = per_unit)", low=1e-9, high=1e5, zero_ok=True),
+    ParamSpec("pll.gain_basis", "-", "per_volt: V_sd0 in volts in eq. (7); per_unit: in p.u.",
+              choices=PLL_GAIN_BASES),
+    ParamSpec("pll.discretization", "-", "analytical PLL model: continuous (eq. 7) or sampled "
+              "(the simulator's digital PLL) or a registered PLL type (dfiglab.pll)",
+              choices_from=pll_type_names),
+    # reshaping
+    ParamSpec("reshaping.mode", "-", "impedance-reshaping branch of Figs. 4-5 (none, G_z1, G_z2, "
+              "ideal)", choices=RESHAPING_MODES),
+    ParamSpec("reshaping.hpf_cutoff_hz", "Hz", "cut-off of the high-pass filter of eq. (13)",
+              low=1e-3, high=1000),
+    ParamSpec("reshaping.hpf_q", "1", "quality factor Q of the HPF of eq. (13)", low=1e-3, high=100),
+    ParamSpec("reshaping.hpf_gain", "1", "high-frequency gain A(inf) of the HPF of eq. (13)",
+              low=1e-3, high=100),
+    # grid
+    ParamSpec("grid.scr", "1", "short-circuit ratio: |Z_g| = 1/SCR p.u. at f_1",
+              "ratio of the grid's short-circuit power to machine.rated_power_w", low=1, high=1000),
+    ParamSpec("grid.x_over_r", "1", "X/R of the grid impedance (inf = purely inductive)",
+              low=0.1, allow_inf=True),
+    ParamSpec("grid.voltage_pu", "p.u.", "grid source voltage |V_g|", "of V_b (rated peak phase "
+              "voltage)", low=0.5, high=1.5),
+    # operating point
+    ParamSpec("operating.p_ref_pu", "p.u.", "stator active-power reference, motor sign "
+              "(-1 = rated generation)", "of S_b = machine.rated_power_w", low=-2, high=2),
+    ParamSpec("operating.q_ref_pu", "p.u.", "stator reactive-power reference, motor sign",
+              "of S_b = machine.rated_power_w", low=-2, high=2),
+    # model options
+    ParamSpec("model.include_stator_resistance", "bool", "keep R_s in the analytical model "
+              "(the paper neglects it; the simulator always keeps it); with r_s_pu = 0 it "
+              "reads false: the lossless stator of eq. (3)"),
+)}
+"""Every case key with unit, meaning, what "p.u." means for it and its allowed range.
+The ranges bound what is physically meaningful for a DFIG from a lab machine to a large
+turbine and what the numerics are tested over (docs/cases.md is generated from this)."""
 
 
-def _range_text(low, high, low_open, high_open) -> str:
-    lo = "(-inf" if low is None else ("(" if low_open else "[") + f"{low:g}"
-    hi = "inf)" if high is None else f"{high:g}" + (")" if high_open else "]")
-    return f"{lo}, {hi}"
-
-
-def _check_choice(key: str, value: Any, choices: tuple[str, ...]) -> None:
-    if not isinstance(value, str) or value not in choices:
-        raise ParameterError(f"{key}: {value!r} is not one of {', '.join(choices)}")
+def _validate_fields(obj: Any, section: str) -> None:
+    """Check every field of a section against :data:`PARAMETERS`."""
+    for f in fields(obj):
+        PARAMETERS[f"{section}.{f.name}"].check(getattr(obj, f.name))
 
 
 # --- sections ----------------------------------------------------------------------------
@@ -113,20 +203,8 @@ class MachineParams:
     turns_ratio: float = 0.33
 
     def validate(self, p: str = "machine") -> None:
-        _check(f"{p}.rated_voltage_v", self.rated_voltage_v, low=0)
-        _check(f"{p}.rated_power_w", self.rated_power_w, low=0)
-        _check(f"{p}.f1_hz", self.f1_hz, low=0)
-        _check(f"{p}.rotor_frequency_hz", self.rotor_frequency_hz, low=-1000, high=1000)
-        if not isinstance(self.pole_pairs, int) or isinstance(self.pole_pairs, bool) or self.pole_pairs < 1:
-            raise ParameterError(f"{p}.pole_pairs: expected an integer >= 1, got {self.pole_pairs!r}")
-        _check(f"{p}.dc_voltage_v", self.dc_voltage_v, low=0)
-        _check(f"{p}.l_ls_pu", self.l_ls_pu, low=0)
-        _check(f"{p}.l_lr_pu", self.l_lr_pu, low=0)
-        _check(f"{p}.l_m_pu", self.l_m_pu, low=0)
-        _check(f"{p}.r_s_pu", self.r_s_pu, low=0, low_open=False)
-        _check(f"{p}.r_r_pu", self.r_r_pu, low=0, low_open=False)
-        _check(f"{p}.turns_ratio", self.turns_ratio, low=0)
-        if self.sigma <= 0:
+        _validate_fields(self, p)
+        if self.sigma <= 0:  # pragma: no cover - unreachable within the ranges of PARAMETERS
             raise ParameterError(f"machine.l_ls_pu/l_lr_pu/l_m_pu: leakage factor sigma = "
                                  f"{self.sigma:.3g} must be > 0 (allowed (0, 1))")
 
@@ -149,10 +227,6 @@ class MachineParams:
         return self.f1_hz - self.rotor_frequency_hz
 
 
-HOLD_MODELS: tuple[str, ...] = ("delay", "sampled")
-"""Values of ``converter.hold_model`` (see :class:`ConverterParams`)."""
-
-
 @dataclass(frozen=True)
 class ConverterParams:
     """Rotor-side converter sampling and delay. The delay model is
@@ -173,9 +247,7 @@ class ConverterParams:
     hold_model: str = "delay"
 
     def validate(self, p: str = "converter") -> None:
-        _check(f"{p}.sample_time_s", self.sample_time_s, low=0, high=0.01)
-        _check(f"{p}.delay_samples", self.delay_samples, low=0, high=10, low_open=False)
-        _check_choice(f"{p}.hold_model", self.hold_model, HOLD_MODELS)
+        _validate_fields(self, p)
 
     @property
     def delay_s(self) -> float:
@@ -197,9 +269,7 @@ class CurrentControlParams:
     gain_basis: str = "rotor_actual"
 
     def validate(self, p: str = "current_control") -> None:
-        _check(f"{p}.kp_printed", self.kp_printed, low=0)
-        _check(f"{p}.ki_printed", self.ki_printed, low=0, low_open=False)
-        _check_choice(f"{p}.gain_basis", self.gain_basis, CURRENT_GAIN_BASES)
+        _validate_fields(self, p)
 
 
 @dataclass(frozen=True)
@@ -227,12 +297,7 @@ class PllParams:
     discretization: str = "continuous"
 
     def validate(self, p: str = "pll") -> None:
-        _check(f"{p}.kp_pu", self.kp_pu, low=0)
-        _check(f"{p}.ki_pu", self.ki_pu, low=0, low_open=False)
-        _check(f"{p}.kp_table", self.kp_table, low=0)
-        _check(f"{p}.ki_table", self.ki_table, low=0, low_open=False)
-        _check_choice(f"{p}.gain_basis", self.gain_basis, PLL_GAIN_BASES)
-        _check_choice(f"{p}.discretization", self.discretization, pll_type_names())
+        _validate_fields(self, p)
 
 
 @dataclass(frozen=True)
@@ -246,10 +311,7 @@ class ReshapingParams:
     hpf_gain: float = 1.0
 
     def validate(self, p: str = "reshaping") -> None:
-        _check_choice(f"{p}.mode", self.mode, RESHAPING_MODES)
-        _check(f"{p}.hpf_cutoff_hz", self.hpf_cutoff_hz, low=0, high=1000)
-        _check(f"{p}.hpf_q", self.hpf_q, low=0, high=100)
-        _check(f"{p}.hpf_gain", self.hpf_gain, low=0, high=100)
+        _validate_fields(self, p)
 
 
 @dataclass(frozen=True)
@@ -262,9 +324,7 @@ class GridParams:
     voltage_pu: float = 1.0
 
     def validate(self, p: str = "grid") -> None:
-        _check(f"{p}.scr", self.scr, low=0, high=1e4)
-        _check(f"{p}.x_over_r", self.x_over_r, low=0, allow_inf=True)
-        _check(f"{p}.voltage_pu", self.voltage_pu, low=0, high=2)
+        _validate_fields(self, p)
 
     @property
     def impedance_pu(self) -> complex:
@@ -284,8 +344,7 @@ class OperatingParams:
     q_ref_pu: float = 0.0
 
     def validate(self, p: str = "operating") -> None:
-        _check(f"{p}.p_ref_pu", self.p_ref_pu, low=-3, high=3, low_open=False)
-        _check(f"{p}.q_ref_pu", self.q_ref_pu, low=-3, high=3, low_open=False)
+        _validate_fields(self, p)
 
 
 @dataclass(frozen=True)
@@ -295,9 +354,7 @@ class ModelOptions:
     include_stator_resistance: bool = False
 
     def validate(self, p: str = "model") -> None:
-        if not isinstance(self.include_stator_resistance, bool):
-            raise ParameterError(f"{p}.include_stator_resistance: expected true or false, "
-                                 f"got {self.include_stator_resistance!r}")
+        _validate_fields(self, p)
 
 
 @dataclass(frozen=True)
@@ -334,6 +391,10 @@ class Case:
             raise ParameterError(f"name: expected a string, got {self.name!r}")
         for section in _SECTIONS:
             getattr(self, section).validate(section)
+        if self.model.include_stator_resistance and self.machine.r_s_pu == 0.0:
+            # R_s kept but zero is the lossless stator: the R_s-free model of eq. (3) (the
+            # 4x4 inversion of eqs. (1)-(2) would be singular at dq +-f_1, LinAlgError)
+            object.__setattr__(self, "model", replace(self.model, include_stator_resistance=False))
 
     # --- derived quantities (computed once per immutable case, never given) ---
     @functools.cached_property
@@ -373,7 +434,35 @@ _SECTION_TYPES = {f.name: f.type for f in fields(Case) if f.name in _SECTIONS}
 PAPER_CASE = Case()
 """The built-in case of Table I in [1]_ at rated power, SCR 2, K_pPLL = 1 p.u."""
 
-BUILTIN_CASES = {"paper": PAPER_CASE}
+# A generic 2 MW, 690 V, 50 Hz DFIG: the machine of Abad et al. [2]_ (2 MW example machine:
+# R_s = 2.6 mOhm, L_ss = L_sr = 87 uH, L_m = 2.5 mH, R_r' = 2.9 mOhm, n_p = 2, u = 0.34,
+# V_dc = 1150 V), in this module's p.u. system (S_b = 2 MW, Z_b = 0.2381 Ohm,
+# L_b = 0.7578 mH). Current PI by internal-model tuning, K_p = alpha sigma L_r / omega_b
+# with alpha = 2000 rad/s, zero at 100 rad/s as in Table I of [1]_; the PLL of Table I.
+# Every value and its derivation: docs/cases.md.
+_GENERIC_2MW_ZB = (690.0**2 / 2e6)                 # Z_b = V_ll^2 / S_b = 0.23805 Ohm
+_GENERIC_2MW_LB = _GENERIC_2MW_ZB / (2 * math.pi * 50.0)
+_G_L_LEAK = round(87e-6 / _GENERIC_2MW_LB, 4)      # 0.1148
+_G_L_M = round(2.5e-3 / _GENERIC_2MW_LB, 4)        # 3.2991
+_G_SIGMA_LR = (_G_L_LEAK + _G_L_M) - _G_L_M**2 / (_G_L_LEAK + _G_L_M)
+_G_KP = round(2000.0 * _G_SIGMA_LR / (2 * math.pi * 50.0), 3)
+GENERIC_2MW_CASE = Case(
+    name="generic_2mw",
+    machine=MachineParams(rated_voltage_v=690.0, rated_power_w=2e6, f1_hz=50.0,
+                          rotor_frequency_hz=55.0, pole_pairs=2, dc_voltage_v=1150.0,
+                          l_ls_pu=_G_L_LEAK, l_lr_pu=_G_L_LEAK, l_m_pu=_G_L_M,
+                          r_s_pu=round(2.6e-3 / _GENERIC_2MW_ZB, 5),
+                          r_r_pu=round(2.9e-3 / _GENERIC_2MW_ZB, 5), turns_ratio=0.34),
+    current_control=CurrentControlParams(kp_printed=_G_KP, ki_printed=round(100.0 * _G_KP, 1),
+                                         gain_basis="referred"),
+    grid=GridParams(scr=2.5, x_over_r=10.0),
+    model=ModelOptions(include_stator_resistance=True),
+)
+"""A generic 2 MW, 690 V, 50 Hz DFIG (Abad et al. [2]_), at rated power on an SCR 2.5,
+X/R 10 grid, R_s kept in the model (docs/cases.md)."""
+
+BUILTIN_CASES: dict[str, Case] = {"paper": PAPER_CASE, "generic_2mw": GENERIC_2MW_CASE}
+"""Cases selectable by name (``--case NAME``, ``load_case(NAME)``, a file's ``base = NAME``)."""
 
 
 # --- construction from data -----------------------------------------------------------------
@@ -383,50 +472,65 @@ def _section_fields(section: str) -> dict[str, dataclasses.Field]:
 
 
 def _coerce(key: str, template: Any, value: Any) -> Any:
-    """Convert a TOML/CLI value to the field's type, or raise naming the key."""
+    """Convert a TOML/CLI value to the field's type, or raise naming the key and range."""
+    spec = PARAMETERS.get(key)
+    rng = f" in {spec.range_text}" if spec is not None else ""
     if isinstance(template, bool):
         if isinstance(value, bool):
             return value
-        if isinstance(value, str) and value.lower() in ("true", "false"):
-            return value.lower() == "true"
-        raise ParameterError(f"{key}: expected true or false, got {value!r}")
+        if isinstance(value, str) and value.strip().lower() in ("true", "false"):
+            return value.strip().lower() == "true"
+        raise ParameterError(f"{key}: expected true or false, got {_short(value)}")
     if isinstance(template, int):
         if isinstance(value, int) and not isinstance(value, bool):
             return value
-        raise ParameterError(f"{key}: expected an integer, got {value!r}")
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        if isinstance(value, str) and _INTEGER.fullmatch(value.strip()) and len(value) < 20:
+            return int(value.strip())
+        raise ParameterError(f"{key}: expected an integer{rng}, got {_short(value)}")
     if isinstance(template, float):
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
+        if isinstance(value, int) and not isinstance(value, bool):
+            if abs(value) > 2**1023:
+                raise ParameterError(f"{key}: integer beyond the float range, allowed{rng or ' finite'}")
             return float(value)
-        if isinstance(value, str):
-            try:
-                return float(value)
-            except ValueError:
-                pass
-        raise ParameterError(f"{key}: expected a number, got {value!r}")
-    if isinstance(template, str):
-        if isinstance(value, str):
+        if isinstance(value, float):
             return value
-        raise ParameterError(f"{key}: expected a string, got {value!r}")
-    raise ParameterError(f"{key}: unsupported value {value!r}")  # pragma: no cover
+        if isinstance(value, str):
+            x = parse_number(value)
+            if x is not None:
+                return x
+        raise ParameterError(f"{key}: expected a number{rng} (plain decimal), got {_short(value)}")
+    if isinstance(template, str):
+        if isinstance(value, str) and len(value) <= MAX_VALUE_CHARS:
+            return value
+        raise ParameterError(f"{key}: expected a string{rng}, got {_short(value)}")
+    raise ParameterError(f"{key}: unsupported value {_short(value)}")  # pragma: no cover
 
 
 def with_overrides(case: Case, updates: Mapping[str, Any]) -> Case:
     """Return a new case with dotted-key updates applied, e.g. ``{"pll.kp_pu": 2.57}``.
 
-    Unknown keys and values of the wrong type raise :class:`ParameterError`.
+    Values may be typed (TOML) or text (``"2.57"``, ``"true"``). Unknown keys and values of
+    the wrong type or out of range raise :class:`ParameterError` naming the key.
     """
     per_section: dict[str, dict[str, Any]] = {}
     name = case.name
     for key, value in updates.items():
+        if not isinstance(key, str):
+            raise ParameterError(f"{_short(key)}: a key must be text")
         if key == "name":
-            name = str(value)
+            if not isinstance(value, str) or not value.strip() or len(value) > MAX_VALUE_CHARS:
+                raise ParameterError(f"name: expected a non-empty string of at most "
+                                     f"{MAX_VALUE_CHARS} characters, got {_short(value)}")
+            name = value
             continue
         section, _, fname = key.partition(".")
         if section not in _SECTIONS or not fname:
-            raise ParameterError(f"{key}: unknown key (sections: {', '.join(_SECTIONS)})")
+            raise ParameterError(f"{_cut(key)}: unknown key (sections: {', '.join(_SECTIONS)})")
         known = _section_fields(section)
         if fname not in known:
-            raise ParameterError(f"{key}: unknown key (known in {section}: {', '.join(known)})")
+            raise ParameterError(f"{_cut(key)}: unknown key (known in {section}: {', '.join(known)})")
         template = getattr(getattr(case, section), fname)
         per_section.setdefault(section, {})[fname] = _coerce(key, template, value)
     kwargs = {s: replace(getattr(case, s), **v) for s, v in per_section.items()}
@@ -434,54 +538,58 @@ def with_overrides(case: Case, updates: Mapping[str, Any]) -> Case:
 
 
 def case_from_dict(data: Mapping[str, Any], base: Case = PAPER_CASE) -> Case:
-    """Build a case from nested mappings (as read from TOML) on top of ``base``."""
+    """Build a case from nested mappings (as read from TOML) on top of ``base``.
+
+    Every table must be a known section, even an empty one (a misspelt ``[gird]`` is an
+    error, not a silent no-op); sub-tables inside a section are refused by key.
+    """
     flat: dict[str, Any] = {}
     for key, value in data.items():
         if key == "name":
             flat["name"] = value
         elif isinstance(value, Mapping):
+            if key not in _SECTIONS:
+                raise ParameterError(f"[{_cut(key)}]: unknown section "
+                                     f"(sections: {', '.join(_SECTIONS)})")
             for sub, v in value.items():
                 flat[f"{key}.{sub}"] = v
         else:
-            raise ParameterError(f"{key}: unknown key or not a section")
+            raise ParameterError(f"{_cut(key)}: unknown key or not a section "
+                                 f"(sections: {', '.join(_SECTIONS)})")
     return with_overrides(base, flat)
 
 
 def load_case(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> Case:
-    """Load a case from a TOML file (or the built-in ``paper`` case when ``path`` is None
-    or ``"paper"``) and apply dotted-key ``overrides``.
+    """Load a case from a TOML file (or a built-in case: ``None`` or ``"paper"`` for the
+    paper's, ``"generic_2mw"`` ...) and apply dotted-key ``overrides``.
 
-    ``x_over_r = "inf"`` is accepted in TOML (TOML also has ``inf``).
+    A file may start from a built-in case with ``base = "generic_2mw"`` (default ``paper``).
+    ``x_over_r = inf`` (or ``"inf"``) is accepted.
     """
     if path is None or str(path) in BUILTIN_CASES:
         case = BUILTIN_CASES["paper" if path is None else str(path)]
     else:
-        p = Path(path)
-        if not p.is_file():
-            raise ParameterError(f"case file {str(p)!r} does not exist")
-        try:
-            data = tomllib.loads(p.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ParameterError(f"case file {str(p)!r} is not valid TOML: {exc}") from None
-        case = case_from_dict(data)
+        if not str(path).strip():
+            raise ParameterError("case file: empty path")
+        data = read_toml(path, hint=f" (built-in cases: {', '.join(BUILTIN_CASES)}; "
+                                    f"`dfiglab case init FILE` writes one)")
+        base = data.pop("base", "paper")
+        if not isinstance(base, str) or base not in BUILTIN_CASES:
+            raise ParameterError(f"base: {_short(base)} is not one of {', '.join(BUILTIN_CASES)}")
+        case = case_from_dict(data, BUILTIN_CASES[base])
     return with_overrides(case, overrides or {})
 
 
 def parse_override(text: str) -> tuple[str, Any]:
-    """Parse ``key=value`` from the command line (value as TOML scalar or bare string)."""
+    """Parse ``key=value`` (value read by :func:`parse_value`)."""
     key, sep, raw = text.partition("=")
     if not sep or not key.strip():
-        raise ParameterError(f"--set {text!r}: expected key=value")
-    raw = raw.strip()
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw
-    return key.strip(), value
+        raise ParameterError(f"{_short(text)}: expected key=value, e.g. pll.kp_pu=2.57")
+    return key.strip(), parse_value(raw)
 
 
 def case_to_dict(case: Case) -> dict[str, Any]:
-    """Nested plain-data view of a case (for JSON/TOML metadata)."""
+    """Nested plain-data view of a case (for JSON/TOML metadata); +inf becomes ``"inf"``."""
     out: dict[str, Any] = {"name": case.name}
     for s in _SECTIONS:
         out[s] = {k: (str(v) if isinstance(v, float) and math.isinf(v) else v)

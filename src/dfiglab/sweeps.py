@@ -597,12 +597,13 @@ def load_spec(path: str | Path) -> SweepSpec:
     p = Path(path)
     if not p.is_file():
         raise SweepSpecError(f"spec file {str(p)!r} does not exist")
-    text = p.read_text()
     try:
+        text = p.read_text(encoding="utf-8")
         data = json.loads(text) if p.suffix == ".json" else tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:  # unreadable, not UTF-8, invalid, too deep
         raise SweepSpecError(f"spec file {str(p)!r} is not valid "
-                             f"{'JSON' if p.suffix == '.json' else 'TOML'}: {exc}") from None
+                             f"{'JSON' if p.suffix == '.json' else 'TOML'}: "
+                             f"{' '.join(str(exc).split())[:120] or type(exc).__name__}") from None
     return spec_from_dict(data, base_dir=p.parent, source_text=text)
 
 

@@ -23,7 +23,7 @@ from dfiglab import __version__
 __all__ = ["main", "build_parser", "COMMANDS", "SUMMARIES"]
 
 COMMANDS: tuple[str, ...] = ("analyze", "figure", "reproduce", "simulate", "scan",
-                             "sweep", "map", "boundary")
+                             "sweep", "map", "boundary", "case")
 """Command modules, in the order ``dfiglab --help`` lists them."""
 
 SUMMARIES: dict[str, str] = {
@@ -35,6 +35,7 @@ SUMMARIES: dict[str, str] = {
     "sweep": "robustness sweep over parameters into a Parquet file (Dask, resumable)",
     "map": "stability map / Table II view of a sweep file",
     "boundary": "stability boundary by bisection on the GNC verdict",
+    "case": "write, show and document case files (every key, unit, range)",
 }
 """One-line summary per command for ``dfiglab --help`` without importing the command's module
 (a command missing here is imported to list it: correct, only slower)."""
@@ -63,7 +64,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     -------
     argparse.ArgumentParser
     """
-    parser = argparse.ArgumentParser(
+    from dfiglab.cli.common import OneLineArgumentParser
+    parser = OneLineArgumentParser(
         prog="dfiglab",
         description="DFIG + RSC + PLL on a weak grid: impedance model, stability, "
                     "reshaping (Xiong et al.), time-domain simulation and scans.")
@@ -78,23 +80,40 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``dfiglab`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    """Run ``dfiglab`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status.
+
+    Usage errors are one line (exit 2). Outputs a command staged in ``--out`` and did not
+    commit itself are committed when it returns 0 or 1 and discarded otherwise.
+    """
+    from dfiglab.cli.common import discard_pending_outputs, finish_pending_outputs, set_invocation
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(_selected_command(argv))
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:              # a one-line usage error returns 2
+        if exc.code in (0, None):          # --help, --version: argparse's exit(0) as before
+            raise
+        return 2
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    set_invocation(argv)
     try:
-        return int(args.func(args) or 0)
+        status = int(args.func(args) or 0)
     except BrokenPipeError:
         # the reader went away (``dfiglab analyze | head -1``): no traceback, and none
         # from the interpreter's final flush of stdout either
+        discard_pending_outputs()
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
     except KeyboardInterrupt:
+        discard_pending_outputs()
         print("dfiglab: interrupted", file=sys.stderr)
         return 130
+    except BaseException:
+        discard_pending_outputs()          # nothing half-written reaches --out
+        raise
+    return finish_pending_outputs(status)  # outputs a command did not commit itself
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from dfiglab.cli.common import add_case_arguments, case_from_args, fail, print_json
+from dfiglab.cli.common import add_case_arguments, case_from_args, count_arg, fail, print_json
 from dfiglab.constants import RESHAPING_MODES
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import ParameterError
@@ -20,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_case_arguments(p)
     p.add_argument("--reshaping", choices=RESHAPING_MODES, default=None,
                    help="reshaping branch (default: the case's reshaping.mode)")
-    p.add_argument("--poles", type=int, default=6, metavar="N",
+    p.add_argument("--poles", type=count_arg, default=6, metavar="N",
                    help="how many least-damped closed-loop poles to report (default 6)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)

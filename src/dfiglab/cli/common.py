@@ -1,60 +1,187 @@
 """Argument helpers shared by the commands: case selection, ``--set`` overrides, output
-directories that never overwrite a user's results silently, JSON printing."""
+directories and files that never lose a user's data (a manifest of what dfiglab wrote,
+:mod:`dfiglab.io.manifest`), strict JSON printing, one-line errors."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
-from dfiglab.io.jsonable import to_jsonable
-from dfiglab.params import Case, ParameterError, load_case, parse_override
+from dfiglab.params import Case, ParameterError, load_case, parse_override, with_overrides
 
-__all__ = ["add_case_arguments", "add_out_dir_arguments", "case_from_args", "prepare_out_dir", "print_json",
-           "to_jsonable", "fail"]
+__all__ = ["add_case_arguments", "add_out_dir_arguments", "case_from_args", "prepare_out_dir",
+           "commit_out_dir", "discard_pending_outputs", "finish_pending_outputs", "prepare_out_file",
+           "write_out_file",
+           "print_json", "to_jsonable", "fail", "count_arg", "positive_int_arg",
+           "OneLineArgumentParser", "set_invocation"]
+
+_PENDING: dict[Path, Any] = {}        # staging path -> StagedOutput, for this invocation
+_INVOCATION: list[str] = []
+
+
+class OneLineArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``dfiglab: error: ...`` and exit status 2 (no usage
+    block; ``--help`` shows it)."""
+
+    def error(self, message: str):  # noqa: D102
+        self.exit(2, f"dfiglab: error: {self.prog.removeprefix('dfiglab ')}: {message}\n")
+
+
+def set_invocation(argv: list[str] | None) -> None:
+    """Remember the command line (recorded in output manifests)."""
+    _INVOCATION[:] = ["dfiglab", *(sys.argv[1:] if argv is None else argv)]
+
+
+def count_arg(text: str) -> int:
+    """argparse type: an integer >= 0 (e.g. ``--poles``), at most 10**6."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer in [0, 1000000], got {text[:40]!r}") from None
+    if not 0 <= n <= 10**6:
+        raise argparse.ArgumentTypeError(f"expected an integer in [0, 1000000], got {n}")
+    return n
+
+
+def positive_int_arg(text: str) -> int:
+    """argparse type: an integer >= 1, at most 10**6."""
+    n = count_arg(text)
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer in [1, 1000000], got {n}")
+    return n
 
 
 def add_case_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--case", default=None, metavar="FILE",
-                   help="case TOML file (default: the built-in paper case)")
+                   help="case TOML file or built-in name (paper, generic_2mw; default paper); "
+                        "`dfiglab case init FILE` writes a commented one")
     p.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="KEY=VALUE", help="override a parameter, e.g. --set pll.kp_pu=2.57")
+                   metavar="KEY=VALUE", help="override a parameter, e.g. --set pll.kp_pu=2.57 "
+                   "(keys and ranges: `dfiglab case show`, docs/cases.md)")
 
 
 def add_out_dir_arguments(p: argparse.ArgumentParser) -> None:
     """``--out DIR`` (required) and ``--force`` for commands that write a result directory."""
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--force", action="store_true", help="overwrite dfiglab files in DIR")
+    p.add_argument("--force", action="store_true",
+                   help="write into a non-empty DIR, replacing only files dfiglab's manifest "
+                        "lists there (unchanged since written)")
 
 
 def case_from_args(args: argparse.Namespace) -> Case:
-    """The case named by ``--case`` with every ``--set`` applied (raises ParameterError)."""
-    overrides = dict(parse_override(t) for t in args.overrides)
-    return load_case(args.case, overrides)
+    """The case named by ``--case`` with every ``--set`` applied (raises ParameterError
+    whose message names the flag and the key)."""
+    overrides: dict[str, Any] = {}
+    for text in args.overrides:
+        try:
+            key, value = parse_override(text)
+        except ParameterError as exc:
+            raise ParameterError(f"--set {text[:60]!r}: {exc}") from None
+        overrides[key] = value
+    case_arg = getattr(args, "case", None)
+    if case_arg is not None and not str(case_arg).strip():
+        raise ParameterError("--case: empty file name (give a TOML file or a built-in name)")
+    try:
+        base = load_case(case_arg)
+    except ParameterError as exc:
+        raise ParameterError(f"--case: {exc}") from None
+    try:
+        return with_overrides(base, overrides)
+    except ParameterError as exc:
+        raise ParameterError(f"--set: {exc}") from None
 
 
-def prepare_out_dir(path: str | Path, force: bool = False, marker: str | None = None) -> Path:
-    """Create ``path``; refuse a non-empty directory unless ``force`` (never lose results)."""
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise ParameterError(f"--out {str(out)!r} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not force:
-        if marker is None or not (out / marker).exists():
-            raise ParameterError(f"--out {str(out)!r} is not empty; choose another directory "
-                                 f"or pass --force to overwrite dfiglab's files in it")
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+def prepare_out_dir(path: str | Path, force: bool = False, marker: str | None = None,
+                    expected: tuple[str, ...] = ()) -> Path:
+    """Prepare the output directory ``path`` and return the private staging directory to
+    write into; :func:`commit_out_dir` moves the files into ``path`` and records them.
+
+    Refuses (ParameterError, one line) an empty path, a non-empty directory without
+    ``force``, and any file in ``expected`` that dfiglab's manifest does not list.
+    ``marker`` is ignored (ownership is never guessed from a file name).
+    """
+    from dfiglab.io.manifest import stage_output_dir
+    if path is None or not str(path).strip():
+        raise ParameterError("--out: empty directory name")
+    try:
+        staged = stage_output_dir(path, force, _INVOCATION or ["dfiglab"], expected)
+    except ParameterError as exc:
+        raise ParameterError(f"--out: {exc}") from None
+    _PENDING[staged.path] = staged
+    return staged.path
+
+
+def commit_out_dir(staging: Path) -> Path:
+    """Move what was written into ``staging`` to the output directory (refusing, before any
+    move, a file dfiglab does not own) and write its manifest; returns the directory."""
+    staged = _PENDING.pop(Path(staging))
+    try:
+        return staged.commit()
+    except ParameterError as exc:
+        raise ParameterError(f"--out: {exc}") from None
+
+
+def discard_pending_outputs() -> None:
+    """Remove the staging directories of outputs that were not committed (a failed run)."""
+    while _PENDING:
+        _PENDING.popitem()[1].discard()
+
+
+def finish_pending_outputs(status: int) -> int:
+    """After a command returned ``status``: commit the outputs it did not commit itself when
+    it succeeded (0) or kept partial results (1), discard them otherwise (2: bad input).
+    Returns the exit status (2 if a commit was refused)."""
+    if status not in (0, 1):
+        discard_pending_outputs()
+        return status
+    while _PENDING:
+        staging = next(iter(_PENDING))
+        try:
+            commit_out_dir(staging)
+        except ParameterError as exc:
+            discard_pending_outputs()
+            return fail(str(exc))
+    return status
+
+
+def prepare_out_file(path: str | Path, force: bool = False, flag: str = "--out") -> Path:
+    """Check a single-file output before any work (see
+    :func:`dfiglab.io.manifest.check_new_file`); message prefixed with ``flag``."""
+    from dfiglab.io.manifest import check_new_file
+    try:
+        return check_new_file(path, force, "file")
+    except ParameterError as exc:
+        raise ParameterError(f"{flag}: {exc}") from None
+
+
+def write_out_file(path: str | Path, data: bytes | str, flag: str = "--out") -> Path:
+    """Atomic write of a single-file output (temp file + os.replace); OSError -> one line."""
+    from dfiglab.io.manifest import atomic_write_bytes
+    try:
+        return atomic_write_bytes(path, data.encode("utf-8") if isinstance(data, str) else data)
+    except OSError as exc:
+        raise ParameterError(f"{flag} {str(path)!r}: {exc.strerror or exc}") from None
+
+
+def to_jsonable(obj: Any) -> Any:
+    """:func:`dfiglab.io.jsonable.to_jsonable` (imported lazily: numpy is not needed to
+    start the CLI)."""
+    from dfiglab.io.jsonable import to_jsonable as convert
+    return convert(obj)
 
 
 def print_json(obj: Any) -> None:
-    json.dump(to_jsonable(obj), sys.stdout, indent=2)
+    """Print ``obj`` as strict JSON (non-finite numbers become null)."""
+    from dfiglab.io.jsonable import dumps_strict
+    sys.stdout.write(dumps_strict(obj, indent=2))
     sys.stdout.write("\n")
 
 
 def fail(message: str, as_json: bool = False, status: int = 2) -> int:
     """Print a one-line error (as JSON too with --json) and return the exit status."""
+    message = " ".join(str(message).split())          # one line, whatever the message held
     if as_json:
         print_json({"error": message})
     print(f"dfiglab: error: {message}", file=sys.stderr)

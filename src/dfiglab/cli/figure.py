@@ -8,6 +8,7 @@ from dfiglab.cli.common import (
     add_case_arguments,
     add_out_dir_arguments,
     case_from_args,
+    commit_out_dir,
     fail,
     prepare_out_dir,
 )
@@ -40,8 +41,9 @@ def run(args: argparse.Namespace) -> int:
     """
     try:
         case = case_from_args(args)
-        out = prepare_out_dir(args.out, args.force)
+        out = prepare_out_dir(args.out, args.force, expected=(f"{args.name}.png", f"{args.name}.csv"))
         written = FIGURES[args.name](out, case)
+        out = commit_out_dir(out)
     except (ParameterError, NoOperatingPointError) as exc:
         return fail(str(exc))
     for v in written.values():

@@ -12,6 +12,7 @@ from dfiglab.cli.common import (
     add_case_arguments,
     add_out_dir_arguments,
     case_from_args,
+    commit_out_dir,
     fail,
     prepare_out_dir,
 )
@@ -41,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     """
     try:
         case = case_from_args(args)
-        out = prepare_out_dir(args.out, args.force, marker="index.html")
+        out = prepare_out_dir(args.out, args.force, expected=("index.html", "summary.json"))
     except (ParameterError, NoOperatingPointError) as exc:
         return fail(str(exc))
     with tqdm(total=len(STEPS), desc="reproduce", unit="step", file=sys.stderr) as bar:
@@ -49,6 +50,10 @@ def run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(done)
             bar.update(1)
         result = write_reproduction(out, case, progress)
+    try:
+        out = commit_out_dir(out)
+    except ParameterError as exc:
+        return fail(str(exc))
     s = result["summary"]
     g = s["gnc_kp_2_57"]
     osc = ", ".join(f"{f:+.1f} Hz" for f in g["oscillation_hz"]) or "no crossing found"

@@ -16,6 +16,7 @@ from dfiglab.cli.common import (
     add_case_arguments,
     add_out_dir_arguments,
     case_from_args,
+    commit_out_dir,
     fail,
     prepare_out_dir,
     print_json,
@@ -86,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         spec = ScanSpec(tuple(float(x) for x in f), args.amplitude, args.resolution,
                         args.settle, args.tones_per_run, args.pll)
         check_scan_frequencies(scan_case(case, spec), spec)
-        out = prepare_out_dir(args.out, args.force, marker="scan.json")
+        out = prepare_out_dir(args.out, args.force, expected=("scan.csv", "scan.json"))
         executor = make_executor(serial=args.serial, scheduler=args.scheduler,
                                  n_workers=args.workers)
         with tqdm(total=1, desc="scan runs", unit="run", file=sys.stderr,
@@ -140,6 +141,10 @@ def run(args: argparse.Namespace) -> int:
     }
     # scan.json (side file of scan.csv) carries frame, quantity, case, conventions, summary
     write_frequency_response_csv(out / "scan.csv", scan, to_jsonable(dict(meta, summary=summary)))
+    try:
+        out = commit_out_dir(out)
+    except ParameterError as exc:
+        return fail(str(exc), args.json)
     if args.json:
         print_json(summary)
     else:

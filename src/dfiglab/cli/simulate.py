@@ -9,7 +9,7 @@ import json
 import time
 from dataclasses import replace
 
-from dfiglab.cli.common import fail, prepare_out_dir, print_json, to_jsonable
+from dfiglab.cli.common import commit_out_dir, fail, prepare_out_dir, print_json, to_jsonable
 from dfiglab.params import ParameterError
 
 __all__ = ["register", "run"]
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError(f"--decimation: expected an integer >= 1, got {dec}")
         from dfiglab.emt.model import estimate_run, simulation_case
         estimate_run(simulation_case(scenario.case, options), scenario.duration_s, dec)
-        out = prepare_out_dir(args.out, args.force, marker=SUMMARY)
+        out = prepare_out_dir(args.out, args.force, expected=(SUMMARY, "waveforms.csv"))
     except ParameterError as exc:
         return fail(str(exc), args.json)
 
@@ -150,6 +150,10 @@ def run(args: argparse.Namespace) -> int:
     summary = {"scenario": scenario.name, **result.summary(), "files": files,
                "command_s": time.perf_counter() - t_cmd}
     (out / SUMMARY).write_text(json.dumps(to_jsonable(summary), indent=2))
+    try:
+        out = commit_out_dir(out)
+    except ParameterError as exc:
+        return fail(str(exc), args.json)
     if args.json:
         print_json(summary)
     else:
