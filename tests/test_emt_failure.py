@@ -84,8 +84,9 @@ BLOWUPS = {
     # K_pPLL = 5 p.u. (GNC: unstable)
     "kp5": (with_overrides(PAPER_CASE, {"pll.kp_pu": 5.0}),
             [SimEvent(0.1, grid_phase_step_deg=0.02)], 0.6),
-    # a PLL-gain event of 1e6 p.u.
-    "pll_gain_1e6": (PAPER_CASE, [SimEvent(0.5, set=(("pll.kp_pu", 1e6),))], 0.7),
+    # a PLL-gain event to 100 p.u., the largest the range of pll.kp_pu allows (the issue's
+    # 1e6 p.u. is refused by that range check, tests/test_input_properties.py)
+    "pll_gain_100": (PAPER_CASE, [SimEvent(0.5, set=(("pll.kp_pu", 100.0),))], 0.7),
 }
 
 
@@ -131,7 +132,9 @@ def test_long_or_fine_runs_are_refused_before_they_start():
     t0 = time.perf_counter()
     with pytest.raises(ParameterError, match=r"decimation: .*GiB.*use decimation >= \d+"):
         simulate_case(PAPER_CASE, 1e4)
-    fine = with_overrides(PAPER_CASE, {"converter.sample_time_s": 1e-9})
+    with pytest.raises(ParameterError, match=r"converter.sample_time_s.*allowed \[1e-06"):
+        with_overrides(PAPER_CASE, {"converter.sample_time_s": 1e-9})   # range check
+    fine = with_overrides(PAPER_CASE, {"converter.sample_time_s": 1e-6})
     with pytest.raises(ParameterError, match=r"duration_s: .*control samples"):
-        simulate_case(fine, 4.0)
+        simulate_case(fine, 400.0)
     assert time.perf_counter() - t0 < 5.0

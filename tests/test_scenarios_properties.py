@@ -137,7 +137,7 @@ def test_cli_refuses_a_1e4_s_scenario_with_the_estimate(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "GiB" in err[0] and "decimation >=" in err[0]
     assert not out.exists()
-    p.write_text("duration_s = 4.0\n[initial]\noverrides = { \"converter.sample_time_s\" = "
-                 "1e-9 }\n")
+    p.write_text("duration_s = 400.0\n[initial]\noverrides = { \"converter.sample_time_s\" = "
+                 "1e-6 }\n")          # 1e-9 s is refused by the range of sample_time_s
     assert main(["simulate", str(p), "--out", str(out), "--no-progress"]) == 2
     assert "control samples" in capsys.readouterr().err
