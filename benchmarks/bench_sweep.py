@@ -29,8 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from dfiglab.executors import DaskExecutor, SerialExecutor, run_sweep
-from dfiglab.sweeps import _empty_result, evaluate_chunk, make_spec
+from dfiglab.executors import DaskExecutor, SerialExecutor
+from dfiglab.sweeps import make_spec
+from dfiglab.sweeps.evaluate import empty_result, evaluate_chunk
+from dfiglab.sweeps.runner import run_sweep
 
 
 def sweep_spec(n_points: int):
@@ -53,7 +55,7 @@ def rss_mb() -> float:
 
 def dry_evaluate(case):
     """Trivial evaluator: measures the pipeline, not the model."""
-    return _empty_result("ok", None)
+    return empty_result("ok", None)
 
 
 def serial_rate(spec, n_sample: int) -> tuple[float, int, float]:

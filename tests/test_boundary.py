@@ -68,5 +68,29 @@ def test_bad_arguments():
         stability_boundary(PAPER_CASE, "grid.scrr", [2.0], "pll.kp_pu", 1.0, 2.0)
     with pytest.raises(ValueError, match="differ"):
         stability_boundary(PAPER_CASE, "pll.kp_pu", [2.0], "pll.kp_pu", 1.0, 2.0)
-    bad = stability_boundary(PAPER_CASE, "grid.scr", [-1.0], "pll.kp_pu", 1.0, 2.0)[0]
-    assert bad.status == "error" and "grid.scr" in bad.message
+    with pytest.raises(ParameterError, match="values: grid.scr"):
+        stability_boundary(PAPER_CASE, "grid.scr", [-1.0], "pll.kp_pu", 1.0, 2.0)
+    with pytest.raises(ValueError, match="values: grid.scr = nan is not finite"):
+        stability_boundary(PAPER_CASE, "grid.scr", [float("nan")], "pll.kp_pu", 1.0, 2.0)
+    with pytest.raises(ParameterError, match="search range low: pll.kp_pu"):
+        stability_boundary(PAPER_CASE, "grid.scr", [2.0], "pll.kp_pu", -1.0, 2.0)
+
+
+def test_every_search_is_bounded():
+    """Tiny tolerances, huge scans and non-finite ends are refused before any work."""
+    with pytest.raises(ValueError, match=r"tol: must be in \[1e-09, 1\)"):
+        critical_value(PAPER_CASE, "pll.kp_pu", 1.0, 2.0, tol=1e-17)
+    with pytest.raises(ValueError, match="tol: must be finite"):
+        critical_value(PAPER_CASE, "pll.kp_pu", 1.0, 2.0, tol=float("inf"))
+    with pytest.raises(ValueError, match="tol: must be in"):
+        critical_value(PAPER_CASE, "pll.kp_pu", 1.0, 2.0, tol=1.0)
+    with pytest.raises(ValueError, match=r"scan: .* \[2, 1000\]"):
+        critical_value(PAPER_CASE, "pll.kp_pu", 1.0, 2.0, n_scan=10**9)
+    with pytest.raises(ValueError, match="must be finite"):
+        critical_value(PAPER_CASE, "pll.kp_pu", float("nan"), 2.0)
+    with pytest.raises(ValueError, match="expected a number"):
+        critical_value(PAPER_CASE, "pll.kp_pu", "1", 2.0)
+    # the smallest allowed tolerance ends, with the bracket at most 2 tol wide
+    cv = critical_value(PAPER_CASE, "pll.kp_pu", 1.0, 6.0, tol=5e-9, n_scan=2)
+    assert cv.status == "found" and cv.upper - cv.lower <= 1e-8
+    assert cv.n_evaluations <= 2 + 30

@@ -11,10 +11,12 @@ from matplotlib.figure import Figure
 
 from dfiglab.boundary import stability_boundary
 from dfiglab.cli import main
-from dfiglab.executors import run_sweep
 from dfiglab.io.parquet import read_sweep
-from dfiglab.plots.maps import stability_map_figure, table_view_csv, table_view_markdown
-from dfiglab.sweeps import compare_published, load_spec, make_spec
+from dfiglab.plots.maps import stability_map_figure
+from dfiglab.published import compare_sweep_rows
+from dfiglab.sweeps import load_spec, make_spec
+from dfiglab.sweeps.runner import run_sweep
+from dfiglab.tables import table_view_csv, table_view_markdown
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -55,7 +57,7 @@ def test_table_view(tmp_path):
     out = tmp_path / "t2.parquet"
     run_sweep(spec, out, progress=False)
     table, _ = read_sweep(out)
-    rows = compare_published(table.to_pylist(), spec.case)
+    rows = compare_sweep_rows(table.to_pylist(), spec.case)
     md = table_view_markdown(rows)
     assert md.count("\n") == 16 and "| gz1 | fr40 | 216 | 78.8 |" in md
     csv_text = table_view_csv(rows)

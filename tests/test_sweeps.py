@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 from dfiglab.params import PAPER_CASE, with_overrides
+from dfiglab.published import compare_sweep_rows
 from dfiglab.stability import assess
 from dfiglab.sweeps import (
     RandomAxis,
     RangeAxis,
     SweepSpecError,
     ValuesAxis,
-    compare_published,
     evaluate_case,
     evaluate_chunk,
     iter_chunks,
@@ -219,7 +219,7 @@ def test_table2_sweep_equals_single_point_assess():
         assert row["siso_stable"] is a.siso_stable
         assert row["n_intersections"] == len(a.intersections)
     # every Table II row is matched by exactly the sweep point with its parameters
-    comp = compare_published(rows, spec.case)
+    comp = compare_sweep_rows(rows, spec.case)
     assert len(comp) == 14 and all(c["status"] != "not in sweep" for c in comp)
     gz1_fr40 = next(c for c in comp if c["method"] == "gz1" and c["case"] == "fr40")
     assert gz1_fr40["paper_f_hz"] == 216.0

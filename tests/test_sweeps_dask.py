@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-from dfiglab.executors import DaskExecutor, SerialExecutor, run_sweep
+from dfiglab.executors import DaskExecutor, SerialExecutor
 from dfiglab.io.parquet import read_sweep
 from dfiglab.sweeps import make_spec
-
-pytest.importorskip("distributed")
+from dfiglab.sweeps.runner import run_sweep
 
 
 def rows(table):

@@ -16,15 +16,10 @@ import pyarrow.parquet as pq
 import pytest
 
 from dfiglab import __version__
-from dfiglab.executors import (
-    Batch,
-    SerialExecutor,
-    default_batch_size,
-    missing_batches,
-    run_sweep,
-)
-from dfiglab.io.parquet import SweepResumeError, SweepStore, parts_dir, read_sweep
+from dfiglab.executors import Batch, SerialExecutor, default_batch_size, missing_batches
+from dfiglab.io.parquet import SweepResumeError, parts_dir, read_sweep
 from dfiglab.sweeps import evaluate_case, make_spec
+from dfiglab.sweeps.runner import SweepInterrupted, open_store, run_sweep
 
 SPEC_AXES = [{"key": "reshaping.mode", "values": ["none", "gz1"]},
              {"key": "pll.kp_pu", "range": {"start": 1.0, "stop": 4.0, "num": 6}},
@@ -106,7 +101,7 @@ def test_resume_after_injected_crash(spec, clean, tmp_path):
     with pytest.raises(Crash):
         run_sweep(spec, out, SerialExecutor(), batch_size=4, progress=False,
                   evaluate=crashing_after(13))
-    store = SweepStore(out, spec)
+    store = open_store(spec, out)
     assert not out.exists()
     assert store.part_ranges() == [(0, 4), (4, 8), (8, 12)]    # 13th point was in flight
     summary = run_sweep(spec, out, SerialExecutor(), batch_size=5, progress=False)
@@ -119,7 +114,7 @@ def test_resume_twice_with_final_file_and_parts(spec, clean, tmp_path):
     out = tmp_path / "r.parquet"
     with pytest.raises(Crash):
         run_sweep(spec, out, batch_size=3, progress=False, evaluate=crashing_after(7))
-    SweepStore(out, spec).compact()                 # a final file with 6 points
+    open_store(spec, out).compact()                 # a final file with 6 points
     assert read_sweep(out)[1].n_rows == 6 and not read_sweep(out)[1].complete
     with pytest.raises(Crash):
         run_sweep(spec, out, batch_size=4, progress=False, evaluate=crashing_after(9))
@@ -136,7 +131,7 @@ def test_leftover_part_duplicating_final_is_deduplicated(spec, clean, tmp_path):
     backup.mkdir()
     for f in parts.iterdir():
         (backup / f.name).write_bytes(f.read_bytes())
-    SweepStore(out, spec).compact()
+    open_store(spec, out).compact()
     parts.mkdir()
     for f in backup.iterdir():
         (parts / f.name).write_bytes(f.read_bytes())
@@ -175,22 +170,23 @@ def test_different_spec_is_refused(spec, tmp_path):
 
 
 def test_failing_batch_is_retried_and_reported(spec, clean, tmp_path):
+    """An OSError (the machine, not the point) fails the batch, which is retried."""
     failures = {"n": 0}
 
     def flaky(case):            # the first two evaluations of kp = 2.2 raise
         if abs(case.pll.kp_pu - 2.2) < 1e-9 and failures["n"] < 2:
             failures["n"] += 1
-            raise RuntimeError("transient")
+            raise OSError("transient")
         return evaluate_case(case)
 
     out = tmp_path / "r.parquet"
     s = run_sweep(spec, out, SerialExecutor(retries=2), batch_size=6, progress=False,
                   evaluate=flaky)
-    assert s.retried_batches and not s.failed_batches
+    assert s.retried_batches and failures["n"] == 2
     assert_complete_and_equal(read_sweep(out)[0], clean, spec.n_points)
 
 
-def test_permanently_failing_batch_recorded_as_errors(spec, tmp_path):
+def test_a_points_own_exception_is_its_result(spec, tmp_path):
     def broken(case):
         if abs(case.pll.kp_pu - 1.0) < 1e-9:
             raise RuntimeError("always")
@@ -199,15 +195,55 @@ def test_permanently_failing_batch_recorded_as_errors(spec, tmp_path):
     out = tmp_path / "r.parquet"
     s = run_sweep(spec, out, SerialExecutor(retries=1), batch_size=6, progress=False,
                   evaluate=broken)
-    # kp = 1.0 is the first 6 points of each reshaping mode
-    assert [(a, b) for a, b, _ in s.failed_batches] == [(0, 6), (18, 24)]
-    table, meta = read_sweep(out)
-    assert meta.complete
-    rows = table.to_pylist()
-    for r in rows[:6] + rows[18:24]:
-        assert r["status"] == "error" and "failed after 2 attempts" in r["error"]
-        assert "always" in r["error"]
-    assert all(r["status"] != "error" for r in rows[6:18] + rows[24:])
+    assert not s.retried_batches
+    rows = read_sweep(out)[0].to_pylist()
+    # kp = 1.0 is the first 3 points of each reshaping mode
+    for r in rows[:3] + rows[18:21]:
+        assert r["status"] == "error" and r["error"] == "RuntimeError: always"
+    assert all(r["status"] != "error" for r in rows[3:18] + rows[21:])
+
+
+def test_infrastructure_failure_is_never_recorded_and_resumes(spec, clean, tmp_path):
+    """A batch failing every retry for an infrastructure reason stops the run; nothing is
+    written for it, the finished batches are kept, and a re-run computes the rest."""
+    def disk_trouble(case):
+        if abs(case.pll.kp_pu - 2.8) < 1e-9 and case.reshaping.mode == "none":
+            raise OSError(28, "No space left on device")
+        return evaluate_case(case)
+
+    out = tmp_path / "r.parquet"
+    with pytest.raises(SweepInterrupted, match=r"batch 6-12 failed 2 times \(infrastructure: "
+                                               r"OSError.*6 of 36 points stored.*re-run"):
+        run_sweep(spec, out, SerialExecutor(retries=1), batch_size=6, progress=False,
+                  evaluate=disk_trouble)
+    assert not out.exists()
+    assert open_store(spec, out).part_ranges() == [(0, 6)]
+    s = run_sweep(spec, out, SerialExecutor(), batch_size=6, progress=False)
+    assert s.n_already_done == 6 and s.n_computed == 30
+    assert_complete_and_equal(read_sweep(out)[0], clean, spec.n_points)
+
+
+def test_legacy_infrastructure_error_rows_are_recomputed(spec, clean, tmp_path):
+    """Rows an older dfiglab wrote for a failed batch ("batch a-b failed after n attempts:
+    NoneType: None") are not results: a re-run computes them again."""
+    import pyarrow as pa
+
+    out = tmp_path / "r.parquet"
+    run_sweep(spec, out, batch_size=36, progress=False)
+    table = read_sweep(out)[0]
+    status = table.column("status").to_pylist()
+    error = table.column("error").to_pylist()
+    for k in range(20, 30):
+        status[k] = "error"
+        error[k] = "batch 20-30 failed after 3 attempts: NoneType: None"
+    table = table.set_column(table.schema.get_field_index("status"), "status",
+                             pa.array(status, pa.string()))
+    table = table.set_column(table.schema.get_field_index("error"), "error",
+                             pa.array(error, pa.string()))
+    pq.write_table(table, out)
+    s = run_sweep(spec, out, batch_size=4, progress=False)
+    assert s.n_already_done == 26 and s.n_computed == 10
+    assert_complete_and_equal(read_sweep(out)[0], clean, spec.n_points)
 
 
 def test_missing_batches_and_batch_size():
@@ -222,8 +258,9 @@ def test_missing_batches_and_batch_size():
 
 CHILD = """
 import sys
-from dfiglab.executors import run_sweep, SerialExecutor
+from dfiglab.executors import SerialExecutor
 from dfiglab.sweeps import make_spec
+from dfiglab.sweeps.runner import run_sweep
 import test_sweeps_resume as t
 run_sweep(make_spec(t.SPEC_AXES, name="resume_test"), sys.argv[1], SerialExecutor(),
           batch_size=2, progress=False)
@@ -248,7 +285,7 @@ def test_resume_after_sigkill(spec, clean, tmp_path):
         proc.wait(timeout=30)
     assert proc.returncode == -signal.SIGKILL
     assert not out.exists()
-    n_saved = sum(b - a for a, b in SweepStore(out, spec).part_ranges())
+    n_saved = sum(b - a for a, b in open_store(spec, out).part_ranges())
     assert 6 <= n_saved < spec.n_points
     s = run_sweep(spec, out, SerialExecutor(), batch_size=5, progress=False)
     assert s.n_already_done == n_saved

@@ -23,12 +23,24 @@ from typing import Any, Literal
 
 import numpy as np
 
+from dfiglab.executors import ExecutorError, SerialExecutor
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import Case, ParameterError, with_overrides
+from dfiglab.stability import generalized_nyquist
 from dfiglab.system import build_system
 
 __all__ = ["CriticalValue", "gnc_verdict", "critical_value", "stability_boundary",
-           "BOUNDARY_STATUSES"]
+           "BOUNDARY_STATUSES", "MAX_SCAN", "MAX_VALUES", "MAX_BISECTIONS", "MIN_RELATIVE_TOL"]
+
+MAX_SCAN = 1000
+"""Most coarse-scan points per boundary point (each is one GNC evaluation, ~5-10 ms)."""
+MAX_VALUES = 10_000
+"""Most values of the fixed parameter in one boundary run."""
+MIN_RELATIVE_TOL = 1e-9
+"""Smallest tolerance relative to the search range ``high - low`` (float64 bisection is
+meaningless much below; 1e-9 needs about 30 halvings)."""
+MAX_BISECTIONS = 64
+"""Hard cap on the halvings of one bracket (never reached when the tolerance floor holds)."""
 
 BoundaryStatus = Literal["found", "stable_throughout", "unstable_throughout",
                          "no_operating_point", "error"]
@@ -71,8 +83,6 @@ class CriticalValue:
 
 def gnc_verdict(case: Case) -> bool:
     """GNC verdict (eq. (15)) of ``case``: True if stable (raises NoOperatingPointError)."""
-    from dfiglab.stability import generalized_nyquist
-
     sy = build_system(case)
     return bool(generalized_nyquist(sy.device, sy.grid).stable)
 
@@ -87,6 +97,38 @@ def _verdict(case: Case, key: str, x: float) -> bool | None | str:
         return f"{exc}"
 
 
+def _number(name: str, x: Any) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{name}: expected a number, got {str(x)[:40]!r}")
+    try:
+        v = float(x)
+    except OverflowError:
+        raise ValueError(f"{name}: beyond the float range (|x| < 1.8e308)") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name}: must be finite, got {v!r}")
+    return v
+
+
+def _check_search(low: Any, high: Any, tol: Any, n_scan: Any, scale: str) -> None:
+    """Raise ValueError naming the argument and its allowed range (every search bounded)."""
+    low, high = _number("search range low", low), _number("search range high", high)
+    if not low < high:
+        raise ValueError(f"search range: need low < high, got {low!r}, {high!r}")
+    tol = _number("tol", tol)
+    floor = MIN_RELATIVE_TOL * (high - low)
+    if not floor <= tol < high - low:
+        raise ValueError(f"tol: must be in [{floor:.3g}, {high - low:.6g}) for the range "
+                         f"{low:g}..{high:g} (>= {MIN_RELATIVE_TOL:g} x its width), got {tol:g}")
+    if isinstance(n_scan, bool) or not isinstance(n_scan, (int, np.integer)) or \
+            not 2 <= n_scan <= MAX_SCAN:
+        raise ValueError(f"scan: coarse scan points must be an integer in [2, {MAX_SCAN}], "
+                         f"got {n_scan!r}")
+    if scale not in ("linear", "log"):
+        raise ValueError(f"scale: {scale!r} is not one of linear, log")
+    if scale == "log" and low <= 0:
+        raise ValueError(f"search range: a log scan needs low > 0, got {low:g}")
+
+
 def critical_value(case: Case, critical_key: str, low: float, high: float,
                    tol: float = 1e-2, n_scan: int = 9, scale: str = "linear",
                    fixed_key: str = "", fixed_value: Any = None) -> CriticalValue:
@@ -96,6 +138,12 @@ def critical_value(case: Case, critical_key: str, low: float, high: float,
     ----------
     case : Case
         Everything but ``critical_key`` fixed (reshaping from ``case.reshaping.mode``).
+
+    Raises
+    ------
+    ValueError
+        A bad range, tolerance (below :data:`MIN_RELATIVE_TOL` x the range, or not below
+        the range), scan size (above :data:`MAX_SCAN`) or scale, naming it.
     critical_key : str
         Dotted real-valued parameter, e.g. ``"pll.kp_pu"``.
     low, high : float
@@ -108,15 +156,8 @@ def critical_value(case: Case, critical_key: str, low: float, high: float,
     fixed_key, fixed_value
         Labels copied to the result.
     """
-    if not (math.isfinite(low) and math.isfinite(high) and low < high):
-        raise ValueError(f"--range: need low < high, got {low!r}, {high!r}")
-    if not tol > 0:
-        raise ValueError(f"--tol: must be > 0, got {tol!r}")
-    if n_scan < 2:
-        raise ValueError(f"--scan: need at least 2 points, got {n_scan!r}")
+    _check_search(low, high, tol, n_scan, scale)
     if scale == "log":
-        if low <= 0:
-            raise ValueError("--range: a log scan needs low > 0")
         xs = np.geomspace(low, high, n_scan)
     else:
         xs = np.linspace(low, high, n_scan)
@@ -147,7 +188,9 @@ def critical_value(case: Case, critical_key: str, low: float, high: float,
     k = changes[0]
     (a, va), (b, _) = known[k], known[k + 1]
     a, b = float(a), float(b)
-    while b - a > 2 * tol:
+    for _ in range(MAX_BISECTIONS):
+        if b - a <= 2 * tol:
+            break
         m = 0.5 * (a + b)
         vm = _verdict(case, critical_key, m)
         n_eval += 1
@@ -185,24 +228,45 @@ def stability_boundary(case: Case, fixed_key: str, values: Iterable[Any], critic
                        scale: str = "linear", executor=None) -> list[CriticalValue]:
     """:func:`critical_value` for each value of ``fixed_key`` (e.g. critical K_pPLL vs
     SCR), in the order of ``values``; run on ``executor`` (default serial, or a
-    :class:`~dfiglab.executors.DaskExecutor` entered by the caller)."""
-    from dfiglab.executors import SerialExecutor
+    :class:`~dfiglab.executors.DaskExecutor` entered by the caller).
 
+    Every argument is checked before any work starts (ValueError / ParameterError naming
+    it); a task lost to the infrastructure after the executor's retries raises
+    :class:`~dfiglab.executors.ExecutorError` (it is never reported as a result)."""
     values = list(values)
+    if not values:
+        raise ValueError("values: give at least one value of the fixed parameter")
+    if len(values) > MAX_VALUES:
+        raise ValueError(f"values: {len(values)} values; at most {MAX_VALUES} per run")
     if fixed_key == critical_key:
-        raise ValueError("--param and --critical must differ")
-    for key in (fixed_key, critical_key):
-        section, _, name = key.partition(".")
-        current = getattr(getattr(case, section, None), name, 0.0)
-        with_overrides(case, {key: current})   # an unknown key raises ParameterError
-    if not (low < high) or not tol > 0 or n_scan < 2:
-        critical_value(case, critical_key, low, high, tol, n_scan, scale)  # raises, naming it
+        raise ValueError(f"the fixed and the critical parameter must differ (both {fixed_key})")
+    _check_search(low, high, tol, n_scan, scale)
+    current = getattr(getattr(case, critical_key.partition(".")[0], None),
+                      critical_key.partition(".")[2], None)
+    if isinstance(current, bool) or not isinstance(current, float):
+        with_overrides(case, {critical_key: current if current is not None else 0})
+        raise ValueError(f"{critical_key}: the critical parameter must be real-valued")
+    for name, x in (("low", low), ("high", high)):
+        try:
+            with_overrides(case, {critical_key: float(x)})
+        except ParameterError as exc:
+            raise ParameterError(f"search range {name}: {exc}") from None
+    for v in values:
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError(f"values: {fixed_key} = {v!r} is not finite")
+        try:
+            with_overrides(case, {fixed_key: v})
+        except ParameterError as exc:
+            raise ParameterError(f"values: {exc}") from None
     params = {"fixed_key": fixed_key, "critical_key": critical_key, "low": float(low),
               "high": float(high), "tol": float(tol), "n_scan": int(n_scan), "scale": scale}
     executor = SerialExecutor() if executor is None else executor
     out: dict[int, CriticalValue] = {}
     for res in executor.map_unordered(_indexed_task, range(len(values)), case, params, values):
         k = res.task
+        if res.error is not None and res.infrastructure:
+            raise ExecutorError(f"boundary point {fixed_key} = {values[k]!r} failed "
+                                f"{res.attempts} times ({res.error})")
         if res.error is not None:
             nan = float("nan")
             out[k] = CriticalValue(fixed_key, values[k], critical_key, "error", nan, nan, nan,

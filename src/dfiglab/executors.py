@@ -1,37 +1,61 @@
-"""Running sweeps: batching, a serial in-process executor and a Dask executor, and the
-resumable driver :func:`run_sweep`.
+"""Generic task execution: a serial in-process executor and a Dask executor, with bounded
+retries, a bounded number of tasks in flight, and bounded waits.
 
-Work goes out as *batches* (contiguous ranges of point indices); a batch task builds its
-own points from the spec (nothing but two integers and the shared spec travel), evaluates
-them and returns an Arrow table. The driver keeps at most ``max_in_flight`` batches
-submitted (a sliding window over ``distributed.as_completed``), so memory stays flat
-whatever the number of points, and writes each finished batch as a part file at once
-(:class:`dfiglab.io.parquet.SweepStore`).
+Nothing here knows what a task computes: an executor maps ``fn(*shared, task)`` over an
+iterable of tasks and yields a :class:`TaskOutcome` per task as tasks finish. Two kinds of
+failure are kept apart:
 
-A point that fails is recorded with its error by the evaluation itself. A batch that
-fails as a whole (a worker died, an exception outside the per-point guard) is retried up
-to ``retries`` times; if it still fails, each of its points is written with status
-``error`` and the batch's message, and the run summary lists it. Nothing is dropped.
+- the task's own exception (``fn`` raised, e.g. a ``ValueError``): retried ``retries``
+  times, then yielded as an outcome with ``error`` set (``infrastructure=False``);
+- an infrastructure failure (the worker died, the future was cancelled or lost, the
+  scheduler went away, ``OSError``/``MemoryError``/``TimeoutError`` in the worker): retried
+  ``retries`` times, then yielded with ``infrastructure=True``; a cluster that is gone for
+  good (scheduler unreachable, no workers) raises :class:`ExecutorError` after a bounded
+  wait, never hangs.
+
+Security of the Dask executor: a LocalCluster listens on 127.0.0.1 only, with TLS and a
+throw-away certificate (``distributed.security.Security.temporary``) so that other local
+users cannot submit work to it, and without the 8787 dashboard (its HTTP server has no
+routes and a random 127.0.0.1 port). An external ``scheduler`` is trusted completely (Dask
+moves pickles: the cluster can run code as you and you as it); use ``tls://`` with a
+``Security`` (CA, certificate, key) for it. See ``docs/sweeps.md``.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import sys
+import re
 import time
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from dfiglab.sweeps import SweepSpec, _empty_result, evaluate_case, evaluate_chunk
+__all__ = ["Batch", "TaskOutcome", "ExecutorError", "SerialExecutor", "DaskExecutor",
+           "make_executor", "missing_batches", "default_batch_size", "parse_scheduler_address",
+           "INFRASTRUCTURE_EXCEPTIONS"]
 
-__all__ = ["Batch", "TaskOutcome", "SerialExecutor", "DaskExecutor", "make_executor",
-           "missing_batches", "run_batch", "run_sweep", "SweepRunSummary",
-           "default_batch_size"]
+INFRASTRUCTURE_EXCEPTIONS: tuple[type[BaseException], ...] = (OSError, MemoryError,
+                                                              TimeoutError)
+"""Exceptions raised inside a task that say something about the machine, not the task."""
+
+_ADDRESS_RE = re.compile(r"^(?:(tcp|tls)://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9._-]{1,253}):(\d{1,5})$")
+
+
+class ExecutorError(ConnectionError):
+    """The executor cannot go on (cluster gone, scheduler unreachable); one-line message."""
+
+
+def parse_scheduler_address(address: str) -> str:
+    """Check a scheduler address ``[tcp|tls]://HOST:PORT`` (port 1-65535) and return it with
+    its protocol (``tcp://`` if none was given); ValueError naming the allowed form."""
+    m = _ADDRESS_RE.match(address.strip()) if isinstance(address, str) else None
+    if m is None or not 1 <= int(m.group(3)) <= 65535:
+        raise ValueError(f"scheduler address {str(address)[:80]!r} is not tcp://HOST:PORT or "
+                         f"tls://HOST:PORT (port 1-65535)")
+    return f"{m.group(1) or 'tcp'}://{m.group(2)}:{int(m.group(3))}"
 
 
 @dataclass(frozen=True)
@@ -47,12 +71,14 @@ class Batch:
 
 @dataclass(frozen=True)
 class TaskOutcome:
-    """Result of one task: ``result`` or, after ``attempts`` tries, ``error``."""
+    """Result of one task: ``result`` or, after ``attempts`` tries, ``error`` (one line);
+    ``infrastructure`` tells a failure of the machine from the task's own exception."""
 
     task: Any
     result: Any = None
     error: str | None = None
     attempts: int = 1
+    infrastructure: bool = False
 
 
 def missing_batches(done: np.ndarray, batch_size: int) -> Iterator[Batch]:
@@ -73,41 +99,12 @@ def default_batch_size(n_todo: int, n_slots: int) -> int:
     return int(max(1, min(256, math.ceil(n_todo / (16 * max(n_slots, 1))))))
 
 
-def run_batch(spec: SweepSpec, evaluate: Callable, batch: Batch):
-    """Evaluate one batch with ``evaluate`` (Case -> result dict) and return it as an
-    Arrow table (runs on a worker)."""
-    from dfiglab.io.parquet import rows_to_table, sweep_schema
-
-    rows = evaluate_chunk(spec, spec.points(batch.start, batch.stop), evaluate)
-    return rows_to_table(rows, _schema_cached(spec, sweep_schema), spec.keys)
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0][:300]}" if text else type(exc).__name__
 
 
-_SCHEMAS: dict = {}
-
-
-def _schema_cached(spec, build):
-    key = id(spec)
-    if key not in _SCHEMAS or _SCHEMAS[key][0] is not spec:
-        _SCHEMAS.clear()
-        _SCHEMAS[key] = (spec, build(spec))
-    return _SCHEMAS[key][1]
-
-
-def failed_batch_table(spec: SweepSpec, batch: Batch, message: str):
-    """Every point of a batch that could not be evaluated, with status ``error``."""
-    from dfiglab.io.parquet import rows_to_table, sweep_schema
-
-    chunk = spec.points(batch.start, batch.stop)
-    rows = []
-    for j in range(len(chunk)):
-        row = {"point_index": int(chunk.indices[j]), **chunk.overrides(j)}
-        row.setdefault("reshaping.mode", spec.case.reshaping.mode)
-        row.update(_empty_result("error", message))
-        rows.append(row)
-    return rows_to_table(rows, sweep_schema(spec), spec.keys)
-
-
-# --- executors -------------------------------------------------------------------------------
+# --- serial ----------------------------------------------------------------------------------
 class SerialExecutor:
     """Runs tasks one after the other in this process (tests, benchmark baseline).
 
@@ -132,41 +129,57 @@ class SerialExecutor:
 
     def map_unordered(self, fn: Callable, tasks: Iterable, *shared: Any) -> Iterator[TaskOutcome]:
         for task in tasks:
-            err = None
+            err, infra = None, False
             for attempt in range(1, self.retries + 2):
                 try:
-                    yield TaskOutcome(task, fn(*shared, task), None, attempt)
-                    break
+                    result = fn(*shared, task)
                 except Exception as exc:  # noqa: BLE001 - retried, then reported
-                    err = f"{type(exc).__name__}: {exc}"
+                    err, infra = _one_line(exc), isinstance(exc, INFRASTRUCTURE_EXCEPTIONS)
+                    continue
+                yield TaskOutcome(task, result, None, attempt)
+                break
             else:
-                yield TaskOutcome(task, None, err, self.retries + 1)
+                yield TaskOutcome(task, None, err, self.retries + 1, infra)
 
 
+# --- dask ------------------------------------------------------------------------------------
 class DaskExecutor:
     """Runs tasks on a dask.distributed cluster: a new LocalCluster (``n_workers``
-    processes, ``threads_per_worker`` threads each) or an existing scheduler.
+    processes, ``threads_per_worker`` threads each, 127.0.0.1, TLS) or an existing scheduler.
 
     Parameters
     ----------
     scheduler : str, optional
-        Address ``tcp://HOST:PORT`` of a running scheduler; default: start a LocalCluster.
+        Address ``tcp://HOST:PORT`` or ``tls://HOST:PORT`` of a running scheduler; default:
+        start a LocalCluster.
     n_workers, threads_per_worker : int
         LocalCluster size (default 2 worker processes x 1 thread).
     max_in_flight : int, optional
         Most tasks submitted at once (default 3 x the cluster's thread count, at least 4).
     retries : int
         Further attempts for a task that fails (e.g. its worker died).
+    security : distributed.security.Security, optional
+        TLS credentials for ``scheduler`` (default: Dask's configuration).
+    connect_timeout_s : float
+        Bound on connecting to ``scheduler`` and on waiting for a first worker [s].
+    lost_timeout_s : float
+        A cluster without a scheduler connection or without any worker for this long while
+        tasks are pending raises :class:`ExecutorError` [s].
     """
 
     def __init__(self, scheduler: str | None = None, n_workers: int = 2,
                  threads_per_worker: int = 1, max_in_flight: int | None = None,
-                 retries: int = 2):
-        self.scheduler = scheduler
+                 retries: int = 2, security: Any = None, connect_timeout_s: float = 10.0,
+                 lost_timeout_s: float = 30.0, poll_s: float = 0.5):
+        self.scheduler = None if scheduler is None else parse_scheduler_address(scheduler)
         self.n_workers = n_workers
         self.threads_per_worker = threads_per_worker
         self.max_in_flight = max_in_flight
         self.retries = retries
+        self.security = security
+        self.connect_timeout_s = connect_timeout_s
+        self.lost_timeout_s = lost_timeout_s
+        self.poll_s = poll_s
         self.client = None
         self.cluster = None
         self.n_slots = n_workers * threads_per_worker
@@ -176,205 +189,198 @@ class DaskExecutor:
         where = self.scheduler or f"LocalCluster {self.n_workers}x{self.threads_per_worker}"
         return f"dask ({where})"
 
-    def __enter__(self) -> DaskExecutor:
-        from distributed import Client, LocalCluster
+    def _local_cluster(self):
+        import dask
+        from distributed import LocalCluster
 
-        if self.scheduler is None:
-            self.cluster = LocalCluster(n_workers=self.n_workers,
-                                        threads_per_worker=self.threads_per_worker,
-                                        processes=True, dashboard_address=None,
-                                        silence_logs=logging.ERROR)
-            self.client = Client(self.cluster)
-        else:
-            self.client = Client(self.scheduler, timeout="10s")
-        self.client.wait_for_workers(1, timeout=60)
-        threads = sum(w.get("nthreads", 1)
-                      for w in self.client.scheduler_info()["workers"].values())
+        try:
+            import cryptography  # noqa: F401 - needed by Security.temporary()
+            tls = True
+        except ImportError:  # pragma: no cover - cryptography is a dependency
+            tls = False
+        with dask.config.set({"distributed.scheduler.http.routes": [],
+                              "distributed.worker.http.routes": []}):
+            return LocalCluster(n_workers=self.n_workers,
+                                threads_per_worker=self.threads_per_worker, processes=True,
+                                host="127.0.0.1", protocol="tls://" if tls else "tcp://",
+                                security=tls or None, dashboard_address=None,
+                                worker_dashboard_address=None,
+                                scheduler_kwargs={"dashboard": False,
+                                                  "dashboard_address": "127.0.0.1:0"},
+                                silence_logs=logging.ERROR)
+
+    def __enter__(self) -> DaskExecutor:
+        from distributed import Client
+
+        try:
+            if self.scheduler is None:
+                self.cluster = self._local_cluster()
+                self.client = Client(self.cluster)
+            else:
+                kw = {} if self.security is None else {"security": self.security}
+                self.client = Client(self.scheduler, timeout=f"{self.connect_timeout_s}s", **kw)
+            self.client.wait_for_workers(1, timeout=max(self.connect_timeout_s, 60.0)
+                                         if self.scheduler is None else self.connect_timeout_s)
+        except BaseException as exc:
+            self.__exit__(None, None, None)
+            if isinstance(exc, (OSError, TimeoutError)):
+                where = self.scheduler or "a LocalCluster"
+                raise ExecutorError(f"cannot reach {where} within {self.connect_timeout_s:g} s "
+                                    f"({_one_line(exc)})") from None
+            raise
+        threads = sum(self.client.nthreads().values())
         self.n_slots = max(1, threads)
         return self
 
     def __exit__(self, *exc) -> None:
-        if self.client is not None:
-            self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        try:
+            if self.client is not None:
+                self.client.close(timeout=5)
+        except Exception:  # noqa: BLE001 - closing a broken client must not mask the cause
+            pass
+        try:
+            if self.cluster is not None:
+                self.cluster.close(timeout=10)
+        except Exception:  # noqa: BLE001
+            pass
         self.client = self.cluster = None
 
+    def _classify(self, fut) -> tuple[str, bool]:
+        """(one-line error, infrastructure?) of a future that did not finish."""
+        from distributed.comm.core import CommClosedError
+        from distributed.scheduler import KilledWorker
+
+        if fut.status != "error":
+            return f"task {fut.status} (worker or scheduler lost)", True
+        try:
+            exc = fut.exception(timeout=self.lost_timeout_s)
+        except Exception as e:  # noqa: BLE001 - e.g. cancelled while asking
+            return _one_line(e), True
+        infra = isinstance(exc, (KilledWorker, CommClosedError) + INFRASTRUCTURE_EXCEPTIONS)
+        return _one_line(exc), infra
+
+    def _check_alive(self, since: dict[str, float]) -> None:
+        """Raise ExecutorError if the scheduler or every worker is gone for too long."""
+        now = time.monotonic()
+        client = self.client
+        if client.status != "running":
+            since.setdefault("scheduler", now)
+        else:
+            since.pop("scheduler", None)
+            try:
+                n = len(client.nthreads())
+            except Exception:  # noqa: BLE001 - counts as no answer
+                n = 0
+            if n == 0:
+                since.setdefault("workers", now)
+            else:
+                since.pop("workers", None)
+        for what, t in since.items():
+            if now - t > self.lost_timeout_s:
+                lost = "the connection to the scheduler" if what == "scheduler" else "every worker"
+                raise ExecutorError(f"lost {lost} of {self.description} for more than "
+                                    f"{self.lost_timeout_s:g} s")
+
     def map_unordered(self, fn: Callable, tasks: Iterable, *shared: Any) -> Iterator[TaskOutcome]:
-        from distributed import as_completed
+        from distributed import wait
 
         client = self.client
         if client is None:
             raise RuntimeError("use DaskExecutor as a context manager")
         window = self.max_in_flight or max(4, 3 * self.n_slots)
-        # data (the spec) goes to every worker once; functions travel by reference
-        shared_f = [s if callable(s) else client.scatter(s, broadcast=True, hash=False)
-                    for s in shared]
+        timeout = f"{self.lost_timeout_s}s"
+
+        def scatter():
+            # data (e.g. the spec) goes to every worker once; functions travel by reference
+            return [s if callable(s) else client.scatter(s, broadcast=True, hash=False,
+                                                         timeout=timeout) for s in shared]
+
+        shared_f = scatter()
         it = iter(tasks)
-        attempts: dict[str, tuple[Any, int]] = {}
-        ac = as_completed()
+        pending: dict[str, tuple[Any, Any, int]] = {}
 
         def submit(task, attempt):
             fut = client.submit(fn, *shared_f, task, pure=False)
-            attempts[fut.key] = (task, attempt)
-            ac.add(fut)
+            pending[fut.key] = (fut, task, attempt)
 
-        for task in it:
-            submit(task, 1)
-            if len(attempts) >= window:
-                break
-        for fut in ac:
-            task, attempt = attempts.pop(fut.key)
-            if fut.status == "finished":
-                outcome = TaskOutcome(task, fut.result(), None, attempt)
-            else:
-                try:
-                    exc = fut.exception()
-                    err = f"{type(exc).__name__}: {exc}"
-                except Exception as e:  # noqa: BLE001 - e.g. cancelled
-                    err = f"{type(e).__name__}: {e}"
-                outcome = None
-                if attempt <= self.retries:
-                    submit(task, attempt + 1)
+        def refill():
+            while len(pending) < window:
+                nxt = next(it, _END)
+                if nxt is _END:
+                    return
+                submit(nxt, 1)
+
+        refill()
+        since: dict[str, float] = {}
+        while pending:
+            try:
+                done = wait([f for f, _, _ in pending.values()], timeout=self.poll_s,
+                            return_when="FIRST_COMPLETED").done
+            except TimeoutError:
+                done = set()
+            if not done:
+                self._check_alive(since)
+                continue
+            since.clear()
+            for fut in done:
+                _, task, attempt = pending.pop(fut.key)
+                if fut.status == "finished":
+                    try:
+                        outcome = TaskOutcome(task, fut.result(timeout=timeout), None, attempt)
+                    except Exception as exc:  # noqa: BLE001 - result lost with its worker
+                        err, infra = _one_line(exc), True
+                        outcome = None
                 else:
-                    outcome = TaskOutcome(task, None, err, attempt)
-            fut.release()
-            if outcome is not None:
+                    err, infra = self._classify(fut)
+                    outcome = None
+                fut.release()
+                if outcome is None:
+                    if attempt <= self.retries:
+                        if infra:
+                            shared_f = scatter()   # the shared data may have died with it
+                        submit(task, attempt + 1)
+                        continue
+                    outcome = TaskOutcome(task, None, err, attempt, infra)
                 yield outcome
-                for nxt in it:
-                    submit(nxt, 1)
-                    if len(attempts) >= window:
-                        break
+            refill()
+
+
+_END = object()
 
 
 def make_executor(serial: bool = False, scheduler: str | None = None, n_workers: int = 2,
-                  threads_per_worker: int = 1, retries: int = 2):
-    """The executor the CLI options describe."""
-    if serial:
-        return SerialExecutor(retries=retries)
-    return DaskExecutor(scheduler=scheduler, n_workers=n_workers,
-                        threads_per_worker=threads_per_worker, retries=retries)
+                  threads_per_worker: int = 1, retries: int = 2,
+                  tls_ca_file: str | None = None, tls_cert: str | None = None,
+                  tls_key: str | None = None, connect_timeout_s: float = 10.0,
+                  lost_timeout_s: float = 30.0):
+    """The executor the CLI options describe (ValueError naming a bad option).
 
-
-# --- the driver ------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SweepRunSummary:
-    """What a run did: ``n_computed`` points this run (``n_already_done`` found stored),
-    counts per status among the computed ones, batches retried and failed, timing."""
-
-    path: Path
-    n_points: int
-    n_already_done: int
-    n_computed: int
-    status_counts: dict[str, int]
-    n_batches: int
-    batch_size: int
-    retried_batches: tuple[tuple[int, int, int], ...] = ()
-    failed_batches: tuple[tuple[int, int, str], ...] = ()
-    wall_time_s: float = 0.0
-    executor: str = "serial"
-    spec_hash: str = ""
-    extra: dict = field(default_factory=dict)
-
-    @property
-    def points_per_s(self) -> float:
-        return self.n_computed / self.wall_time_s if self.wall_time_s > 0 else float("nan")
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"path": str(self.path), "n_points": self.n_points,
-                "n_already_done": self.n_already_done, "n_computed": self.n_computed,
-                "status_counts": self.status_counts, "n_batches": self.n_batches,
-                "batch_size": self.batch_size,
-                "retried_batches": [list(b) for b in self.retried_batches],
-                "failed_batches": [list(b) for b in self.failed_batches],
-                "wall_time_s": self.wall_time_s, "points_per_s": self.points_per_s,
-                "executor": self.executor, "spec_hash": self.spec_hash}
-
-
-def run_sweep(spec: SweepSpec, out: str | Path, executor=None, batch_size: int | None = None,
-              progress: bool = True, evaluate: Callable = evaluate_case,
-              compact: bool = True) -> SweepRunSummary:
-    """Run (or resume) ``spec`` into the Parquet file ``out``.
-
-    Points already stored at ``out`` (final file or parts of an interrupted run) are
-    skipped; the rest run in batches on ``executor`` (default :class:`SerialExecutor`) and
-    each finished batch is written at once. At the end the results are compacted into
-    ``out``: every point exactly once, sorted by ``point_index``.
-
-    Parameters
-    ----------
-    spec : SweepSpec
-    out : path
-        Final Parquet file; ``<out>.parts/`` holds the batches while running.
-    executor : SerialExecutor or DaskExecutor, optional
-        Entered here if it has no client yet.
-    batch_size : int, optional
-        Points per task (default :func:`default_batch_size`).
-    progress : bool
-        Show a tqdm progress bar (stderr) with rate and ETA.
-    evaluate : callable
-        Case -> result dict (default :func:`dfiglab.sweeps.evaluate_case`).
-    compact : bool
-        Write the final file at the end (False leaves the parts, as a killed run would).
-
-    Raises
-    ------
-    dfiglab.io.parquet.SweepResumeError
-        ``out`` holds results of a different spec.
+    ``tls_ca_file``, ``tls_cert``, ``tls_key`` (paths to PEM files) build a
+    ``distributed.security.Security`` with required encryption for a ``tls://`` scheduler.
     """
-    from tqdm.auto import tqdm
+    if serial:
+        if scheduler:
+            raise ValueError("serial execution and a scheduler address exclude each other")
+        return SerialExecutor(retries=retries)
+    security = None
+    tls_files = {"CA file": tls_ca_file, "certificate": tls_cert, "key": tls_key}
+    if any(tls_files.values()):
+        missing = [k for k, v in tls_files.items() if not v]
+        if missing:
+            raise ValueError(f"TLS needs a CA file, a certificate and a key; missing: "
+                             f"{', '.join(missing)}")
+        if scheduler is None or not parse_scheduler_address(scheduler).startswith("tls://"):
+            raise ValueError("TLS files are for a tls://HOST:PORT scheduler address")
+        from pathlib import Path
 
-    from dfiglab.io.parquet import SweepStore
+        for what, p in tls_files.items():
+            if not Path(p).is_file():
+                raise ValueError(f"TLS {what} {p!r} does not exist")
+        from distributed.security import Security
 
-    t0 = time.perf_counter()
-    store = SweepStore(out, spec)
-    done = store.done_mask()
-    n_done = int(done.sum())
-    n_todo = spec.n_points - n_done
-    executor = SerialExecutor() if executor is None else executor
-    own = isinstance(executor, DaskExecutor) and executor.client is None
-    counts: dict[str, int] = {}
-    retried: list[tuple[int, int, int]] = []
-    failed: list[tuple[int, int, str]] = []
-    n_batches = n_computed = 0
-    size = batch_size
-    if n_todo:
-        store.open()
-        if own:
-            executor.__enter__()
-        try:
-            size = batch_size or default_batch_size(n_todo, executor.n_slots)
-            bar = tqdm(total=n_todo, unit="pt", disable=not progress, smoothing=0.1,
-                       desc=spec.name, dynamic_ncols=True)
-            with bar:
-                for res in executor.map_unordered(run_batch, missing_batches(done, size),
-                                                  spec, evaluate):
-                    b = res.task
-                    table = res.result
-                    if res.error is not None:
-                        failed.append((b.start, b.stop, res.error))
-                        table = failed_batch_table(
-                            spec, b, f"batch {b.start}-{b.stop} failed after "
-                                     f"{res.attempts} attempts: {res.error}")
-                        bar.write(f"dfiglab: batch {b.start}-{b.stop} failed after "
-                                  f"{res.attempts} attempts; its points are recorded as "
-                                  f"errors: {res.error}", file=sys.stderr)
-                    elif res.attempts > 1:
-                        retried.append((b.start, b.stop, res.attempts))
-                    store.write_part(table, b.start, b.stop)
-                    for s, c in zip(*np.unique(table.column("status").to_numpy(
-                            zero_copy_only=False), return_counts=True), strict=True):
-                        counts[str(s)] = counts.get(str(s), 0) + int(c)
-                    n_batches += 1
-                    n_computed += len(b)
-                    bar.update(len(b))
-                    if counts.get("error") or failed:
-                        bar.set_postfix(errors=counts.get("error", 0), refresh=False)
-        finally:
-            if own:
-                executor.__exit__(None, None, None)
-    if compact and (n_todo or store.parts.exists() or not store.path.exists()):
-        store.compact()
-    return SweepRunSummary(Path(out), spec.n_points, n_done, n_computed, counts, n_batches,
-                           size or 0, tuple(retried), tuple(failed),
-                           time.perf_counter() - t0, executor.description, store.hash)
+        security = Security(tls_ca_file=tls_ca_file, tls_client_cert=tls_cert,
+                            tls_client_key=tls_key, require_encryption=True)
+    return DaskExecutor(scheduler=scheduler, n_workers=n_workers,
+                        threads_per_worker=threads_per_worker, retries=retries,
+                        security=security, connect_timeout_s=connect_timeout_s,
+                        lost_timeout_s=lost_timeout_s)

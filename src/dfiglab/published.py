@@ -13,15 +13,18 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from importlib import resources
+from typing import Any
 
+from dfiglab.boundary import critical_value
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import PAPER_CASE, Case, with_overrides
 from dfiglab.stability import assess
 
 __all__ = ["PublishedValue", "published_values", "published_overrides", "case_for", "Comparison", "compare",
-           "compare_all", "KP_CRITICAL_SEARCH", "critical_kp"]
+           "compare_all", "compare_sweep_rows", "KP_CRITICAL_SEARCH", "critical_kp"]
 
 
 @dataclass(frozen=True)
@@ -182,6 +185,67 @@ def compare_all(base: Case = PAPER_CASE) -> list[Comparison]:
     return [compare(pv, base) for pv in published_values()]
 
 
+def compare_sweep_rows(rows: Sequence[Mapping[str, Any]], base: Case,
+                       source: str | None = "Table II", rtol: float = 1e-6
+                       ) -> list[dict[str, Any]]:
+    """Match sweep result rows (``dfiglab.sweeps`` columns) to the published rows (Table II
+    by default) and return one comparison per published row: paper f/phase, dfiglab
+    f/phase (principal positive-sequence intersection), differences.
+
+    A sweep row matches a published row when every parameter the row fixes
+    (:func:`published_overrides`: P_ref, Q_ref, rotor frequency, both leakages, SCR,
+    K_pPLL) and the method (``reshaping.mode``) equal the row's within ``rtol``, taking
+    values the sweep does not vary from ``base``. Published rows with no matching sweep row
+    have status ``not in sweep``.
+    """
+    def have(row: Mapping[str, Any], key: str) -> Any:
+        if key in row:
+            return row[key]
+        section, _, name = key.partition(".")
+        return getattr(getattr(base, section, None), name, None)
+
+    out = []
+    nan = math.nan
+    for pv in published_values():
+        if source is not None and pv.source != source:
+            continue
+        want = {**published_overrides(pv, PAPER_CASE), "reshaping.mode": pv.method}
+        match = None
+        for r in rows:
+            ok = True
+            for k, v in want.items():
+                h = have(r, k)
+                if isinstance(v, str) or isinstance(h, str):
+                    ok = h == v
+                else:
+                    ok = h is not None and math.isclose(float(h), float(v), rel_tol=rtol,
+                                                        abs_tol=1e-12)
+                if not ok:
+                    break
+            if ok:
+                match = r
+                break
+        entry: dict[str, Any] = {
+            "method": pv.method, "case": pv.case, "p_ref_pu": pv.p_ref_pu,
+            "q_ref_pu": pv.q_ref_pu, "rotor_frequency_hz": pv.rotor_frequency_hz,
+            "leakage_scale": pv.leakage_scale, "scr": pv.scr, "paper_f_hz": pv.f_hz,
+            "paper_phase_difference_deg": pv.phase_difference_deg}
+        if match is None:
+            entry.update(status="not in sweep", point_index=None, dfiglab_f_hz=nan,
+                         dfiglab_phase_difference_deg=nan, gnc_stable=None, error=None)
+        else:
+            entry.update(status=match.get("status"), point_index=match.get("point_index"),
+                         dfiglab_f_hz=match.get("positive_f_hz", nan),
+                         dfiglab_phase_difference_deg=match.get(
+                             "positive_phase_difference_deg", nan),
+                         gnc_stable=match.get("gnc_stable"), error=match.get("error"))
+        entry["difference_f_hz"] = entry["dfiglab_f_hz"] - entry["paper_f_hz"]
+        entry["difference_phase_deg"] = (entry["dfiglab_phase_difference_deg"]
+                                         - entry["paper_phase_difference_deg"])
+        out.append(entry)
+    return out
+
+
 KP_CRITICAL_SEARCH = (1.0, 6.0)
 """Bracket [p.u.] for the critical K_pPLL search of the rated case."""
 
@@ -208,8 +272,6 @@ def critical_kp(base: Case = PAPER_CASE, reshaping: str = "none",
         the GNC verdict alone), NaN when the bracket does not hold a stable-to-unstable
         change.
     """
-    from dfiglab.boundary import critical_value
-
     case = with_overrides(base, {"reshaping.mode": reshaping})
     cv = critical_value(case, "pll.kp_pu", *bracket, tol=tol / 2, n_scan=2)
     return cv.critical if cv.status == "found" and cv.stable_side == "below" else math.nan

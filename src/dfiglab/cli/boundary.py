@@ -43,35 +43,69 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="address of a running dask scheduler")
     p.add_argument("--workers", type=int, default=2, metavar="N")
     p.add_argument("--out", default=None, metavar="CSV", help="also write the results as CSV")
+    p.add_argument("--force", action="store_true", help="replace an existing --out file")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from dfiglab.boundary import stability_boundary
-    from dfiglab.executors import make_executor
+    import math
 
+    from dfiglab.boundary import stability_boundary
+    from dfiglab.executors import ExecutorError, make_executor
+
+    if args.out is not None:
+        out = Path(args.out)
+        if not args.out.strip() or out.is_dir():
+            return fail(f"--out: {args.out!r} is not a file name", args.json)
+        if out.exists() and not args.force:
+            return fail(f"--out: {args.out!r} exists; pass --force to replace it", args.json)
+    if not 1 <= args.workers <= 256:
+        return fail(f"--workers: must be in [1, 256], got {args.workers}", args.json)
     try:
         case = case_from_args(args)
         if args.reshaping:
             case = case.with_updates({"reshaping.mode": args.reshaping})
-        values = [parse_override(f"v={v}")[1] for v in args.values]
+        values = []
+        for v in args.values:
+            val = parse_override(f"{args.param}={v}")[1]
+            if isinstance(val, float) and not math.isfinite(val):
+                raise ValueError(f"--values: {v!r} is not a finite number")
+            values.append(val)
         executor = make_executor(serial=not (args.dask or args.scheduler),
                                  scheduler=args.scheduler, n_workers=args.workers)
+    except (ParameterError, ValueError) as exc:
+        return fail(str(exc), args.json)
+    try:
         with executor:
             points = stability_boundary(case, args.param, values, args.critical,
                                         args.range[0], args.range[1], args.tol, args.scan,
                                         "log" if args.log else "linear", executor)
-    except (ParameterError, ValueError) as exc:
+    except ParameterError as exc:
         return fail(str(exc), args.json)
+    except ValueError as exc:
+        msg = str(exc)
+        for lib, flag in (("search range", "--range"), ("tol:", "--tol:"), ("scan:", "--scan:"),
+                          ("values:", "--values:")):
+            if msg.startswith(lib):
+                msg = flag + msg[len(lib):]
+                break
+        return fail(msg, args.json)
+    except ExecutorError as exc:
+        return fail(str(exc), args.json, status=1)
     except (OSError, TimeoutError) as exc:
-        return fail(f"{type(exc).__name__}: {exc}".replace("\n", " "), args.json)
+        return fail(f"{type(exc).__name__}: {exc}".replace("\n", " "), args.json, status=1)
     rows = [p.as_dict() for p in points]
     if args.out:
-        with Path(args.out).open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
+        try:
+            tmp = Path(args.out).with_name(f".tmp-{Path(args.out).name}")
+            with tmp.open("w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+                w.writeheader()
+                w.writerows(rows)
+            tmp.replace(args.out)
+        except OSError as exc:
+            return fail(f"--out: {args.out}: {exc.strerror or exc}", args.json)
     if args.json:
         print_json({"reshaping": case.reshaping.mode, "points": rows})
     else:
@@ -85,4 +119,4 @@ def run(args: argparse.Namespace) -> int:
                       f"{p.n_evaluations} evaluations) {p.message}")
             else:
                 print(f"  {args.param} = {p.fixed_value!s:>8}: {p.status}: {p.message}")
-    return 0
+    return 1 if any(p.status == "error" for p in points) else 0

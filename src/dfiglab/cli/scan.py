@@ -21,7 +21,7 @@ from dfiglab.cli.common import (
     prepare_out_dir,
     print_json,
 )
-from dfiglab.executors import make_executor
+from dfiglab.executors import ExecutorError, make_executor
 from dfiglab.io.frequency_response import write_frequency_response_csv
 from dfiglab.io.jsonable import to_jsonable
 from dfiglab.operating import NoOperatingPointError
@@ -99,6 +99,11 @@ def run(args: argparse.Namespace) -> int:
             result = frequency_scan(case, spec, executor, progress)
     except (ParameterError, NoOperatingPointError) as exc:
         return fail(str(exc), getattr(args, "json", False))
+    except ExecutorError as exc:        # cluster lost / unreachable: one line, exit 1
+        return fail(str(exc), getattr(args, "json", False), status=1)
+    except ValueError as exc:           # e.g. a malformed --scheduler address
+        return fail(f"--scheduler: {exc}" if "scheduler address" in str(exc) else str(exc),
+                    getattr(args, "json", False))
     scan = result.response
     case = scan_case(case, spec)
     model = model_for_scan(case, scan.f_hz)

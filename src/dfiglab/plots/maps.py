@@ -1,4 +1,5 @@
-"""Stability maps and the Table II view of a sweep (matplotlib only, Agg).
+"""Stability maps of a sweep (matplotlib only; figures are built with ``Figure`` directly, no
+pyplot and no backend selection at import).
 
 :func:`stability_map_figure` draws one panel per reshaping mode side by side: colour is
 ``margin_deg`` = 180 deg - principal phase difference (eq. (16)), the GNC boundary
@@ -6,27 +7,21 @@
 state grey, points with no intersection above f_1 hatched white. Data come in as
 columns (a ``pyarrow.Table`` or a mapping of arrays), never from files.
 
-:func:`table_view_markdown` / :func:`table_view_csv` render the comparison rows of
-:func:`dfiglab.sweeps.compare_published` (paper vs dfiglab vs difference).
+The Table II text view is in :mod:`dfiglab.tables` (no plotting).
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import matplotlib
 import numpy as np
 from matplotlib.colors import ListedColormap, TwoSlopeNorm
 from matplotlib.figure import Figure
 from matplotlib.ticker import ScalarFormatter
 
-matplotlib.use("Agg")
-
-__all__ = ["stability_map_figure", "table_view_markdown", "table_view_csv", "as_columns"]
+__all__ = ["stability_map_figure", "as_columns"]
 
 MARGIN_CMAP = "RdBu"
 NO_OP_COLOR = "0.65"
@@ -184,55 +179,3 @@ def stability_map_figure(data: Any, x: str = "grid.scr", y: str = "pll.kp_pu",
     fig.suptitle(title or "Stability map: colour eq. (16) margin; solid GNC boundary, "
                  "dashed 180 deg; grey no steady state", fontsize=9)
     return fig
-
-
-# --- Table II view ------------------------------------------------------------------------
-_VIEW_COLUMNS = ("method", "case", "p_ref_pu", "q_ref_pu", "rotor_frequency_hz",
-                 "leakage_scale", "paper_f_hz", "paper_phase_difference_deg", "dfiglab_f_hz",
-                 "dfiglab_phase_difference_deg", "difference_f_hz", "difference_phase_deg",
-                 "gnc_stable", "status")
-
-
-def _fmt(v: Any, digits: int = 1) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return "" if math.isnan(v) else f"{v:.{digits}f}"
-    return str(v)
-
-
-def table_view_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
-    """Markdown table: condition, paper f / phase, dfiglab f / phase, differences."""
-    head = ("| method | condition | paper f [Hz] | paper phase [deg] | dfiglab f [Hz] | "
-            "dfiglab phase [deg] | diff f [Hz] | diff phase [deg] | GNC | status |")
-    lines = [head, "|" + "---|" * 10]
-    for r in rows:
-        gnc = "" if r.get("gnc_stable") is None else ("stable" if r["gnc_stable"] else
-                                                      "unstable")
-        status = r.get("status", "")
-        if status != "ok" and r.get("error"):
-            status = f"{status}: {str(r['error']).split(';')[0]}"
-        lines.append(
-            f"| {r['method']} | {r['case']} | {_fmt(r['paper_f_hz'], 0)} | "
-            f"{_fmt(r['paper_phase_difference_deg'])} | {_fmt(r['dfiglab_f_hz'])} | "
-            f"{_fmt(r['dfiglab_phase_difference_deg'])} | {_fmt(r['difference_f_hz'])} | "
-            f"{_fmt(r['difference_phase_deg'])} | {gnc} | {status} |")
-    return "\n".join(lines) + "\n"
-
-
-def table_view_csv(rows: Sequence[Mapping[str, Any]]) -> str:
-    """CSV text of the comparison rows (full precision, empty for missing values)."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(_VIEW_COLUMNS + ("error",))
-    for r in rows:
-        w.writerow([_csv_value(r.get(k)) for k in _VIEW_COLUMNS + ("error",)])
-    return buf.getvalue()
-
-
-def _csv_value(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return "" if math.isnan(v) else repr(v)
-    return str(v)

@@ -1,0 +1,220 @@
+"""Per-point evaluation of a sweep: a point's case -> one result row.
+
+Each point is assessed with :func:`dfiglab.stability.assess` (operating point, GNC of
+eq. (15), eq. (16) intersections); optionally a sample of points is confirmed in the time
+domain (:func:`emt_confirm`). A point's own failure is a result (status
+``no_operating_point``, ``invalid`` or ``error`` with its message); a failure of the
+machine it runs on (``OSError``, ``MemoryError``) is not, and propagates so that the batch
+is retried and never recorded.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any, Literal
+
+import numpy as np
+
+from dfiglab.operating import NoOperatingPointError
+from dfiglab.params import Case, ParameterError
+from dfiglab.stability import assess
+from dfiglab.sweeps.spec import EmtCheck, PointChunk, SweepSpec, effective_value, point_case
+
+__all__ = ["RESULT_COLUMNS", "STATUSES", "INFRASTRUCTURE_ERRORS", "empty_result",
+           "evaluate_case", "evaluate_chunk", "emt_confirm"]
+
+Status = Literal["ok", "no_operating_point", "invalid", "error"]
+STATUSES: tuple[str, ...] = ("ok", "no_operating_point", "invalid", "error")
+"""Point outcomes: ``ok`` assessed; ``no_operating_point`` no steady state
+(:class:`~dfiglab.operating.NoOperatingPointError`); ``invalid`` the point's parameters are
+rejected by :mod:`dfiglab.params` (e.g. a normal sample below zero); ``error`` the point's
+own exception (the message is kept, the point is never dropped)."""
+
+INFRASTRUCTURE_ERRORS: tuple[type[BaseException], ...] = (OSError, MemoryError)
+"""Exceptions that say something about the machine, not the point: never recorded as a
+point's result (they fail the batch, which the executor retries)."""
+
+
+RESULT_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("status", "string", "ok | no_operating_point | invalid | error"),
+    ("error", "string", "error message (null when ok)"),
+    ("v_sd0_pu", "float64", "steady-state stator voltage V_sd0 [p.u.]"),
+    ("i_rd0_pu", "float64", "steady-state rotor current I_rd0 [p.u.]"),
+    ("i_rq0_pu", "float64", "steady-state rotor current I_rq0 [p.u.]"),
+    ("gnc_stable", "bool", "GNC verdict, eq. (15)"),
+    ("gnc_encirclements", "int32", "net clockwise encirclements of (-1, j0)"),
+    ("gnc_open_loop_rhp_poles", "int32", "RHP poles of the loop gain"),
+    ("gnc_oscillation_hz", "list<float64>", "signed alpha-beta crossing frequencies [Hz]"),
+    ("n_intersections", "int32", "number of |Z_eq| = |Z_geq| intersections, both sequences"),
+    ("positive_f_hz", "float64", "principal positive-sequence intersection [Hz]"),
+    ("positive_phase_difference_deg", "float64", "its phase difference [deg]"),
+    ("negative_f_hz", "float64", "principal negative-sequence intersection (signed) [Hz]"),
+    ("negative_phase_difference_deg", "float64", "its phase difference [deg]"),
+    ("margin_deg", "float64", "180 deg - positive principal phase difference [deg]"),
+    ("siso_stable", "bool", "eq. (16) verdict"),
+    ("eval_time_s", "float64", "wall time of this point's evaluation [s]"),
+    ("emt_simulated", "bool", "true if this point was simulated (emt.sample)"),
+    ("emt_stable", "bool", "time-domain verdict: no divergence and a decaying response"),
+    ("emt_diverged", "bool", "the simulation diverged (bound exceeded / NaN)"),
+    ("emt_growth_per_s", "float64", "growth rate of the i_r deviation envelope [1/s]"),
+    ("emt_dq_hz", "float64", "dominant oscillation frequency of i_rd (control dq) [Hz]"),
+    ("emt_message", "string", "simulator message or error"),
+)
+"""Result columns: (name, Arrow type, meaning [unit]). Undefined values are null (bool,
+int) or NaN (float); see ``docs/sweeps.md``."""
+
+
+def empty_result(status: str, error: str | None) -> dict[str, Any]:
+    nan = float("nan")
+    return {
+        "status": status, "error": error, "v_sd0_pu": nan, "i_rd0_pu": nan, "i_rq0_pu": nan,
+        "gnc_stable": None, "gnc_encirclements": None, "gnc_open_loop_rhp_poles": None,
+        "gnc_oscillation_hz": None, "n_intersections": None,
+        "positive_f_hz": nan, "positive_phase_difference_deg": nan,
+        "negative_f_hz": nan, "negative_phase_difference_deg": nan,
+        "margin_deg": nan, "siso_stable": None, "eval_time_s": nan,
+        "emt_simulated": None, "emt_stable": None, "emt_diverged": None,
+        "emt_growth_per_s": nan, "emt_dq_hz": nan, "emt_message": None,
+    }
+
+
+def evaluate_case(case: Case) -> dict[str, Any]:
+    """Assess one case (operating point, GNC, eq. (16) intersections) as a result row.
+
+    Never raises for a bad point: no steady state gives status ``no_operating_point`` and
+    any other exception status ``error``, each with its message.
+    """
+    t0 = time.perf_counter()
+    try:
+        a = assess(case)
+    except NoOperatingPointError as exc:
+        row = empty_result("no_operating_point", str(exc))
+    except INFRASTRUCTURE_ERRORS:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a point's failure is recorded, not raised
+        row = empty_result("error", f"{type(exc).__name__}: {exc}")
+    else:
+        row = empty_result("ok", None)
+        op = a.operating_point
+        pos, neg = a.principal("positive"), a.principal("negative")
+        row.update({
+            "v_sd0_pu": op.v_sd0, "i_rd0_pu": op.i_rd0, "i_rq0_pu": op.i_rq0,
+            "gnc_stable": bool(a.stable), "gnc_encirclements": int(a.gnc.encirclements),
+            "gnc_open_loop_rhp_poles": int(a.gnc.open_loop_rhp_poles),
+            "gnc_oscillation_hz": [float(f) for f in a.gnc.oscillation_hz],
+            "n_intersections": len(a.intersections),
+            "positive_f_hz": pos.f_hz if pos else float("nan"),
+            "positive_phase_difference_deg": pos.phase_difference_deg if pos else float("nan"),
+            "negative_f_hz": neg.f_hz if neg else float("nan"),
+            "negative_phase_difference_deg": neg.phase_difference_deg if neg else float("nan"),
+            "margin_deg": float("nan") if a.margin_deg is None else a.margin_deg,
+            "siso_stable": bool(a.siso_stable),
+        })
+    row["eval_time_s"] = time.perf_counter() - t0
+    return row
+
+
+def evaluate_chunk(spec: SweepSpec, chunk: PointChunk,
+                   evaluate: Callable[[Case], dict[str, Any]] = evaluate_case
+                   ) -> list[dict[str, Any]]:
+    """Result rows for every point of ``chunk``, in order, each with ``point_index``, its
+    parameter values and ``reshaping.mode`` (the effective mode) plus the result columns.
+
+    ``evaluate`` maps a :class:`~dfiglab.params.Case` to a result dict (default
+    :func:`evaluate_case`); a point whose parameters are rejected gets status ``invalid``,
+    and an exception that ``evaluate`` raises for a point is that point's ``error``, except
+    :data:`INFRASTRUCTURE_ERRORS`, which propagate (the batch fails and is retried).
+    """
+    rows = []
+    for j in range(len(chunk)):
+        ov = chunk.overrides(j)
+        row: dict[str, Any] = {"point_index": int(chunk.indices[j])}
+        try:
+            case = point_case(spec, ov)
+        except ParameterError as exc:
+            res = empty_result("invalid", str(exc))
+            mode = ov.get("reshaping.mode", spec.case.reshaping.mode)
+        else:
+            try:
+                res = evaluate(case)
+            except INFRASTRUCTURE_ERRORS:
+                raise
+            except Exception as exc:  # noqa: BLE001 - the point's own failure is its result
+                res = empty_result("error", f"{type(exc).__name__}: {exc}")
+            mode = case.reshaping.mode
+            ov = {k: effective_value(case, k, v) for k, v in ov.items()}
+            if spec.emt.selected(row["point_index"], spec.n_points) and res["status"] == "ok":
+                res = {**res, **emt_confirm(case, spec.emt)}
+        row.update(ov)
+        row["reshaping.mode"] = mode
+        row.update(res)
+        rows.append(row)
+    return rows
+
+
+def emt_confirm(case: Case, check: EmtCheck) -> dict[str, Any]:
+    """Simulate ``case`` (:func:`dfiglab.emt.simulate.simulate_case`) after a small grid
+    phase step and read off a time-domain verdict.
+
+    The envelope of the rotor-current deviation |i_r - mean| is measured (peak-to-peak) in
+    a window of a fifth of the run just after the step and in the last fifth; the growth
+    rate is ln(late / early) / (time between them) [1/s]; stable means no divergence and a
+    negative growth rate. The dominant frequency is the largest FFT peak of i_rd after
+    the step, above 2 Hz and outside 47-53 Hz (the stator-flux DC mode, undamped but for
+    R_s, shows at f_1 in dq), taken while the deviation is below 1 p.u. (before a
+    divergence blows up); control dq frame: the paper's +114 / -14 Hz pair is 64 Hz here.
+    Crude: a window of ~1 s gives about 1 Hz resolution.
+    """
+    nan = float("nan")
+    out = {"emt_simulated": True, "emt_stable": None, "emt_diverged": None,
+           "emt_growth_per_s": nan, "emt_dq_hz": nan, "emt_message": None}
+    # the simulator (numba) is imported only when a point is simulated: a sweep without an
+    # [emt] sample never pays its import and compilation
+    from dfiglab.emt.model import SimEvent, SimOptions
+    from dfiglab.emt.simulate import simulate_case
+
+    try:
+        res = simulate_case(case, check.duration_s,
+                            events=(SimEvent(check.step_at_s,
+                                             grid_phase_step_deg=check.phase_step_deg),),
+                            options=SimOptions(pll=check.pll), raise_on_divergence=False)
+    except INFRASTRUCTURE_ERRORS:
+        raise
+    except Exception as exc:  # noqa: BLE001 - recorded with the point
+        out["emt_message"] = f"{type(exc).__name__}: {exc}"
+        return out
+    ts = res.timeseries
+    t = ts.t_s
+    ird, irq = ts.column("i_rd"), ts.column("i_rq")
+    dev = np.abs((ird + 1j * irq) - complex(ird[0], irq[0]))
+    small = np.cumprod(dev < 1.0).astype(bool)
+    after = (t >= check.step_at_s + 0.02) & small
+    if after.sum() > 16:
+        x = ird[after] - ird[after].mean()
+        spec_ = np.abs(np.fft.rfft(x * np.hanning(x.size)))
+        f = np.fft.rfftfreq(x.size, t[1] - t[0])
+        band = (f > 2.0) & (np.abs(f - case.machine.f1_hz) > 3.0)
+        if band.any() and np.isfinite(spec_[band]).all():
+            out["emt_dq_hz"] = float(f[band][np.argmax(spec_[band])])
+    out["emt_diverged"] = bool(res.diverged)
+    out["emt_message"] = res.message or None
+    if res.diverged:
+        out["emt_stable"] = False
+        return out
+    w = (check.duration_s - check.step_at_s) / 5
+    t1 = check.step_at_s + 0.02
+    early = (t >= t1) & (t < t1 + w)
+    late = t >= check.duration_s - w
+    ir = ird + 1j * irq
+
+    def ptp(m):
+        return float(np.max(np.abs(ir[m] - ir[m].mean()))) if m.any() else nan
+
+    a, b = ptp(early), ptp(late)
+    if a > 0 and b > 0:
+        growth = math.log(b / a) / (check.duration_s - w / 2 - (t1 + w / 2))
+        out["emt_growth_per_s"] = growth
+        out["emt_stable"] = bool(growth < 0)
+    return out
