@@ -212,6 +212,14 @@ class DaskExecutor:
     def __enter__(self) -> DaskExecutor:
         from distributed import Client
 
+        # the client's own log lines (reconnect attempts, lost workers) would break the
+        # one-line error contract; what matters is reported by this executor
+        self._log_levels = {}
+        for name in ["distributed", *logging.root.manager.loggerDict]:
+            if name == "distributed" or name.startswith("distributed."):
+                log = logging.getLogger(name)
+                self._log_levels[name] = log.level
+                log.setLevel(logging.CRITICAL)
         try:
             if self.scheduler is None:
                 self.cluster = self._local_cluster()
@@ -244,6 +252,9 @@ class DaskExecutor:
         except Exception:  # noqa: BLE001
             pass
         self.client = self.cluster = None
+        for name, level in getattr(self, "_log_levels", {}).items():
+            logging.getLogger(name).setLevel(level)
+        self._log_levels = {}
 
     def _classify(self, fut) -> tuple[str, bool]:
         """(one-line error, infrastructure?) of a future that did not finish."""
@@ -282,6 +293,8 @@ class DaskExecutor:
                                     f"{self.lost_timeout_s:g} s")
 
     def map_unordered(self, fn: Callable, tasks: Iterable, *shared: Any) -> Iterator[TaskOutcome]:
+        from concurrent.futures import CancelledError
+
         from distributed import wait
 
         client = self.client
@@ -292,15 +305,23 @@ class DaskExecutor:
 
         def scatter():
             # data (e.g. the spec) goes to every worker once; functions travel by reference
-            return [s if callable(s) else client.scatter(s, broadcast=True, hash=False,
-                                                         timeout=timeout) for s in shared]
+            try:
+                return [s if callable(s) else client.scatter(s, broadcast=True, hash=False,
+                                                             timeout=timeout) for s in shared]
+            except Exception as exc:  # noqa: BLE001 - no workers / scheduler gone
+                raise ExecutorError(f"cannot send the shared data to {self.description} "
+                                    f"({_one_line(exc)})") from None
 
         shared_f = scatter()
         it = iter(tasks)
         pending: dict[str, tuple[Any, Any, int]] = {}
 
         def submit(task, attempt):
-            fut = client.submit(fn, *shared_f, task, pure=False)
+            try:
+                fut = client.submit(fn, *shared_f, task, pure=False)
+            except Exception as exc:  # noqa: BLE001 - e.g. the client is closed
+                raise ExecutorError(f"cannot submit work to {self.description} "
+                                    f"({_one_line(exc)})") from None
             pending[fut.key] = (fut, task, attempt)
 
         def refill():
@@ -318,6 +339,8 @@ class DaskExecutor:
                             return_when="FIRST_COMPLETED").done
             except TimeoutError:
                 done = set()
+            except CancelledError:     # futures cancelled (e.g. scheduler connection lost)
+                done = {f for f, _, _ in pending.values() if f.done()}
             if not done:
                 self._check_alive(since)
                 continue
