@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
@@ -104,3 +105,54 @@ def test_cli_boundary(capsys):
     first, second = d["points"]
     assert first["status"] == "no_operating_point"
     assert second["status"] == "found" and abs(second["critical"] - 2.56) < 0.04
+
+
+def test_markdown_table_escapes_pipes():
+    """A status or error with '|' used to give 14 cells under a 10-column header."""
+    row = {"method": "gz1|x", "case": "a|b", "paper_f_hz": 216.0,
+           "paper_phase_difference_deg": 78.8, "dfiglab_f_hz": float("nan"),
+           "dfiglab_phase_difference_deg": float("nan"), "difference_f_hz": float("nan"),
+           "difference_phase_deg": float("nan"), "gnc_stable": None, "status": "error",
+           "error": "ValueError: x | y |\nz"}
+    md = table_view_markdown([row]).splitlines()
+    header_cells = md[0].count(" | ") + 1
+    # split on unescaped pipes only
+    import re
+
+    cells = re.split(r"(?<!\\)\|", md[2].strip().strip("|"))
+    assert len(cells) == header_cells == 10
+    assert "gz1\\|x" in md[2] and "x \\| y \\| z" in md[2] and len(md) == 3
+
+
+def test_cli_map_refuses_unknown_by_and_existing_files(small_map, tmp_path, capsys):
+    _, out = small_map
+    png = tmp_path / "m.png"
+    assert main(["map", str(out), "--out", str(png), "--by", "unknown"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--by: 'unknown' is not a column" in err[0]
+    assert not png.exists()
+    png.write_bytes(b"user's file")
+    assert main(["map", str(out), "--out", str(png)]) == 2
+    assert "exists; pass --force" in capsys.readouterr().err
+    assert png.read_bytes() == b"user's file"
+    assert main(["map", str(out), "--out", str(png), "--force"]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert main(["map", str(out), "--out", str(tmp_path / "m.txt")]) == 2
+    assert main(["map", str(out), "--table", str(tmp_path)]) == 2
+
+
+def test_example_map_includes_the_papers_unstable_case():
+    """examples/kp_scr_map_sweep.toml holds SCR 2 with K_pPLL 2.57 p.u.: unstable without
+    reshaping and stable with G_z1 (Sec. III-B and IV of the paper), so the map shows it."""
+    from dfiglab.sweeps.evaluate import evaluate_chunk
+
+    spec = load_spec(EXAMPLES / "kp_scr_map_sweep.toml")
+    pts = spec.points(0, spec.n_points)
+    sel = [i for i in range(spec.n_points) if pts.values["grid.scr"][i] == 2.0
+           and pts.values["pll.kp_pu"][i] in (1.0, 2.57)]
+    rows = evaluate_chunk(spec, spec.points_at(np.array(sel)))
+    verdict = {(r["reshaping.mode"], r["pll.kp_pu"]): r["gnc_stable"] for r in rows}
+    assert verdict[("none", 1.0)] is True and verdict[("none", 2.57)] is False
+    assert verdict[("gz1", 2.57)] is True
+    unstable = next(r for r in rows if r["reshaping.mode"] == "none" and r["pll.kp_pu"] == 2.57)
+    assert unstable["margin_deg"] < 0          # red on the map: eq. (16) unstable too

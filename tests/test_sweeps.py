@@ -117,7 +117,7 @@ def test_dict_round_trip_and_hash():
 
 
 def test_examples_load():
-    for name, n in (("table2_sweep.toml", 14), ("kp_scr_map_sweep.toml", 1008),
+    for name, n in (("table2_sweep.toml", 14), ("kp_scr_map_sweep.toml", 585),
                     ("monte_carlo_sweep.toml", 200)):
         assert load_spec(EXAMPLES / name).n_points == n
 
@@ -172,11 +172,39 @@ def test_base_case_file_relative_to_spec(tmp_path):
      "overrides: grid.sc: unknown key"),
     ({"axes": [{"key": "pll.kp_pu", "values": [1]}], "base": "nowhere.toml"}, "base:"),
     ({"axes": [{"key": 3, "values": [1]}]}, "axes[0].key"),
+    ({"axes": [{"key": "pll.kp_pu", "range": {"start": 10**400, "stop": 2, "num": 3}}]},
+     "range.start: an integer of 1329 bits is beyond the float range"),
+    ({"axes": [{"key": "pll.kp_pu", "range": {"start": 1, "stop": 2, "num": 10**12}}]},
+     "range.num: 1e+12 values on one axis; at most 1e+08"),
+    ({"axes": [{"key": "pll.kp_pu", "random": {"distribution": "uniform", "low": 1,
+                                                "high": 2, "n": 3, "seed": 2**70}}]},
+     "random.seed: expected an integer in [0, 2**64 - 1]"),
+    ({"axes": [{"key": "pll.kp_pu", "values": [1]}], "overrides": {"pll": {}}},
+     "overrides.pll: empty table"),
+    ({"axes": [{"key": "pll.kp_pu", "values": [1]}], "emt": {"sample": 1, "duration_s": 1e4}},
+     "emt.duration_s: must be in (0, 60] s"),
+    ({"axes": [{"key": "pll.kp_pu", "values": [1]}], "overides": {}},
+     "overides: unknown top-level key"),
 ])
 def test_bad_specs_name_the_field(data, field):
     with pytest.raises(SweepSpecError) as exc:
         spec_from_dict(data)
     assert field in str(exc.value)
+
+
+def test_too_many_points_refused_with_the_estimate():
+    with pytest.raises(SweepSpecError) as exc:
+        make_spec([{"key": "pll.kp_pu", "range": {"start": 1, "stop": 2, "num": 10**6}},
+                   {"key": "grid.scr", "range": {"start": 2, "stop": 3, "num": 10**6}}])
+    msg = str(exc.value)
+    assert msg.startswith("axes: 1e+12 points (1000000 x 1000000); at most 1e+07 per sweep")
+    assert " h on one core" in msg and "GB of results" in msg
+
+
+def test_unquoted_dotted_overrides_are_accepted(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text('[overrides]\npll.kp_pu = 2.57\n[[axes]]\nkey = "grid.scr"\nvalues = [2.0]\n')
+    assert load_spec(p).case.pll.kp_pu == 2.57
 
 
 def test_bad_toml_file(tmp_path):
@@ -186,6 +214,14 @@ def test_bad_toml_file(tmp_path):
         load_spec(p)
     with pytest.raises(SweepSpecError, match="does not exist"):
         load_spec(tmp_path / "missing.toml")
+    p.write_bytes(b'name = "\xe9"\n')
+    with pytest.raises(SweepSpecError, match="is not UTF-8 text"):
+        load_spec(p)
+    p.write_text("x = " + "[" * 5000 + "]" * 5000)
+    with pytest.raises(SweepSpecError, match="nested too deeply"):
+        load_spec(p)
+    with pytest.raises(SweepSpecError, match="does not exist"):
+        load_spec(tmp_path)
 
 
 def _same(a, b):
