@@ -176,15 +176,21 @@ def check_boundary(args: list[str]) -> str | None:
     return f"exit {code}"
 
 
-def count(n_spec: int = 300, n_boundary: int = 60, hang_s: float = 20.0) -> dict:
-    """Run generated inputs through the checks, counting failures (a hang counts as one)."""
+def count(n_spec: int = 300, n_boundary: int = 60, hang_s: float = 10.0,
+          memory_gb: float = 6.0) -> dict:
+    """Run generated inputs through the checks, counting failures (a hang over ``hang_s``
+    and a MemoryError under an address-space limit of ``memory_gb`` count as one each)."""
+    import resource
     import signal
+
+    limit = int(memory_gb * 2**30)
+    resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
     from hypothesis import HealthCheck, given, settings
 
     results = {"spec": [0, 0, []], "boundary": [0, 0, []]}
 
-    class Hang(Exception):
+    class Hang(BaseException):     # not an Exception: no except-clause swallows it
         pass
 
     def alarm(*_):
@@ -199,6 +205,8 @@ def count(n_spec: int = 300, n_boundary: int = 60, hang_s: float = 20.0) -> dict
             why = fn(arg)
         except Hang:
             why = f"hang > {hang_s:g} s"
+        except MemoryError:
+            why = f"MemoryError (> {memory_gb:g} GB)"
         finally:
             signal.alarm(0)
         if why:

@@ -165,15 +165,16 @@ def test_sweep_survives_a_killed_worker(cluster, spec_file, serial_rows, tmp_pat
     cluster.wait_for_workers(2)
 
 
+@pytest.mark.slow   # ~35 s on the shared 2-core machine (two scans, one serial, one on the cluster)
 def test_scan_through_the_scheduler_survives_a_killed_worker(cluster, tmp_path):
-    freqs = ["20", "80", "130"]
+    freqs = ["80", "130"]
     common = ["scan", "--freqs", *freqs, "--resolution", "5", "--settle", "0.2",
               "--tones-per-run", "1", "--json"]
     serial = dfiglab(*common, "--out", str(tmp_path / "serial"), "--serial")
     proc = dfiglab(*common, "--out", str(tmp_path / "dask"), "--scheduler", cluster.address,
                    env=cluster.env)
     try:
-        time.sleep(1.5)
+        time.sleep(1.0)
         cluster.workers[1].send_signal(signal.SIGKILL)
         _, stderr = proc.communicate(timeout=240)
         serial.communicate(timeout=240)
