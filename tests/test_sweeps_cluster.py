@@ -200,6 +200,39 @@ def test_unreachable_scheduler_is_one_line_not_a_hang(spec_file, tmp_path):
     assert len(lines) == 1 and lines[0].startswith("dfiglab: error: cannot reach"), stderr
 
 
+@pytest.mark.slow   # ~30 s; the LocalCluster variant is in test_sweeps_faults.py (default)
+def test_both_workers_killed_stops_resumably_then_resumes(cluster, spec_file, serial_rows,
+                                                         tmp_path):
+    """Issue 9: with every worker killed mid-sweep the remaining batches used to be written
+    as status error ("NoneType: None") and never recomputed."""
+    out = tmp_path / "dask.parquet"
+    proc = dfiglab("sweep", str(spec_file), "--out", str(out), "--scheduler", cluster.address,
+                   *cluster.tls, "--batch-size", "5", "--no-progress", "--connect-timeout",
+                   "1")
+    try:
+        wait_for_parts(out, 3, proc)
+        for w in cluster.workers:
+            if w.poll() is None:
+                w.send_signal(signal.SIGKILL)
+        _, stderr = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, stderr
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "re-run the same command to resume" in lines[0], stderr
+    stored = read_sweep(out, allow_partial=True)[0]
+    assert "error" not in set(stored.column("status").to_pylist())
+    cluster.workers = [w for w in cluster.workers if w.poll() is None]
+    cluster.start_worker()
+    cluster.wait_for_workers(1)
+    rerun = dfiglab("sweep", str(spec_file), "--out", str(out), "--scheduler", cluster.address,
+                    *cluster.tls, "--batch-size", "5", "--no-progress", "--json")
+    _, stderr = rerun.communicate(timeout=180)
+    assert rerun.returncode == 0, stderr
+    assert comparable(read_sweep(out)[0]) == serial_rows
+
+
 def test_scheduler_death_stops_resumably(cluster, spec_file, serial_rows, tmp_path):
     """Runs last in this module: it kills the scheduler."""
     out = tmp_path / "dask.parquet"

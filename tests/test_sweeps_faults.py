@@ -225,3 +225,57 @@ def test_local_cluster_is_local_authenticated_and_without_dashboard():
         url = f"http://127.0.0.1:{http.port}/health"
         with pytest.raises(urllib.error.HTTPError):
             urllib.request.urlopen(url, timeout=5)
+
+
+def test_both_local_workers_killed_mid_sweep(spec, clean, tmp_path):
+    """The LocalCluster's nannies restart killed workers; nothing is recorded as an error
+    and the result equals the serial one (or the run stops resumably and a re-run ends)."""
+    import threading
+
+    import psutil
+
+    from dfiglab.executors import DaskExecutor
+    from dfiglab.sweeps.runner import SweepInterrupted
+
+    out = tmp_path / "r.parquet"
+    killed = []
+
+    def killer(ex):
+        parts = parts_dir(out)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if parts.is_dir() and len(list(parts.glob("part-*.parquet"))) >= 2:
+                break
+            time.sleep(0.01)
+        for pid in ex.worker_pids:
+            try:
+                psutil.Process(pid).kill()
+                killed.append(pid)
+            except psutil.NoSuchProcess:
+                pass
+
+    with DaskExecutor(n_workers=2, max_in_flight=2) as ex:
+        ex.worker_pids = list(ex.client.run(os.getpid).values())
+        t = threading.Thread(target=killer, args=(ex,))
+        t.start()
+        try:
+            run_sweep(spec, out, ex, batch_size=1, progress=False)
+        except SweepInterrupted as exc:
+            assert "re-run the same command" in str(exc)
+            run_sweep(spec, out, batch_size=3, progress=False)
+        finally:
+            t.join(timeout=60)
+    assert len(killed) == 2
+    assert comparable(read_sweep(out)[0]) == clean
+
+
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:99999", "http://127.0.0.1:8786",
+                                     "127.0.0.1", "tcp://:8786", "tcp://a b:1", "x" * 300])
+def test_malformed_scheduler_address_is_one_line(address, tmp_path, capsys):
+    spec_file = tmp_path / "s.toml"
+    spec_file.write_text('[[axes]]\nkey = "pll.kp_pu"\nvalues = [1.0]\n')
+    assert main(["sweep", str(spec_file), "--out", str(tmp_path / "x.parquet"),
+                 "--scheduler", address]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("dfiglab: error: --scheduler: scheduler address")
+    assert not (tmp_path / "x.parquet").exists()
