@@ -165,7 +165,6 @@ def test_sweep_survives_a_killed_worker(cluster, spec_file, serial_rows, tmp_pat
     cluster.wait_for_workers(2)
 
 
-@pytest.mark.slow   # ~35 s on the shared 2-core machine (two scans, one serial, one on the cluster)
 def test_scan_through_the_scheduler_survives_a_killed_worker(cluster, tmp_path):
     freqs = ["80", "130"]
     common = ["scan", "--freqs", *freqs, "--resolution", "5", "--settle", "0.2",
