@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dfiglab.params import ParameterError
+from dfiglab.version import __version__
 
 __all__ = ["MANIFEST_NAME", "OutputConflictError", "StagedOutput", "read_manifest",
            "stage_output_dir", "check_new_file", "atomic_write_bytes", "atomic_write_text",
@@ -214,7 +215,6 @@ class StagedOutput:
             kept = {k: v for k, v in old.items() if k not in records and isinstance(v, dict)
                     and (self.final / k).is_file()
                     and (self.final / k).stat().st_size == v.get("size")}
-            from dfiglab import __version__
             manifest = {"format": MANIFEST_FORMAT, "tool": "dfiglab", "version": __version__,
                         "command": list(self.command), "written_utc": now,
                         "files": dict(sorted({**kept, **records}.items()))}

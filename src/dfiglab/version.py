@@ -1,0 +1,3 @@
+"""The package version, in a module that imports nothing (so any layer may read it)."""
+
+__version__ = "0.1.0"
