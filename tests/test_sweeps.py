@@ -301,3 +301,16 @@ def test_emt_confirmation_of_a_sample():
         make_spec([{"key": "pll.kp_pu", "values": [1.0]}], emt={"samples": 2})
     with pytest.raises(SweepSpecError, match="emt.pll"):
         make_spec([{"key": "pll.kp_pu", "values": [1.0]}], emt={"sample": 1, "pll": "x"})
+
+
+def test_emt_check_simulates_each_point_with_its_own_pll():
+    """One case is one system: without an explicit emt.pll the time-domain check uses the
+    point's pll.discretization (a sampled case was simulated continuous before)."""
+    from dfiglab.sweeps.evaluate import emt_confirm
+    from dfiglab.sweeps.spec import EmtCheck
+
+    case = with_overrides(PAPER_CASE, {"pll.discretization": "sampled"})
+    assert emt_confirm(case, EmtCheck(sample=1, duration_s=0.3, step_at_s=0.05))["emt_pll"] == \
+        "sampled"
+    assert emt_confirm(case, EmtCheck(sample=1, duration_s=0.3, step_at_s=0.05,
+                                      pll="continuous"))["emt_pll"] == "continuous"

@@ -61,6 +61,8 @@ RESULT_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("emt_growth_per_s", "float64", "growth rate of the i_r deviation envelope [1/s]"),
     ("emt_dq_hz", "float64", "dominant oscillation frequency of i_rd (control dq) [Hz]"),
     ("emt_message", "string", "simulator message or error"),
+    ("emt_pll", "string", "PLL model the simulation used (the point's pll.discretization unless "
+                          "emt.pll overrides it)"),
 )
 """Result columns: (name, Arrow type, meaning [unit]). Undefined values are null (bool,
 int) or NaN (float); see ``docs/sweeps.md``."""
@@ -76,7 +78,7 @@ def empty_result(status: str, error: str | None) -> dict[str, Any]:
         "negative_f_hz": nan, "negative_phase_difference_deg": nan,
         "margin_deg": nan, "siso_stable": None, "eval_time_s": nan,
         "emt_simulated": None, "emt_stable": None, "emt_diverged": None,
-        "emt_growth_per_s": nan, "emt_dq_hz": nan, "emt_message": None,
+        "emt_growth_per_s": nan, "emt_dq_hz": nan, "emt_message": None, "emt_pll": None,
     }
 
 
@@ -169,7 +171,8 @@ def emt_confirm(case: Case, check: EmtCheck) -> dict[str, Any]:
     """
     nan = float("nan")
     out = {"emt_simulated": True, "emt_stable": None, "emt_diverged": None,
-           "emt_growth_per_s": nan, "emt_dq_hz": nan, "emt_message": None}
+           "emt_growth_per_s": nan, "emt_dq_hz": nan, "emt_message": None,
+           "emt_pll": check.pll or case.pll.discretization}
     # the simulator (numba) is imported only when a point is simulated: a sweep without an
     # [emt] sample never pays its import and compilation
     from dfiglab.emt.model import SimEvent, SimOptions
@@ -198,6 +201,7 @@ def emt_confirm(case: Case, check: EmtCheck) -> dict[str, Any]:
         band = (f > 2.0) & (np.abs(f - case.machine.f1_hz) > 3.0)
         if band.any() and np.isfinite(spec_[band]).all():
             out["emt_dq_hz"] = float(f[band][np.argmax(spec_[band])])
+    out["emt_pll"] = res.pll                  # what the simulator actually ran
     out["emt_diverged"] = bool(res.diverged)
     out["emt_message"] = res.message or None
     if res.diverged:

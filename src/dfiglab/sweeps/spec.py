@@ -25,6 +25,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from dfiglab.constants import pll_type_names
 from dfiglab.params import (
     BUILTIN_CASES,
     Case,
@@ -73,14 +74,16 @@ class EmtCheck:
     :func:`dfiglab.emt.simulate.simulate_case`: ``sample`` points evenly strided over the
     point index (every ``ceil(n_points / sample)``-th, starting at 0), each simulated for
     ``duration_s`` [s] from its operating point with a grid phase step of
-    ``phase_step_deg`` [deg] at ``step_at_s`` [s], PLL option ``pll``
-    (``"sampled"`` | ``"continuous"``). The simulator always includes R_s."""
+    ``phase_step_deg`` [deg] at ``step_at_s`` [s]. ``pll`` overrides the PLL model only when
+    given (a registered name such as ``"sampled"`` | ``"continuous"``); by default each point
+    is simulated with its own ``pll.discretization``, as ``analyze`` assesses it. The
+    simulator always includes R_s."""
 
     sample: int = 0
     duration_s: float = 1.0
     phase_step_deg: float = 2.0
     step_at_s: float = 0.1
-    pll: str = "continuous"
+    pll: str | None = None
 
     def stride(self, n_points: int) -> int:
         return max(1, math.ceil(n_points / self.sample)) if self.sample else 0
@@ -324,9 +327,10 @@ def _emt_from(data: EmtCheck | Mapping[str, Any] | None) -> EmtCheck:
     at = _number("emt.step_at_s", data.get("step_at_s", 0.1))
     if not 0 <= at < duration / 2:
         raise SweepSpecError(f"emt.step_at_s: must be in [0, duration_s / 2), got {at:g}")
-    pll = data.get("pll", "continuous")
-    if pll not in ("sampled", "continuous"):
-        raise SweepSpecError(f"emt.pll: {pll!r} is not one of sampled, continuous")
+    pll = data.get("pll")
+    names = pll_type_names()
+    if pll is not None and pll not in names:
+        raise SweepSpecError(f"emt.pll: {pll!r} is not one of {', '.join(names)}")
     return EmtCheck(sample, duration, step, at, pll)
 
 
