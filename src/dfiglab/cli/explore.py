@@ -1,0 +1,57 @@
+"""``dfiglab explore``: the interactive stability explorer in the browser (docs/explorer.md).
+
+Starts a local web app (bound to 127.0.0.1; another host only with an explicit ``--host``),
+prints its URL, opens it in the default browser unless ``--no-browser``, and stops cleanly
+on Ctrl-C."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from dfiglab.cli.common import add_case_arguments, case_from_args, fail
+from dfiglab.params import ParameterError
+
+__all__ = ["register", "run"]
+
+DEFAULT_PORT = 8765
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("explore", help="interactive stability explorer in the browser",
+                              description=__doc__)
+    add_case_arguments(p)
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, metavar="N",
+                   help=f"TCP port (default {DEFAULT_PORT}; 0 = any free port)")
+    p.add_argument("--host", default="127.0.0.1", metavar="H",
+                   help="interface to bind (default 127.0.0.1: this machine only)")
+    p.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from dfiglab.explore.server import LOCAL_HOSTS, bind_socket, serve
+
+    if not 0 <= args.port <= 65535:
+        return fail(f"--port: {args.port} is out of range, allowed [0, 65535]")
+    try:
+        case = case_from_args(args)
+    except ParameterError as exc:
+        return fail(str(exc))
+    if args.host not in LOCAL_HOSTS:
+        print(f"dfiglab explore: warning: binding to {args.host}: the explorer has no "
+              f"authentication; anyone who can reach this address can use it",
+              file=sys.stderr)
+    try:
+        sock = bind_socket(args.host, args.port)
+    except OSError as exc:
+        return fail(f"--host/--port: cannot listen on {args.host}:{args.port}: {exc.strerror or exc}")
+
+    def ready(url: str) -> None:
+        print(f"dfiglab explore: serving case {case.name!r} at {url} (Ctrl-C to stop)",
+              flush=True)
+        if not args.no_browser:
+            import webbrowser
+            webbrowser.open(url)
+
+    return serve(case, sock, on_ready=ready)

@@ -1,0 +1,243 @@
+"""A case -> the explorer's live views, as plain JSON-ready data.
+
+One call of :func:`compute_views` gives everything the page draws for the current settings:
+
+* ``impedance``: Z_peq and Z_pgeq of eq. (16) in [1]_ (magnitude [p.u.] and phase [deg]) on
+  a log axis, with every intersection |Z_eq| = |Z_geq| of both sequences and its phase
+  difference (wrapped to [-90, 270) deg, > 180 deg = oscillation);
+* ``gnc``: the eigen-loci of L = Y_ab Z_g (eq. (15)) near (-1, j0) with the encirclement
+  count;
+* ``poles``: the closed-loop pole map (zeros of det(I + Y_dq Z_g,dq), exact delay), an
+  independent check of the GNC count;
+* ``verdict``: stable or not, the margin (180 deg - principal phase difference), the
+  oscillation frequencies and the critical K_pPLL for the current settings (bisection on
+  the GNC verdict, bounded, cached for everything but K_pPLL).
+
+A case without a steady state returns ``status = "no_operating_point"`` and no plot data,
+so the page never shows stale plots. Every number is finite or ``None``: the JSON holds no
+NaN/Infinity.
+
+References
+----------
+.. [1] X. Xiong et al., "Impedance Reshaping Method of DFIG System Based on Compensating
+   Rotor Current Dynamic to Eliminate PLL Influence."
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dfiglab.operating import NoOperatingPointError, operating_point
+from dfiglab.params import Case, with_overrides
+
+__all__ = ["ViewOptions", "compute_views", "critical_kp_view", "model_options", "finite",
+           "KP_BRACKET"]
+
+KP_BRACKET = (0.05, 8.0)
+"""Search range of the critical K_pPLL [p.u. of Table I]."""
+
+
+@dataclass(frozen=True)
+class ViewOptions:
+    """Resolution of the views (the defaults keep one update well under 150 ms).
+
+    f_min_hz, f_max_hz, n_freq : Bode axis of Z_peq/Z_pgeq [Hz], log-spaced points.
+    locus_radius : eigen-locus points farther than this from -1 are dropped (gaps).
+    pole_f_max_hz, pole_n_freq : pole search up to this dq frequency [Hz], grid points
+        (the spacing of :func:`dfiglab.poles.closed_loop_poles`' default: 2.5 Hz).
+    kp_tol : tolerance of the critical K_pPLL [p.u.]; kp_scan : coarse scan points.
+    """
+
+    f_min_hz: float = 1.0
+    f_max_hz: float = 2000.0
+    n_freq: int = 400
+    locus_radius: float = 4.0
+    pole_f_max_hz: float = 1000.0
+    pole_n_freq: int = 401
+    kp_tol: float = 1e-3
+    kp_scan: int = 5
+
+
+def finite(x: Any) -> Any:
+    """Floats rounded for transport; NaN/inf -> None (JSON never holds NaN/Infinity)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _list(a: np.ndarray, digits: int = 6) -> list:
+    a = np.asarray(a, dtype=float)
+    out = np.round(a, digits).tolist()
+    bad = ~np.isfinite(a)
+    if np.any(bad):
+        for i in np.flatnonzero(bad):
+            out[i] = None
+    return out
+
+
+def model_options(case: Case) -> dict[str, Any]:
+    """The model options in force (shown with every result)."""
+    return {"reshaping.mode": case.reshaping.mode,
+            "converter.delay_samples": case.converter.delay_samples,
+            "converter.hold_model": case.converter.hold_model,
+            "pll.discretization": case.pll.discretization,
+            "pll.gain_basis": case.pll.gain_basis,
+            "current_control.gain_basis": case.current_control.gain_basis,
+            "model.include_stator_resistance": case.model.include_stator_resistance}
+
+
+MAX_CROSSINGS = 4
+"""Most verdict changes of K_pPLL searched for in :data:`KP_BRACKET`."""
+
+
+@functools.lru_cache(maxsize=128)
+def _kp_crossings(case: Case, low: float, high: float, tol: float, n_scan: int):
+    """Every verdict change of ``pll.kp_pu`` in [low, high], left to right (at most
+    :data:`MAX_CROSSINGS`): :func:`dfiglab.boundary.critical_value` from ``low``, then
+    again from just past each crossing found."""
+    from dfiglab.boundary import critical_value
+
+    found, first, evaluations = [], None, 0
+    lo = low
+    for _ in range(MAX_CROSSINGS):
+        cv = critical_value(case, "pll.kp_pu", lo, high, tol=tol / 2, n_scan=n_scan)
+        evaluations += cv.n_evaluations
+        first = cv if first is None else first
+        if cv.status != "found":
+            break
+        found.append(cv)
+        lo = cv.upper
+        if not lo < high:
+            break
+    return tuple(found), first, evaluations
+
+
+def critical_kp_view(case: Case, options: ViewOptions = ViewOptions()) -> dict[str, Any]:
+    """Critical K_pPLL [p.u.] for ``case`` with everything else fixed.
+
+    Bisection on the GNC verdict (:func:`dfiglab.boundary.critical_value`) over
+    :data:`KP_BRACKET`, bounded: ``kp_scan`` + log2(width / tol) verdicts per crossing, at
+    most :data:`MAX_CROSSINGS` crossings (cached on the case without its K_pPLL, so moving
+    the K_pPLL slider costs nothing here). ``value`` is the first gain above which the
+    case turns unstable (stable below it); ``crossings`` lists every verdict change.
+    """
+    key = with_overrides(case, {"pll.kp_pu": 1.0, "name": "explore"})
+    found, first, n_eval = _kp_crossings(key, *KP_BRACKET, options.kp_tol, options.kp_scan)
+    upper = [cv for cv in found if cv.stable_side == "below"]
+    status = "found" if upper else (first.status if not found else "no_upper_limit")
+    return {"status": status, "value": finite(upper[0].critical) if upper else None,
+            "crossings": [{"kp_pu": finite(cv.critical), "stable_side": cv.stable_side}
+                          for cv in found],
+            "tol": options.kp_tol, "bracket": list(KP_BRACKET), "evaluations": n_eval,
+            "message": "" if found else first.message}
+
+
+def _impedance_view(case, op, mode, options: ViewOptions, inters) -> dict[str, Any]:
+    from dfiglab.stability import equivalent_siso
+
+    f1 = case.machine.f1_hz
+    f = np.geomspace(options.f_min_hz, options.f_max_hz, options.n_freq)
+    f = f[np.abs(f - 2 * f1) > 1e-3]               # Z_g11 pole-free, Z_eq axis pole at 2 f_1
+    eq = equivalent_siso(case, f, op, mode)
+    pos = [it for it in inters if it.sequence == "positive"]
+    marks = equivalent_siso(case, np.array([it.f_hz for it in pos]), op, mode) if pos else None
+    points = []
+    for k, it in enumerate(inters):
+        d = {"sequence": it.sequence, "f_hz": finite(it.f_hz),
+             "phase_difference_deg": finite(it.phase_difference_deg),
+             "oscillation": bool(it.oscillation), "magnitude_pu": None, "phase_deg": None}
+        if it.sequence == "positive" and marks is not None:
+            j = pos.index(it)
+            d["magnitude_pu"] = finite(abs(marks.z_pgeq[j]))
+            d["phase_deg"] = finite(np.degrees(np.angle(marks.z_peq[j])))
+        points.append(d)
+        del k
+    return {"f_hz": _list(f, 4),
+            "z_peq_mag_pu": _list(np.abs(eq.z_peq)), "z_pgeq_mag_pu": _list(np.abs(eq.z_pgeq)),
+            "z_peq_phase_deg": _list(np.degrees(np.angle(eq.z_peq)), 3),
+            "z_pgeq_phase_deg": _list(np.degrees(np.angle(eq.z_pgeq)), 3),
+            "intersections": points}
+
+
+def _gnc_view(gnc, options: ViewOptions) -> dict[str, Any]:
+    eig = gnc.eigenloci
+    branches = []
+    for b in range(eig.shape[1]):
+        lam = eig[:, b]
+        keep = np.abs(lam + 1.0) <= options.locus_radius
+        re = np.where(keep, lam.real, np.nan)
+        im = np.where(keep, lam.imag, np.nan)
+        # drop runs of hidden points (one None marks the gap)
+        show = keep | np.concatenate([[False], keep[:-1]])
+        branches.append({"re": _list(re[show]), "im": _list(im[show]),
+                         "f_hz": _list(gnc.f_hz[show], 3)})
+    return {"branches": branches, "encirclements": int(gnc.encirclements),
+            "open_loop_rhp_poles": int(gnc.open_loop_rhp_poles),
+            "closed_loop_rhp_poles": int(gnc.closed_loop_rhp_poles),
+            "oscillation_hz": [finite(x) for x in gnc.oscillation_hz],
+            "closest_hz": [finite(x) for x in gnc.closest_hz],
+            "closest_distance": [finite(x) for x in gnc.closest_distance],
+            "n_points": int(gnc.f_hz.size)}
+
+
+def _poles_view(case, op, mode, options: ViewOptions) -> dict[str, Any]:
+    from dfiglab.poles import closed_loop_poles
+
+    ps = closed_loop_poles(case, op, mode, f_max_hz=options.pole_f_max_hz,
+                           n_freq=options.pole_n_freq)
+    return {"poles": [{k: finite(v) for k, v in p.as_dict().items()} for p in ps.poles],
+            "rhp_count": int(ps.rhp_count), "sigma_range": list(ps.sigma_range),
+            "f_max_hz": ps.f_max_hz}
+
+
+def compute_views(case: Case, options: ViewOptions = ViewOptions(),
+                  with_critical: bool = True) -> dict[str, Any]:
+    """Every live view of the explorer for ``case`` (see the module docstring).
+
+    Returns a dict with ``status`` ("ok" or "no_operating_point"), ``message``,
+    ``model_options``, ``timing_ms`` and, when ok, ``verdict``, ``critical_kp``,
+    ``impedance``, ``gnc``, ``poles``, ``operating_point``.
+    """
+    from dfiglab.stability import assess
+
+    t0 = time.perf_counter()
+    mode = case.reshaping.mode
+    base = {"case": case.name, "model_options": model_options(case),
+            "settings_kp_pu": case.pll.kp_pu}
+    try:
+        op = operating_point(case)
+    except NoOperatingPointError as exc:
+        return {**base, "status": "no_operating_point", "message": f"no operating point: {exc}",
+                "timing_ms": {"total": 1e3 * (time.perf_counter() - t0)}}
+    a = assess(case)
+    t1 = time.perf_counter()
+    imp = _impedance_view(case, op, mode, options, a.intersections)
+    gnc = _gnc_view(a.gnc, options)
+    t2 = time.perf_counter()
+    poles = _poles_view(case, op, mode, options)
+    t3 = time.perf_counter()
+    crit = critical_kp_view(case, options) if with_critical else None
+    t4 = time.perf_counter()
+    principal = a.principal("positive")
+    verdict = {
+        "stable": bool(a.stable), "siso_stable": bool(a.siso_stable),
+        "margin_deg": finite(a.margin_deg),
+        "principal": None if principal is None else {
+            "f_hz": finite(principal.f_hz),
+            "phase_difference_deg": finite(principal.phase_difference_deg)},
+        "oscillation_hz": gnc["oscillation_hz"],
+        "closed_loop_rhp_poles": gnc["closed_loop_rhp_poles"],
+        "rhp_poles_found": poles["rhp_count"],
+        "methods_agree": gnc["closed_loop_rhp_poles"] == poles["rhp_count"],
+    }
+    return {**base, "status": "ok", "message": "", "verdict": verdict, "critical_kp": crit,
+            "impedance": imp, "gnc": gnc, "poles": poles,
+            "operating_point": {k: finite(v) for k, v in op.as_dict().items()},
+            "timing_ms": {"assess": 1e3 * (t1 - t0), "impedance_gnc": 1e3 * (t2 - t1),
+                          "poles": 1e3 * (t3 - t2), "critical_kp": 1e3 * (t4 - t3),
+                          "total": 1e3 * (time.perf_counter() - t0)}}

@@ -1,0 +1,110 @@
+"""End-to-end test of the explorer in a real headless browser (issue 14).
+
+Debian's Chromium (/usr/bin/chromium) driven by Playwright for Python; the server is
+started by the test on a free port. Under CI (CI=true) a missing browser or driver fails
+the run; elsewhere the test skips with the reason printed.
+
+Checks, with the expected values from the paper and the reproduction notes, not from the
+explorer: stable at K_pPLL = 1 p.u.; moved by the slider's own arrow-key steps to 2.6 p.u.
+the verdict flips between 2.55 and 2.56 p.u. (critical about 2.557 p.u.; the paper has
+2.57 unstable) and the oscillation reads about +144 Hz (docs/reproduction.md: +143.9 Hz at
+2.57); the simulation's FFT peak falls on the predicted frequency; G_z1 makes 2.6 p.u.
+stable again (Fig. 9: G_z1 on -> stable).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from tests.explore_support import running_server
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                 "--no-first-run", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync"]
+SCREENSHOT = Path(__file__).resolve().parents[1] / "docs" / "images" / "explorer.png"
+
+
+def _need_browser():
+    in_ci = os.environ.get("CI", "").lower() in ("1", "true", "yes")
+    reason = None
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        reason = "Playwright for Python is not installed (pip install -e '.[dev]')"
+    if reason is None and not (Path(CHROMIUM).is_file() or shutil.which("chromium")):
+        reason = f"{CHROMIUM} not found (apt-get install -y chromium)"
+    if reason is not None:
+        if in_ci:
+            pytest.fail(f"browser test required under CI: {reason}")
+        print(f"skipping the browser test: {reason}")
+        pytest.skip(reason)
+
+
+def _numbers(text: str) -> list[float]:
+    return [float(x) for x in re.findall(r"[+-]?\d+(?:\.\d+)?", text)]
+
+
+def test_explorer_in_headless_chromium():
+    _need_browser()
+    from playwright.sync_api import expect, sync_playwright
+
+    with running_server() as url, sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1560, "height": 1180})
+            errors: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(url)
+            verdict = page.locator("#verdict")
+            expect(verdict).to_have_attribute("data-state", "stable", timeout=30_000)
+            expect(verdict).to_have_text("STABLE")
+
+            slider = page.locator('input[type=range][data-key="pll.kp_pu"]')
+            assert float(slider.input_value()) == pytest.approx(1.0)
+            slider.focus()
+            for _ in range(155):                       # 1.00 -> 2.55 in steps of 0.01
+                page.keyboard.press("ArrowRight")
+            assert slider.input_value() == "2.55"
+            expect(verdict).to_have_attribute("data-kp", "2.55", timeout=20_000)
+            expect(verdict).to_have_attribute("data-state", "stable")
+            page.keyboard.press("ArrowRight")          # 2.56: past the critical gain
+            expect(verdict).to_have_attribute("data-kp", "2.56", timeout=20_000)
+            expect(verdict).to_have_attribute("data-state", "unstable")
+            crit = _numbers(page.locator("#critical").inner_text())[0]
+            assert crit == pytest.approx(2.557, abs=0.003)
+            for _ in range(4):
+                page.keyboard.press("ArrowRight")
+            expect(verdict).to_have_attribute("data-kp", "2.6", timeout=20_000)
+            expect(verdict).to_have_text("UNSTABLE")
+            osc = _numbers(page.locator("#osc").inner_text())
+            assert any(140.0 <= f <= 148.0 for f in osc), osc      # about +144 Hz
+            assert any(-48.0 <= f <= -40.0 for f in osc), osc      # its -44 Hz partner
+            margin = _numbers(page.locator("#margin").inner_text())[0]
+            assert margin < 0
+
+            # simulate: progress shows, then waveforms + FFT with the predicted marks
+            page.click("#simulate")
+            status = page.locator("#sim-status")
+            expect(status).to_have_attribute("data-state", re.compile("starting|running"))
+            expect(status).to_have_attribute("data-state", "done", timeout=60_000)
+            assert page.locator("#plot-wave .scatterlayer .trace").count() >= 3
+            assert page.locator("#plot-fft .scatterlayer .trace").count() >= 1
+            peaks = _numbers(page.locator("#sim-peak-list").inner_text())
+            assert any(abs(f - 144.2) < 3.0 for f in peaks), peaks
+            page.wait_for_timeout(300)
+            SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
+            page.screenshot(path=str(SCREENSHOT), full_page=True)
+
+            page.select_option('select[data-key="reshaping.mode"]', "gz1")
+            expect(verdict).to_have_attribute("data-mode", "gz1", timeout=20_000)
+            expect(verdict).to_have_attribute("data-state", "stable")
+            assert page.locator("#osc").inner_text() == "none"
+            assert errors == []
+        finally:
+            browser.close()
