@@ -38,14 +38,15 @@ def run(args: argparse.Namespace) -> int:
         case = case_from_args(args)
     except ParameterError as exc:
         return fail(str(exc))
-    if args.host not in LOCAL_HOSTS:
-        print(f"dfiglab explore: warning: binding to {args.host}: the explorer has no "
-              f"authentication; anyone who can reach this address can use it",
-              file=sys.stderr)
     try:
         sock = bind_socket(args.host, args.port)
     except OSError as exc:
-        return fail(f"--host/--port: cannot listen on {args.host}:{args.port}: {exc.strerror or exc}")
+        return fail(f"--host/--port: cannot listen on {args.host}:{args.port}: "
+                    f"{exc.strerror or exc}")
+    if args.host not in LOCAL_HOSTS:
+        print(f"dfiglab explore: warning: listening on {args.host}, not only this machine: "
+              f"the explorer has no authentication; anyone who can reach this address can "
+              f"use it", file=sys.stderr)
 
     def ready(url: str) -> None:
         print(f"dfiglab explore: serving case {case.name!r} at {url} (Ctrl-C to stop)",

@@ -41,6 +41,8 @@ __all__ = ["ViewOptions", "compute_views", "critical_kp_view", "model_options", 
 
 KP_BRACKET = (0.05, 8.0)
 """Search range of the critical K_pPLL [p.u. of Table I]."""
+KP_SCAN = 6
+"""Log-spaced K_pPLL points of the coarse scan over :data:`KP_BRACKET`."""
 
 
 @dataclass(frozen=True)
@@ -51,7 +53,8 @@ class ViewOptions:
     locus_radius : eigen-locus points farther than this from -1 are dropped (gaps).
     pole_f_max_hz, pole_n_freq : pole search up to this dq frequency [Hz], grid points
         (the spacing of :func:`dfiglab.poles.closed_loop_poles`' default: 2.5 Hz).
-    kp_tol : tolerance of the critical K_pPLL [p.u.]; kp_scan : coarse scan points.
+    kp_tol : tolerance of the critical K_pPLL [p.u.] (the true crossing is within it);
+        kp_scan : coarse scan points (log-spaced over :data:`KP_BRACKET`).
     """
 
     f_min_hz: float = 1.0
@@ -61,7 +64,7 @@ class ViewOptions:
     pole_f_max_hz: float = 1000.0
     pole_n_freq: int = 401
     kp_tol: float = 1e-3
-    kp_scan: int = 5
+    kp_scan: int = KP_SCAN
 
 
 def finite(x: Any) -> Any:
@@ -91,50 +94,52 @@ def model_options(case: Case) -> dict[str, Any]:
             "model.include_stator_resistance": case.model.include_stator_resistance}
 
 
-MAX_CROSSINGS = 4
-"""Most verdict changes of K_pPLL searched for in :data:`KP_BRACKET`."""
-
-
 @functools.lru_cache(maxsize=128)
 def _kp_crossings(case: Case, low: float, high: float, tol: float, n_scan: int):
-    """Every verdict change of ``pll.kp_pu`` in [low, high], left to right (at most
-    :data:`MAX_CROSSINGS`): :func:`dfiglab.boundary.critical_value` from ``low``, then
-    again from just past each crossing found."""
-    from dfiglab.boundary import critical_value
+    """Coarse log scan of the GNC verdict over [low, high], then bisection of the first
+    stable -> unstable change (increasing K_pPLL) to ``tol`` with
+    :func:`dfiglab.boundary.critical_value`. Returns (critical or None, every coarse
+    bracket [a, b] where the verdict changes with the side that is stable, evaluations)."""
+    from dfiglab.boundary import critical_value, gnc_verdict
 
-    found, first, evaluations = [], None, 0
-    lo = low
-    for _ in range(MAX_CROSSINGS):
-        cv = critical_value(case, "pll.kp_pu", lo, high, tol=tol / 2, n_scan=n_scan)
+    xs = np.geomspace(low, high, n_scan)
+    verdicts = [gnc_verdict(with_overrides(case, {"pll.kp_pu": float(x)})) for x in xs]
+    brackets = [(float(xs[i]), float(xs[i + 1]), "below" if verdicts[i] else "above")
+                for i in range(n_scan - 1) if verdicts[i] != verdicts[i + 1]]
+    evaluations = n_scan
+    upper = next((br for br in brackets if br[2] == "below"), None)
+    critical = None
+    if upper is not None:
+        cv = critical_value(case, "pll.kp_pu", upper[0], upper[1], tol=tol, n_scan=2)
         evaluations += cv.n_evaluations
-        first = cv if first is None else first
-        if cv.status != "found":
-            break
-        found.append(cv)
-        lo = cv.upper
-        if not lo < high:
-            break
-    return tuple(found), first, evaluations
+        critical = cv.critical if cv.status == "found" else None
+    return critical, tuple(brackets), bool(verdicts[0]), evaluations
 
 
 def critical_kp_view(case: Case, options: ViewOptions = ViewOptions()) -> dict[str, Any]:
-    """Critical K_pPLL [p.u.] for ``case`` with everything else fixed.
+    """Critical K_pPLL [p.u.] for ``case`` with everything else fixed: the gain above
+    which the GNC verdict (eq. (15)) turns unstable.
 
-    Bisection on the GNC verdict (:func:`dfiglab.boundary.critical_value`) over
-    :data:`KP_BRACKET`, bounded: ``kp_scan`` + log2(width / tol) verdicts per crossing, at
-    most :data:`MAX_CROSSINGS` crossings (cached on the case without its K_pPLL, so moving
-    the K_pPLL slider costs nothing here). ``value`` is the first gain above which the
-    case turns unstable (stable below it); ``crossings`` lists every verdict change.
+    Bounded search: ``kp_scan`` log-spaced verdicts over :data:`KP_BRACKET`, then bisection
+    (:func:`dfiglab.boundary.critical_value`) of the first stable -> unstable change to
+    ``kp_tol``, about ``kp_scan + 2 + log2(width / kp_tol)`` GNC evaluations; cached on the
+    case without its K_pPLL, so moving the K_pPLL slider costs nothing here. Other verdict
+    changes (e.g. the slow-PLL instability at low gain) are listed as coarse brackets.
+    Status: "found", "stable_throughout", "unstable_throughout" or "no_upper_limit".
     """
     key = with_overrides(case, {"pll.kp_pu": 1.0, "name": "explore"})
-    found, first, n_eval = _kp_crossings(key, *KP_BRACKET, options.kp_tol, options.kp_scan)
-    upper = [cv for cv in found if cv.stable_side == "below"]
-    status = "found" if upper else (first.status if not found else "no_upper_limit")
-    return {"status": status, "value": finite(upper[0].critical) if upper else None,
-            "crossings": [{"kp_pu": finite(cv.critical), "stable_side": cv.stable_side}
-                          for cv in found],
-            "tol": options.kp_tol, "bracket": list(KP_BRACKET), "evaluations": n_eval,
-            "message": "" if found else first.message}
+    crit, brackets, stable_low, n_eval = _kp_crossings(key, *KP_BRACKET, options.kp_tol,
+                                                       options.kp_scan)
+    if crit is not None:
+        status = "found"
+    elif not brackets:
+        status = "stable_throughout" if stable_low else "unstable_throughout"
+    else:
+        status = "no_upper_limit"
+    return {"status": status, "value": finite(crit) if crit is not None else None,
+            "crossings": [{"low": lo, "high": hi, "stable_side": side}
+                          for lo, hi, side in brackets],
+            "tol": options.kp_tol, "bracket": list(KP_BRACKET), "evaluations": n_eval}
 
 
 def _impedance_view(case, op, mode, options: ViewOptions, inters) -> dict[str, Any]:

@@ -151,7 +151,7 @@ function render(d, settings) {
   $("critical").textContent = ck.value !== null ? `${fmt(ck.value, 3)} p.u.` :
     (ck.status === "stable_throughout" ? `> ${ck.bracket[1]} p.u. (stable in ${ck.bracket.join("–")})` :
       ck.status === "unstable_throughout" ? `none (unstable in ${ck.bracket.join("–")})` : ck.status.replaceAll("_", " "));
-  $("critical").title = ck.crossings.map((c) => `verdict changes at ${fmt(c.kp_pu, 3)} (stable ${c.stable_side})`).join("; ");
+  $("critical").title = ck.crossings.map((c) => `verdict changes in ${fmt(c.low, 3)}–${fmt(c.high, 3)} (stable ${c.stable_side})`).join("; ");
   $("counts").textContent = `${v.closed_loop_rhp_poles} / ${v.rhp_poles_found} RHP` + (v.methods_agree ? "" : " (disagree!)");
   drawImpedance(d.impedance);
   drawGnc(d.gnc);

@@ -1,0 +1,311 @@
+"""The explorer's HTTP API in-process (Starlette TestClient): views, bad requests, case
+files, simulation jobs. Expected numbers come from the paper / docs/reproduction.md and
+from independent methods (the pole search, the equivalent-SISO curves themselves), not
+from the explorer's own output."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+with warnings.catch_warnings():
+    # Starlette 1.x prefers httpx2 but supports httpx, the maintained client we pin
+    warnings.simplefilter("ignore")
+    from starlette.testclient import TestClient
+
+from dfiglab.explore.app import create_app
+from dfiglab.explore.settings import field_specs, flat_settings
+from dfiglab.params import PAPER_CASE, case_from_dict, with_overrides
+
+
+class _NoJobs:
+    """Stand-in job manager for tests that never simulate (no worker process)."""
+
+    def submit(self, case_dict, options):
+        raise AssertionError("no simulation expected here")
+
+    def get(self, job_id):
+        return None
+
+    def cancel(self, job_id):
+        return None
+
+    def close(self):
+        pass
+
+
+@pytest.fixture(scope="module")
+def client():
+    with TestClient(create_app(jobs=_NoJobs())) as c:
+        yield c
+
+
+def _strict(text: str):
+    """Parse JSON refusing NaN/Infinity."""
+    def bad(name):
+        raise AssertionError(f"{name} in JSON")
+    return json.loads(text, parse_constant=bad)
+
+
+def views(client, **settings):
+    r = client.post("/api/views", json={"settings": settings})
+    return r.status_code, _strict(r.text)
+
+
+def test_page_assets_are_served_without_a_cdn(client):
+    page = client.get("/")
+    assert page.status_code == 200 and "text/html" in page.headers["content-type"]
+    assert "http://" not in page.text and "https://" not in page.text   # offline page
+    js = client.get("/static/plotly.min.js")
+    assert js.status_code == 200 and len(js.content) > 1_000_000
+    assert client.get("/static/explorer.js").status_code == 200
+
+
+def test_schema_has_every_case_field(client):
+    d = _strict(client.get("/api/schema").text)
+    keys = {f["key"] for f in d["fields"]}
+    assert keys == set(flat_settings(PAPER_CASE))        # every grid/device option
+    assert d["settings"]["pll.kp_pu"] == 1.0
+    for key in ("pll.kp_pu", "pll.ki_pu", "grid.scr", "grid.x_over_r", "operating.p_ref_pu",
+                "operating.q_ref_pu", "machine.rotor_frequency_hz", "converter.delay_samples",
+                "current_control.kp_printed", "current_control.ki_printed",
+                "reshaping.hpf_cutoff_hz", "reshaping.hpf_q", "reshaping.hpf_gain"):
+        assert next(f for f in d["fields"] if f["key"] == key)["kind"] == "slider"
+    mode = next(f for f in d["fields"] if f["key"] == "reshaping.mode")
+    assert {"none", "gz1", "gz2"} <= set(mode["choices"])
+    assert [s.key for s in field_specs(PAPER_CASE)][0] == "pll.kp_pu"
+
+
+def test_views_paper_verdicts_and_critical_gain(client):
+    # paper, Sec. III-B / Fig. 7: stable at 1 p.u., unstable at 2.57 p.u.; with G_z1 stable
+    code, d1 = views(client, **{"pll.kp_pu": 1.0})
+    assert code == 200 and d1["verdict"]["stable"] is True
+    code, d = views(client, **{"pll.kp_pu": 2.57})
+    v = d["verdict"]
+    assert v["stable"] is False and v["closed_loop_rhp_poles"] == 2
+    # docs/reproduction.md: GNC +143.9 / -43.9 Hz at 2.57 (paper 114 / 14 Hz: not reproduced)
+    assert sorted(v["oscillation_hz"]) == pytest.approx([-43.9, 143.9], abs=0.5)
+    # paper Fig. 7(a): phase difference 180.9 deg; ours 180.5 (reproduction notes)
+    assert v["principal"]["phase_difference_deg"] == pytest.approx(180.9, abs=0.6)
+    # critical gain: the reproduction notes give "about 2.56"; checked independently below
+    crit = d["critical_kp"]["value"]
+    assert crit == pytest.approx(2.557, abs=0.005)
+    _, dz = views(client, **{"pll.kp_pu": 2.57, "reshaping.mode": "gz1"})
+    assert dz["verdict"]["stable"] is True
+    # paper: G_z1 at 2.57 p.u. -> 227 Hz / 75.8 deg; ours within a few Hz / 3 deg
+    assert dz["verdict"]["principal"]["f_hz"] == pytest.approx(227, abs=8)
+    assert dz["verdict"]["principal"]["phase_difference_deg"] == pytest.approx(75.8, abs=3)
+    assert dz["model_options"]["reshaping.mode"] == "gz1"
+
+
+def test_critical_gain_brackets_the_pole_search_verdict(client):
+    """Independent method: the closed-loop pole search (exact delay) has no RHP pole just
+    below the explorer's critical K_pPLL and a pair just above it."""
+    from dfiglab.poles import closed_loop_poles
+
+    _, d = views(client, **{"pll.kp_pu": 2.0})
+    crit, tol = d["critical_kp"]["value"], d["critical_kp"]["tol"]
+    below = closed_loop_poles(with_overrides(PAPER_CASE, {"pll.kp_pu": crit - 2 * tol}))
+    above = closed_loop_poles(with_overrides(PAPER_CASE, {"pll.kp_pu": crit + 2 * tol}))
+    assert below.rhp_count == 0 and above.rhp_count == 2
+
+
+def test_impedance_view_intersections_lie_on_both_curves(client):
+    """Identity: at each positive-sequence intersection |Z_peq| = |Z_pgeq| on the drawn
+    curves (log-log interpolation of the sent data), and the sent phase difference is
+    arg Z_pgeq - arg Z_peq read off the drawn phase curves."""
+    _, d = views(client, **{"pll.kp_pu": 2.57})
+    im = d["impedance"]
+    f = np.array(im["f_hz"])
+    lf = np.log(f)
+    pos = [p for p in im["intersections"] if p["sequence"] == "positive"]
+    assert pos
+    for p in pos:
+        x = math.log(p["f_hz"])
+        zp = np.exp(np.interp(x, lf, np.log(im["z_peq_mag_pu"])))
+        zg = np.exp(np.interp(x, lf, np.log(im["z_pgeq_mag_pu"])))
+        assert zp == pytest.approx(zg, rel=0.02)
+        ph_eq = np.interp(x, lf, np.unwrap(np.radians(im["z_peq_phase_deg"])))
+        ph_g = np.interp(x, lf, np.radians(im["z_pgeq_phase_deg"]))
+        dphi = (math.degrees(ph_g - ph_eq) + 90) % 360 - 90
+        assert dphi == pytest.approx(p["phase_difference_deg"], abs=1.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_gnc_count_matches_pole_search_on_random_cases(client, seed):
+    """Seeded random cases, strongly unstable ones included: the GNC closed-loop count and
+    the independent pole search agree, and every number in the JSON is finite or null."""
+    rng = np.random.default_rng(1000 + seed)
+    s = {"pll.kp_pu": float(rng.uniform(0.2, 6.0)), "grid.scr": float(rng.uniform(2.05, 8)),
+         "operating.p_ref_pu": float(rng.uniform(-1.0, -0.2)),
+         "reshaping.mode": str(rng.choice(["none", "gz1", "gz2"])),
+         "converter.delay_samples": float(rng.choice([0.5, 1.5, 2.5]))}
+    code, d = views(client, **s)
+    assert code == 200, d
+    if d["status"] == "ok":
+        v = d["verdict"]
+        assert v["methods_agree"], (s, v)
+        assert v["closed_loop_rhp_poles"] == v["rhp_poles_found"]
+
+
+def test_no_operating_point_shows_no_stale_plots(client):
+    # below SCR 2 no steady state exists at rated power (reproduction notes)
+    code, d = views(client, **{"grid.scr": 1.8})
+    assert code == 200 and d["status"] == "no_operating_point"
+    assert "no operating point" in d["message"]
+    for key in ("verdict", "impedance", "gnc", "poles"):
+        assert key not in d
+
+
+BAD_REQUESTS = [
+    ({"settings": {"pll.kp_pu": -1}}, "pll.kp_pu", "allowed (0, inf)"),
+    ({"settings": {"pll.kp_pu": 0}}, "pll.kp_pu", "allowed"),
+    ({"settings": {"pll.kp_pu": "abc"}}, "pll.kp_pu", "expected a number"),
+    ({"settings": {"pll.kp_pu": "nan"}}, "pll.kp_pu", "NaN"),
+    ({"settings": {"pll.kp_pu": None}}, "pll.kp_pu", "expected a number"),
+    ({"settings": {"pll.kp_pu": [1]}}, "pll.kp_pu", "expected a number"),
+    ({"settings": {"pll.kp_pu": True}}, "pll.kp_pu", "expected a number"),
+    ({"settings": {"grid.scr": 1e9}}, "grid.scr", "allowed"),
+    ({"settings": {"grid.x_over_r": -3}}, "grid.x_over_r", "allowed"),
+    ({"settings": {"converter.delay_samples": 11}}, "converter.delay_samples", "allowed"),
+    ({"settings": {"operating.p_ref_pu": 5}}, "operating.p_ref_pu", "allowed"),
+    ({"settings": {"reshaping.mode": "gz3"}}, "reshaping.mode", "not one of"),
+    ({"settings": {"reshaping.hpf_q": 0}}, "reshaping.hpf_q", "allowed"),
+    ({"settings": {"machine.pole_pairs": 1.5}}, "machine.pole_pairs", "integer"),
+    ({"settings": {"model.include_stator_resistance": "maybe"}},
+     "model.include_stator_resistance", "true or false"),
+    ({"settings": {"pll.nope": 1}}, "pll.nope", "unknown key"),
+    ({"settings": {"nosection.x": 1}}, "nosection.x", "unknown key"),
+    ({"settings": []}, "settings", "expected an object"),
+    ({"settings": {"pll.kp_pu": 1}, "extra": 1}, "extra", "unknown field"),
+    ([1, 2], "request body", "JSON object"),
+]
+
+
+@pytest.mark.parametrize("body,field,reason", BAD_REQUESTS)
+def test_bad_requests_get_a_4xx_naming_the_field(client, body, field, reason):
+    for path in ("/api/views", "/api/case/toml"):
+        r = client.post(path, json=body)
+        assert 400 <= r.status_code < 500
+        d = _strict(r.text)
+        assert d["error"].startswith(field) and reason in d["error"], d
+
+
+@pytest.mark.parametrize("raw", [b"", b"{", b"not json", b'{"settings": NaN}',
+                                 b'{"settings": {"pll.kp_pu": Infinity}}', b"\xff\xfe",
+                                 b'{"settings": {"pll.kp_pu": 1e999}}'])
+def test_malformed_bodies_get_400(client, raw):
+    r = client.post("/api/views", content=raw, headers={"content-type": "application/json"})
+    assert r.status_code == 400, r.text
+    assert "error" in _strict(r.text)
+
+
+def test_oversized_body_is_refused_before_parsing(client):
+    r = client.post("/api/views", content=b"{" + b" " * 300_000 + b"}")
+    assert r.status_code == 400 and "larger than" in r.json()["error"]
+
+
+def test_unknown_job_is_a_404(client):
+    assert client.get("/api/simulate/deadbeef").status_code == 404
+    assert client.delete("/api/simulate/deadbeef").status_code == 404
+
+
+_scalar = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6),
+                    st.floats(allow_nan=False, allow_infinity=False, width=32),
+                    st.text(max_size=12), st.sampled_from(["inf", "gz1", "none", "true"]))
+_keys = st.one_of(st.sampled_from(sorted(flat_settings(PAPER_CASE))), st.text(max_size=15))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(body=st.one_of(
+    st.dictionaries(st.just("settings"), st.dictionaries(_keys, _scalar, max_size=4)),
+    st.dictionaries(st.text(max_size=8), _scalar, max_size=3),
+    st.lists(_scalar, max_size=3), _scalar))
+def test_any_request_body_gives_json_and_never_a_5xx(client, body):
+    r = client.post("/api/views", json=body)
+    assert r.status_code in (200, 400, 422), (body, r.status_code, r.text[:300])
+    d = _strict(r.text)
+    if r.status_code != 200:
+        assert d["error"]
+    else:
+        assert d["status"] in ("ok", "no_operating_point")
+
+
+def test_case_toml_round_trip(client, tmp_path):
+    s = {"pll.kp_pu": 2.3, "grid.scr": 3.5, "grid.x_over_r": "inf",
+         "reshaping.mode": "gz2", "reshaping.hpf_q": 0.7, "model.include_stator_resistance": True}
+    r = client.post("/api/case/toml", json={"settings": s})
+    assert r.status_code == 200
+    assert r.headers["content-disposition"].startswith("attachment")
+    text = r.text
+    (tmp_path / "c.toml").write_text(text)
+    from dfiglab.params import load_case
+    assert load_case(tmp_path / "c.toml") == with_overrides(PAPER_CASE, s)   # reader agrees
+    back = client.post("/api/case/load", json={"toml": text})
+    assert back.status_code == 200
+    assert case_from_dict(_to_nested(back.json()["settings"])) == with_overrides(PAPER_CASE, s)
+
+
+def _to_nested(flat):
+    out = {}
+    for k, v in flat.items():
+        sec, _, name = k.partition(".")
+        out.setdefault(sec, {})[name] = v
+    return out
+
+
+@pytest.mark.parametrize("text,reason", [
+    ("[pll\nkp_pu = 1", "not valid TOML"),
+    ("[pll]\nkp_pu = -2", "pll.kp_pu"),
+    ("[pll]\nbogus = 1", "pll.bogus: unknown key"),
+    ("kp = 3", "kp: unknown key"),
+])
+def test_bad_case_files_are_named(client, text, reason):
+    r = client.post("/api/case/load", json={"toml": text})
+    assert r.status_code == 400 and reason in r.json()["error"]
+    assert client.post("/api/case/load", json={"file": text}).status_code == 400
+
+
+def test_simulation_job_end_to_end():
+    """The Fig. 9 pattern at 2.6 p.u. in the worker process: progress is reported, and the
+    FFT's strongest non-fundamental peak falls on the predicted +144 Hz (docs/reproduction.md:
+    the simulated system oscillates where the model says)."""
+    with TestClient(create_app()) as c:
+        bad = c.post("/api/simulate", json={"settings": {"converter.delay_samples": 1.0}})
+        assert bad.status_code == 400 and "delay" in bad.json()["error"]
+        assert c.post("/api/simulate", json={"settings": {}, "pll": "x"}).status_code == 400
+        first = c.post("/api/simulate", json={"settings": {"pll.kp_pu": 1.5}}).json()
+        r = c.post("/api/simulate", json={"settings": {"pll.kp_pu": 2.6}})
+        assert r.status_code == 202
+        job = r.json()["id"]
+        # the page stays responsive: views are answered while the job is still going
+        t_views = time.monotonic()
+        assert c.post("/api/views", json={"settings": {"pll.kp_pu": 2.0}}).status_code == 200
+        t_views = time.monotonic() - t_views
+        during = c.get(f"/api/simulate/{job}").json()["state"]
+        assert during in ("queued", "running"), during    # worker start-up alone takes > 1 s
+        seen, t0 = set(), time.monotonic()
+        while True:
+            d = c.get(f"/api/simulate/{job}").json()
+            seen.add(d["state"])
+            if d["state"] in ("done", "failed", "cancelled") or time.monotonic() - t0 > 90:
+                break
+            time.sleep(0.05)
+        assert d["state"] == "done", d
+        assert c.get(f"/api/simulate/{first['id']}").json()["state"] == "cancelled"
+        res = d["result"]
+        pred = res["predicted"]["pole_pair_hz"]
+        assert pred == pytest.approx([-44.2, 144.2], abs=1.5)
+        top = max(res["fft"]["peaks"], key=lambda p: p["amplitude_pu"])
+        assert top["f_hz"] == pytest.approx(pred[1], abs=res["fft"]["resolution_hz"])
+        assert len(res["waveforms"]["t_s"]) == len(res["waveforms"]["v_sa"]) > 100
+        assert not res["diverged"]
+        _strict(json.dumps(d))

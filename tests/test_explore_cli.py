@@ -1,0 +1,83 @@
+"""``dfiglab explore`` as a user runs it: a real process on a free port, the URL printed,
+the page served, Ctrl-C (SIGINT) -> exit status 0 without a traceback; bad options -> 2."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+
+import pytest
+
+from dfiglab.cli import main
+
+
+def _start(*args):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen([sys.executable, "-m", "dfiglab", "explore", "--no-browser", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def _url(proc, timeout_s=60):
+    t0 = time.monotonic()
+    line = proc.stdout.readline()
+    m = re.search(r"(http://\S+/)", line)
+    assert m, (line, proc.poll(), time.monotonic() - t0)
+    return m.group(1), line
+
+
+def test_explore_serves_on_localhost_and_stops_cleanly_on_ctrl_c():
+    proc = _start("--port", "0", "--set", "pll.kp_pu=2.0")
+    try:
+        url, line = _url(proc)
+        assert url.startswith("http://127.0.0.1:")
+        assert "Ctrl-C" in line
+        with urllib.request.urlopen(url + "api/schema", timeout=20) as r:
+            assert b'"pll.kp_pu":2.0' in r.read()           # --set reached the page
+        with urllib.request.urlopen(url, timeout=20) as r:
+            assert b"dfiglab explorer" in r.read()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    assert "stopped" in err
+
+
+def test_explore_other_host_warns():
+    proc = _start("--port", "0", "--host", "0.0.0.0")
+    try:
+        url, _ = _url(proc)
+        assert url.startswith("http://0.0.0.0:")
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    assert "warning" in err and "0.0.0.0" in err
+    assert proc.returncode == 0
+
+
+def test_explore_port_in_use_exits_2(capsys):
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen(1)
+        port = s.getsockname()[1]
+        assert main(["explore", "--no-browser", "--port", str(port)]) == 2
+    assert "cannot listen" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv,reason", [
+    (["--port", "70000"], "--port"),
+    (["--set", "pll.kp_pu=-1"], "pll.kp_pu"),
+    (["--case", "/nonexistent/case.toml"], "does not exist"),
+    (["--host", "256.0.0.1"], "--host"),
+])
+def test_explore_bad_options_exit_2(argv, reason, capsys):
+    assert main(["explore", "--no-browser", *argv]) == 2
+    err = capsys.readouterr().err
+    assert reason in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
