@@ -281,6 +281,12 @@ def test_simulation_job_end_to_end():
     with TestClient(create_app()) as c:
         bad = c.post("/api/simulate", json={"settings": {"converter.delay_samples": 1.0}})
         assert bad.status_code == 400 and "delay" in bad.json()["error"]
+        huge = c.post("/api/simulate", json={"settings": {"converter.sample_time_s": 1e-8}})
+        assert huge.status_code == 400 and huge.json()["field"] == "converter.sample_time_s"
+        ideal = c.post("/api/simulate", json={"settings": {"reshaping.mode": "ideal"}})
+        assert ideal.status_code == 400 and "ideal" in ideal.json()["error"]
+        nop = c.post("/api/simulate", json={"settings": {"grid.scr": 1.5}})
+        assert nop.status_code == 400 and "operating point" in nop.json()["error"]
         assert c.post("/api/simulate", json={"settings": {}, "pll": "x"}).status_code == 400
         first = c.post("/api/simulate", json={"settings": {"pll.kp_pu": 1.5}}).json()
         r = c.post("/api/simulate", json={"settings": {"pll.kp_pu": 2.6}})
@@ -309,3 +315,8 @@ def test_simulation_job_end_to_end():
         assert len(res["waveforms"]["t_s"]) == len(res["waveforms"]["v_sa"]) > 100
         assert not res["diverged"]
         _strict(json.dumps(d))
+        # cancel: a job cancelled at once ends "cancelled" and stays so
+        j = c.post("/api/simulate", json={"settings": {"pll.kp_pu": 2.0}}).json()["id"]
+        assert c.delete(f"/api/simulate/{j}").json()["state"] == "cancelled"
+        time.sleep(1.0)
+        assert c.get(f"/api/simulate/{j}").json()["state"] == "cancelled"

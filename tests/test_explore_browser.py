@@ -27,7 +27,10 @@ CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
                  "--no-first-run", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync"]
-SCREENSHOT = Path(__file__).resolve().parents[1] / "docs" / "images" / "explorer.png"
+DOCS_SCREENSHOT = Path(__file__).resolve().parents[1] / "docs" / "images" / "explorer.png"
+UPDATE_ENV = "DFIGLAB_UPDATE_SCREENSHOT"
+"""Set to 1 to write the screenshot into docs/images/explorer.png (otherwise it goes to the
+test's temporary directory: a test run never rewrites a tracked file)."""
 
 
 def _need_browser():
@@ -50,7 +53,7 @@ def _numbers(text: str) -> list[float]:
     return [float(x) for x in re.findall(r"[+-]?\d+(?:\.\d+)?", text)]
 
 
-def test_explorer_in_headless_chromium():
+def test_explorer_in_headless_chromium(tmp_path):
     _need_browser()
     from playwright.sync_api import expect, sync_playwright
 
@@ -98,8 +101,10 @@ def test_explorer_in_headless_chromium():
             peaks = _numbers(page.locator("#sim-peak-list").inner_text())
             assert any(abs(f - 144.2) < 3.0 for f in peaks), peaks
             page.wait_for_timeout(300)
-            SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-            page.screenshot(path=str(SCREENSHOT), full_page=True)
+            shot = DOCS_SCREENSHOT if os.environ.get(UPDATE_ENV) == "1" else \
+                tmp_path / "explorer.png"
+            page.screenshot(path=str(shot), full_page=True)
+            assert shot.stat().st_size > 50_000
 
             page.select_option('select[data-key="reshaping.mode"]', "gz1")
             expect(verdict).to_have_attribute("data-mode", "gz1", timeout=20_000)

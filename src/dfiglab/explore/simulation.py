@@ -30,10 +30,13 @@ import numpy as np
 
 from dfiglab.params import Case, ParameterError, with_overrides
 
-__all__ = ["PatternOptions", "Pattern", "fig9_pattern", "predicted_frequencies",
+__all__ = ["MAX_SAMPLES", "PatternOptions", "Pattern", "fig9_pattern", "predicted_frequencies",
            "run_pattern", "SIM_PLL_OPTIONS"]
 
 SIM_PLL_OPTIONS = ("continuous", "sampled")
+MAX_SAMPLES = 300_000
+"""Most control samples one explorer simulation may take (refused before it starts:
+about 0.1 GB of recorded states and a few seconds of kernel time)."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,12 @@ def fig9_pattern(case: Case, options: PatternOptions = PatternOptions()) -> Patt
     from dfiglab.emt.model import SimEvent, delay_split, simulation_operating_point
     from dfiglab.operating import NoOperatingPointError
 
+    n_samples = options.duration_s / case.converter.sample_time_s
+    if n_samples > MAX_SAMPLES:
+        raise ParameterError(
+            f"converter.sample_time_s: {case.converter.sample_time_s:g} s would need "
+            f"{n_samples:.3g} samples for the {options.duration_s:g} s run, at most "
+            f"{MAX_SAMPLES} allowed (sample_time_s >= {options.duration_s / MAX_SAMPLES:g} s)")
     if case.reshaping.mode == "ideal":
         raise ParameterError("reshaping.mode: 'ideal' is not simulated (use none, gz1 or gz2)")
     delay_split(case)
@@ -105,9 +114,11 @@ def fig9_pattern(case: Case, options: PatternOptions = PatternOptions()) -> Patt
                 f"pll.kp_pu: neither the Fig. 9 start (K_pPLL {options.start_kp_pu:g} p.u., "
                 "no reshaping) nor the chosen settings are stable here; there is no stable "
                 "state to step from")
-    changes = {k: v for k, v in (("pll.kp_pu", case.pll.kp_pu),
-                                 ("reshaping.mode", case.reshaping.mode))
-               if getattr(start, k.split(".")[0]).__getattribute__(k.split(".")[1]) != v}
+    changes = {}
+    if start.pll.kp_pu != case.pll.kp_pu:
+        changes["pll.kp_pu"] = case.pll.kp_pu
+    if start.reshaping.mode != case.reshaping.mode:
+        changes["reshaping.mode"] = case.reshaping.mode
     label = ", ".join(f"{k} -> {v}" for k, v in changes.items()) or "no change"
     events = (SimEvent(options.disturbance_s, (), 0.1, "grid phase step 0.1 deg"),
               SimEvent(options.step_s, tuple(changes.items()), 0.02,

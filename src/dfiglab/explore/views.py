@@ -151,17 +151,17 @@ def _impedance_view(case, op, mode, options: ViewOptions, inters) -> dict[str, A
     eq = equivalent_siso(case, f, op, mode)
     pos = [it for it in inters if it.sequence == "positive"]
     marks = equivalent_siso(case, np.array([it.f_hz for it in pos]), op, mode) if pos else None
+    on_curve = {id(it): j for j, it in enumerate(pos)}
     points = []
-    for k, it in enumerate(inters):
+    for it in inters:
         d = {"sequence": it.sequence, "f_hz": finite(it.f_hz),
              "phase_difference_deg": finite(it.phase_difference_deg),
              "oscillation": bool(it.oscillation), "magnitude_pu": None, "phase_deg": None}
-        if it.sequence == "positive" and marks is not None:
-            j = pos.index(it)
+        j = on_curve.get(id(it))
+        if j is not None and marks is not None:        # positive sequence: on the drawn curves
             d["magnitude_pu"] = finite(abs(marks.z_pgeq[j]))
             d["phase_deg"] = finite(np.degrees(np.angle(marks.z_peq[j])))
         points.append(d)
-        del k
     return {"f_hz": _list(f, 4),
             "z_peq_mag_pu": _list(np.abs(eq.z_peq)), "z_pgeq_mag_pu": _list(np.abs(eq.z_pgeq)),
             "z_peq_phase_deg": _list(np.degrees(np.angle(eq.z_peq)), 3),
