@@ -109,12 +109,20 @@ def test_critical_gain_brackets_the_pole_search_verdict(client):
     """Independent method: the closed-loop pole search (exact delay) has no RHP pole just
     below the explorer's critical K_pPLL and a pair just above it."""
     from dfiglab.poles import closed_loop_poles
+    from dfiglab.system import build_system
+
+    def poles(kp):
+        sy = build_system(with_overrides(PAPER_CASE, {"pll.kp_pu": kp}))
+        return closed_loop_poles(sy.device, sy.grid)
 
     _, d = views(client, **{"pll.kp_pu": 2.0})
     crit, tol = d["critical_kp"]["value"], d["critical_kp"]["tol"]
-    below = closed_loop_poles(with_overrides(PAPER_CASE, {"pll.kp_pu": crit - 2 * tol}))
-    above = closed_loop_poles(with_overrides(PAPER_CASE, {"pll.kp_pu": crit + 2 * tol}))
+    below, above = poles(crit - tol), poles(crit + tol)
     assert below.rhp_count == 0 and above.rhp_count == 2
+    # and the GNC (eq. 15) on the alpha-beta contour agrees on both sides
+    from dfiglab.boundary import gnc_verdict
+    assert gnc_verdict(with_overrides(PAPER_CASE, {"pll.kp_pu": crit - tol}))
+    assert not gnc_verdict(with_overrides(PAPER_CASE, {"pll.kp_pu": crit + tol}))
 
 
 def test_impedance_view_intersections_lie_on_both_curves(client):

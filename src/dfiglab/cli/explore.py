@@ -30,6 +30,14 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    try:
+        return _run(args)
+    except KeyboardInterrupt:         # Ctrl-C while starting up: a clean stop too
+        print("dfiglab explore: stopped", file=sys.stderr)
+        return 0
+
+
+def _run(args: argparse.Namespace) -> int:
     from dfiglab.explore.server import LOCAL_HOSTS, bind_socket, serve
 
     if not 0 <= args.port <= 65535:

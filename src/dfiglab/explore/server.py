@@ -45,12 +45,12 @@ def serve(case: Case, sock: socket.socket, on_ready: Callable[[str], None] | Non
                             lifespan="on", timeout_graceful_shutdown=3)
     server = uvicorn.Server(config)
     url = url_of(sock)
-    if on_ready is not None:
-        on_ready(url)
     try:
+        if on_ready is not None:
+            on_ready(url)
         server.run(sockets=[sock])
-    except KeyboardInterrupt:          # uvicorn re-raises the SIGINT it handled
-        pass
+    except KeyboardInterrupt:          # uvicorn re-raises the SIGINT it handled (or it came
+        pass                           # before uvicorn took over the signals)
     finally:
         sock.close()
     print("dfiglab explore: stopped", file=sys.stderr)

@@ -132,12 +132,14 @@ def predicted_frequencies(case: Case, pll: str) -> dict[str, Any]:
     crossings left of -1."""
     from dfiglab.poles import closed_loop_poles
     from dfiglab.stability import generalized_nyquist
+    from dfiglab.system import build_system
 
-    c = _analysed(case, pll)
-    ps = closed_loop_poles(c, f_max_hz=1000.0, n_freq=401)
-    gnc = generalized_nyquist(c, reshaping=c.reshaping.mode)
-    f1 = c.machine.f1_hz
-    lead = [p for p in ps.poles if abs(p.f_hz) > 1.0][:1]
+    sy = build_system(_analysed(case, pll))
+    ps = closed_loop_poles(sy.device, sy.grid, f_max_hz=1000.0, n_freq=401)
+    gnc = generalized_nyquist(sy.device, sy.grid)
+    f1 = sy.case.machine.f1_hz
+    # the mode that dominates the waveform: the largest real part (an oscillating pair)
+    lead = sorted((p for p in ps.poles if abs(p.f_hz) > 1.0), key=lambda p: -p.real_per_s)[:1]
     pair = sorted({round(f1 + p.f_hz, 3) for p in lead} | {round(f1 - p.f_hz, 3) for p in lead})
     return {"pole_pair_hz": pair,
             "pole_real_per_s": lead[0].real_per_s if lead else None,

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from dfiglab.operating import NoOperatingPointError, operating_point
+from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import Case, with_overrides
 
 __all__ = ["ViewOptions", "compute_views", "critical_kp_view", "model_options", "finite",
@@ -51,9 +51,12 @@ class ViewOptions:
 
     f_min_hz, f_max_hz, n_freq : Bode axis of Z_peq/Z_pgeq [Hz], log-spaced points.
     locus_radius : eigen-locus points farther than this from -1 are dropped (gaps).
-    pole_f_max_hz, pole_n_freq : pole search up to this dq frequency [Hz], grid points
-        (the spacing of :func:`dfiglab.poles.closed_loop_poles`' default: 2.5 Hz).
-    kp_tol : tolerance of the critical K_pPLL [p.u.] (the true crossing is within it);
+    pole_f_max_hz, pole_n_sigma, pole_n_freq, pole_newton_iterations : initial region and
+        seed grid of :func:`dfiglab.poles.closed_loop_poles` (|f_dq| <= 1 kHz, seeds every
+        25 1/s x 5 Hz, 20 Newton steps; the RHP count stays guaranteed: the search grows
+        until every RHP zero counted by the argument principle is located).
+    kp_tol : width of the final bracket of the critical K_pPLL [p.u.] (the midpoint is
+        sent: the true crossing is within kp_tol / 2);
         kp_scan : coarse scan points (log-spaced over :data:`KP_BRACKET`).
     """
 
@@ -62,7 +65,9 @@ class ViewOptions:
     n_freq: int = 400
     locus_radius: float = 4.0
     pole_f_max_hz: float = 1000.0
-    pole_n_freq: int = 401
+    pole_n_sigma: int = 29
+    pole_n_freq: int = 201
+    pole_newton_iterations: int = 20
     kp_tol: float = 1e-3
     kp_scan: int = KP_SCAN
 
@@ -94,36 +99,59 @@ def model_options(case: Case) -> dict[str, Any]:
             "model.include_stator_resistance": case.model.include_stator_resistance}
 
 
+def _stable(case: Case) -> bool:
+    """Closed-loop stability of ``case``: no zero of det(I + Y_dq Z_g,dq) in the right half
+    plane, counted by the argument principle along the dq axis
+    (:func:`dfiglab.poles.rhp_zero_count`). The same count as the GNC of eq. (15) (the
+    alpha-beta loop is the dq loop shifted by f_1), at about 1/20 of its cost, since the GNC
+    also solves every crossing on the model; the test suite checks both verdicts on each
+    side of the critical gain."""
+    from dfiglab.poles import rhp_zero_count
+    from dfiglab.system import build_system
+
+    sy = build_system(case)
+    return rhp_zero_count(sy.device, sy.grid) == 0
+
+
 @functools.lru_cache(maxsize=128)
 def _kp_crossings(case: Case, low: float, high: float, tol: float, n_scan: int):
-    """Coarse log scan of the GNC verdict over [low, high], then bisection of the first
-    stable -> unstable change (increasing K_pPLL) to ``tol`` with
-    :func:`dfiglab.boundary.critical_value`. Returns (critical or None, every coarse
-    bracket [a, b] where the verdict changes with the side that is stable, evaluations)."""
-    from dfiglab.boundary import critical_value, gnc_verdict
+    """Coarse log scan of the verdict over K_pPLL in [low, high], then bisection of the
+    first stable -> unstable change (increasing K_pPLL) until the bracket is at most
+    ``tol`` wide (at most log2(width / tol) steps). Returns (critical = bracket midpoint or
+    None, every coarse bracket (a, b, stable side) where the verdict changes, stable at
+    ``low``, evaluations)."""
+    def stable(x: float) -> bool:
+        return _stable(with_overrides(case, {"pll.kp_pu": float(x)}))
 
     xs = np.geomspace(low, high, n_scan)
-    verdicts = [gnc_verdict(with_overrides(case, {"pll.kp_pu": float(x)})) for x in xs]
+    verdicts = [stable(x) for x in xs]
     brackets = [(float(xs[i]), float(xs[i + 1]), "below" if verdicts[i] else "above")
                 for i in range(n_scan - 1) if verdicts[i] != verdicts[i + 1]]
     evaluations = n_scan
     upper = next((br for br in brackets if br[2] == "below"), None)
-    critical = None
-    if upper is not None:
-        cv = critical_value(case, "pll.kp_pu", upper[0], upper[1], tol=tol, n_scan=2)
-        evaluations += cv.n_evaluations
-        critical = cv.critical if cv.status == "found" else None
-    return critical, tuple(brackets), bool(verdicts[0]), evaluations
+    if upper is None:
+        return None, tuple(brackets), bool(verdicts[0]), evaluations
+    a, b = upper[0], upper[1]
+    for _ in range(int(math.ceil(math.log2((b - a) / tol))) + 1):
+        if b - a <= tol:
+            break
+        m = 0.5 * (a + b)
+        evaluations += 1
+        if stable(m):
+            a = m
+        else:
+            b = m
+    return 0.5 * (a + b), tuple(brackets), bool(verdicts[0]), evaluations
 
 
 def critical_kp_view(case: Case, options: ViewOptions = ViewOptions()) -> dict[str, Any]:
     """Critical K_pPLL [p.u.] for ``case`` with everything else fixed: the gain above
-    which the GNC verdict (eq. (15)) turns unstable.
+    which the closed loop turns unstable (true crossing within ``kp_tol / 2``).
 
-    Bounded search: ``kp_scan`` log-spaced verdicts over :data:`KP_BRACKET`, then bisection
-    (:func:`dfiglab.boundary.critical_value`) of the first stable -> unstable change to
-    ``kp_tol``, about ``kp_scan + 2 + log2(width / kp_tol)`` GNC evaluations; cached on the
-    case without its K_pPLL, so moving the K_pPLL slider costs nothing here. Other verdict
+    Bounded search: ``kp_scan`` log-spaced verdicts (:func:`_stable`) over
+    :data:`KP_BRACKET`, then bisection of the first stable -> unstable change, about
+    ``kp_scan + log2(width / kp_tol)`` verdicts (18 for the paper case); cached on the case
+    without its K_pPLL, so moving the K_pPLL slider costs nothing here. Other verdict
     changes (e.g. the slow-PLL instability at low gain) are listed as coarse brackets.
     Status: "found", "stable_throughout", "unstable_throughout" or "no_upper_limit".
     """
@@ -142,21 +170,23 @@ def critical_kp_view(case: Case, options: ViewOptions = ViewOptions()) -> dict[s
             "tol": options.kp_tol, "bracket": list(KP_BRACKET), "evaluations": n_eval}
 
 
-def _impedance_view(case, op, mode, options: ViewOptions, inters) -> dict[str, Any]:
+def _impedance_view(system, options: ViewOptions, inters) -> dict[str, Any]:
     from dfiglab.stability import equivalent_siso
 
-    f1 = case.machine.f1_hz
+    dev, grid = system.device, system.grid
+    f1 = system.case.machine.f1_hz
     f = np.geomspace(options.f_min_hz, options.f_max_hz, options.n_freq)
     f = f[np.abs(f - 2 * f1) > 1e-3]               # Z_g11 pole-free, Z_eq axis pole at 2 f_1
-    eq = equivalent_siso(case, f, op, mode)
+    eq = equivalent_siso(dev, grid, f)
     pos = [it for it in inters if it.sequence == "positive"]
-    marks = equivalent_siso(case, np.array([it.f_hz for it in pos]), op, mode) if pos else None
+    marks = equivalent_siso(dev, grid, np.array([it.f_hz for it in pos])) if pos else None
     on_curve = {id(it): j for j, it in enumerate(pos)}
     points = []
     for it in inters:
         d = {"sequence": it.sequence, "f_hz": finite(it.f_hz),
              "phase_difference_deg": finite(it.phase_difference_deg),
-             "oscillation": bool(it.oscillation), "magnitude_pu": None, "phase_deg": None}
+             "oscillation": bool(it.oscillation), "principal": bool(it.principal),
+             "magnitude_pu": None, "phase_deg": None}
         j = on_curve.get(id(it))
         if j is not None and marks is not None:        # positive sequence: on the drawn curves
             d["magnitude_pu"] = finite(abs(marks.z_pgeq[j]))
@@ -190,14 +220,16 @@ def _gnc_view(gnc, options: ViewOptions) -> dict[str, Any]:
             "n_points": int(gnc.f_hz.size)}
 
 
-def _poles_view(case, op, mode, options: ViewOptions) -> dict[str, Any]:
+def _poles_view(system, options: ViewOptions) -> dict[str, Any]:
     from dfiglab.poles import closed_loop_poles
 
-    ps = closed_loop_poles(case, op, mode, f_max_hz=options.pole_f_max_hz,
-                           n_freq=options.pole_n_freq)
+    ps = closed_loop_poles(system.device, system.grid, f_max_hz=options.pole_f_max_hz,
+                           n_sigma=options.pole_n_sigma, n_freq=options.pole_n_freq,
+                           newton_iterations=options.pole_newton_iterations)
     return {"poles": [{k: finite(v) for k, v in p.as_dict().items()} for p in ps.poles],
-            "rhp_count": int(ps.rhp_count), "sigma_range": list(ps.sigma_range),
-            "f_max_hz": ps.f_max_hz}
+            "rhp_count": int(ps.rhp_count), "rhp_expected": int(ps.rhp_expected),
+            "complete": bool(ps.complete), "sigma_range": [float(x) for x in ps.sigma_range],
+            "f_max_hz": float(ps.f_max_hz)}
 
 
 def compute_views(case: Case, options: ViewOptions = ViewOptions(),
@@ -208,37 +240,41 @@ def compute_views(case: Case, options: ViewOptions = ViewOptions(),
     ``model_options``, ``timing_ms`` and, when ok, ``verdict``, ``critical_kp``,
     ``impedance``, ``gnc``, ``poles``, ``operating_point``.
     """
-    from dfiglab.stability import assess
+    from dfiglab.stability import Assessment, generalized_nyquist, intersections
+    from dfiglab.system import build_system
 
     t0 = time.perf_counter()
-    mode = case.reshaping.mode
     base = {"case": case.name, "model_options": model_options(case),
             "settings_kp_pu": case.pll.kp_pu}
     try:
-        op = operating_point(case)
+        system = build_system(case)
     except NoOperatingPointError as exc:
         return {**base, "status": "no_operating_point", "message": f"no operating point: {exc}",
                 "timing_ms": {"total": 1e3 * (time.perf_counter() - t0)}}
-    a = assess(case)
+    op = system.operating_point
+    base["model_options"]["system"] = system.describe()
+    a = Assessment(system, generalized_nyquist(system.device, system.grid),
+                   intersections(system.device, system.grid))
     t1 = time.perf_counter()
-    imp = _impedance_view(case, op, mode, options, a.intersections)
+    imp = _impedance_view(system, options, a.intersections)
     gnc = _gnc_view(a.gnc, options)
     t2 = time.perf_counter()
-    poles = _poles_view(case, op, mode, options)
+    poles = _poles_view(system, options)
     t3 = time.perf_counter()
     crit = critical_kp_view(case, options) if with_critical else None
     t4 = time.perf_counter()
     principal = a.principal("positive")
     verdict = {
         "stable": bool(a.stable), "siso_stable": bool(a.siso_stable),
-        "margin_deg": finite(a.margin_deg),
+        "margin_deg": None if a.margin_deg is None else finite(a.margin_deg),
         "principal": None if principal is None else {
             "f_hz": finite(principal.f_hz),
             "phase_difference_deg": finite(principal.phase_difference_deg)},
         "oscillation_hz": gnc["oscillation_hz"],
         "closed_loop_rhp_poles": gnc["closed_loop_rhp_poles"],
         "rhp_poles_found": poles["rhp_count"],
-        "methods_agree": gnc["closed_loop_rhp_poles"] == poles["rhp_count"],
+        "methods_agree": gnc["closed_loop_rhp_poles"] == poles["rhp_count"]
+        and poles["complete"],
     }
     return {**base, "status": "ok", "message": "", "verdict": verdict, "critical_kp": crit,
             "impedance": imp, "gnc": gnc, "poles": poles,
