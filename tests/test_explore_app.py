@@ -328,3 +328,55 @@ def test_simulation_job_end_to_end():
         assert c.delete(f"/api/simulate/{j}").json()["state"] == "cancelled"
         time.sleep(1.0)
         assert c.get(f"/api/simulate/{j}").json()["state"] == "cancelled"
+
+
+class _RecordingJobs(_NoJobs):
+    def __init__(self):
+        self.submitted = []
+
+    def submit(self, case_dict, options):
+        from dfiglab.explore.jobs import JobState
+        self.submitted.append((case_dict, options))
+        return JobState(f"job{len(self.submitted)}", len(self.submitted))
+
+
+@pytest.fixture(scope="module")
+def recording_client():
+    jobs = _RecordingJobs()
+    with TestClient(create_app(jobs=jobs)) as c:
+        c.jobs = jobs
+        yield c
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(body=st.one_of(
+    st.fixed_dictionaries({"settings": st.dictionaries(_keys, _scalar, max_size=3)},
+                          optional={"pll": _scalar}),
+    st.dictionaries(st.text(max_size=8), _scalar, max_size=3), _scalar))
+def test_any_simulate_body_is_refused_with_a_reason_or_queued(recording_client, body):
+    n = len(recording_client.jobs.submitted)
+    r = recording_client.post("/api/simulate", json=body)
+    assert r.status_code in (202, 400), (body, r.status_code, r.text[:300])
+    d = _strict(r.text)
+    if r.status_code == 202:
+        assert len(recording_client.jobs.submitted) == n + 1
+        case_dict, options = recording_client.jobs.submitted[-1]
+        assert case_from_dict({k: v for k, v in case_dict.items()})   # a valid case was queued
+        assert options["pll"] in ("continuous", "sampled")
+    else:
+        assert d["error"] and len(recording_client.jobs.submitted) == n
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                  HealthCheck.function_scoped_fixture])
+@given(text=st.one_of(st.text(max_size=60), st.builds(
+    lambda sec, key, val: f"[{sec}]\n{key} = {val}\n",
+    st.sampled_from(["pll", "grid", "operating", "bogus", "reshaping"]),
+    st.sampled_from(["kp_pu", "scr", "mode", "p_ref_pu", "x"]),
+    st.sampled_from(["1", "-1", "inf", "nan", '"gz1"', "true", "[1]", "1e400"]))))
+def test_any_case_file_text_loads_or_is_named(client, text):
+    r = client.post("/api/case/load", json={"toml": text})
+    assert r.status_code in (200, 400), (text, r.status_code, r.text[:300])
+    d = _strict(r.text)
+    assert ("settings" in d) if r.status_code == 200 else d["error"]

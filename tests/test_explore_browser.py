@@ -110,6 +110,35 @@ def test_explorer_in_headless_chromium(tmp_path):
             expect(verdict).to_have_attribute("data-mode", "gz1", timeout=20_000)
             expect(verdict).to_have_attribute("data-state", "stable")
             assert page.locator("#osc").inner_text() == "none"
+
+            # save the case, load it back after a change: the settings return
+            with page.expect_download() as dl:
+                page.click("#save-case")
+            saved = tmp_path / "saved.toml"
+            dl.value.save_as(saved)
+            text = saved.read_text()
+            assert "kp_pu = 2.6" in text and 'mode = "gz1"' in text
+            page.select_option('select[data-key="reshaping.mode"]', "none")
+            expect(verdict).to_have_attribute("data-state", "unstable", timeout=20_000)
+            page.set_input_files("#load-file", str(saved))
+            expect(verdict).to_have_attribute("data-mode", "gz1", timeout=20_000)
+            expect(verdict).to_have_attribute("data-state", "stable")
+
+            # an invalid value is named; no steady state -> "no operating point"
+            kp_box = page.locator('input[data-role=box][data-key="pll.kp_pu"]')
+            kp_box.fill("-1")
+            kp_box.press("Enter")
+            expect(page.locator("#error")).to_contain_text("pll.kp_pu", timeout=20_000)
+            expect(verdict).to_have_attribute("data-state", "invalid")
+            kp_box.fill("2.6")
+            kp_box.press("Enter")
+            expect(verdict).to_have_attribute("data-state", "stable", timeout=20_000)
+            scr_box = page.locator('input[data-role=box][data-key="grid.scr"]')
+            scr_box.fill("1.8")
+            scr_box.press("Enter")
+            expect(verdict).to_have_attribute("data-state", "no_operating_point", timeout=20_000)
+            expect(verdict).to_have_text("no operating point")
+            expect(page.locator("#plot-gnc")).to_contain_text("no operating point")
             assert errors == []
         finally:
             browser.close()
