@@ -48,6 +48,46 @@ def test_explore_serves_on_localhost_and_stops_cleanly_on_ctrl_c():
     assert "stopped" in err
 
 
+def _children(pid: int) -> set[int]:
+    out = set()
+    for task in os.listdir(f"/proc/{pid}/task"):
+        with open(f"/proc/{pid}/task/{task}/children") as f:
+            out |= {int(x) for x in f.read().split()}
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux /proc")
+def test_ctrl_c_during_a_simulation_stops_the_worker_too():
+    import json
+    proc = _start("--port", "0")
+    try:
+        url, _ = _url(proc)
+        req = urllib.request.Request(url + "api/simulate", method="POST",
+                                     data=json.dumps({"settings": {"pll.kp_pu": 2.6}}).encode(),
+                                     headers={"Content-Type": "application/json"})
+        with urllib.request.urlopen(req, timeout=20) as r:
+            assert r.status == 202
+        time.sleep(0.5)
+        kids = _children(proc.pid)
+        assert kids                                         # the worker process (+ tracker)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    t0 = time.monotonic()
+    while any(_alive(k) for k in kids) and time.monotonic() - t0 < 10:
+        time.sleep(0.1)
+    assert not any(_alive(k) for k in kids)
+
+
 def test_explore_other_host_warns():
     proc = _start("--port", "0", "--host", "0.0.0.0")
     try:

@@ -224,7 +224,7 @@ class JobManager:
                 job.state, job.stage = "cancelled", "cancelled"
             return job.as_dict(with_result=False)
 
-    def close(self, timeout_s: float = 3.0) -> None:
+    def close(self, timeout_s: float = 1.5) -> None:
         """Stop the worker (ask, then terminate) and the reader thread."""
         with self._lock:
             self._closed = True
