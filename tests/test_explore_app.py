@@ -146,7 +146,7 @@ def test_impedance_view_intersections_lie_on_both_curves(client):
         assert dphi == pytest.approx(p["phase_difference_deg"], abs=1.0)
 
 
-@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("seed", range(6))
 def test_gnc_count_matches_pole_search_on_random_cases(client, seed):
     """Seeded random cases, strongly unstable ones included: the GNC closed-loop count and
     the independent pole search agree, and every number in the JSON is finite or null."""
@@ -154,13 +154,19 @@ def test_gnc_count_matches_pole_search_on_random_cases(client, seed):
     s = {"pll.kp_pu": float(rng.uniform(0.2, 6.0)), "grid.scr": float(rng.uniform(2.05, 8)),
          "operating.p_ref_pu": float(rng.uniform(-1.0, -0.2)),
          "reshaping.mode": str(rng.choice(["none", "gz1", "gz2"])),
-         "converter.delay_samples": float(rng.choice([0.5, 1.5, 2.5]))}
+         "converter.delay_samples": float(rng.choice([0.5, 1.5, 2.5])),
+         "converter.hold_model": str(rng.choice(["delay", "sampled"])),
+         "pll.discretization": str(rng.choice(["continuous", "sampled"]))}
+    t0 = time.perf_counter()
     code, d = views(client, **s)
     assert code == 200, d
+    assert time.perf_counter() - t0 < 20.0          # bounded, whatever the options
     if d["status"] == "ok":
         v = d["verdict"]
         assert v["methods_agree"], (s, v)
-        assert v["closed_loop_rhp_poles"] == v["rhp_poles_found"]
+        assert v["closed_loop_rhp_poles"] == v["rhp_poles_counted"]
+        if v["poles_complete"]:
+            assert v["rhp_poles_found"] == v["rhp_poles_counted"]
 
 
 def test_no_operating_point_shows_no_stale_plots(client):

@@ -53,8 +53,10 @@ class ViewOptions:
     locus_radius : eigen-locus points farther than this from -1 are dropped (gaps).
     pole_f_max_hz, pole_n_sigma, pole_n_freq, pole_newton_iterations : initial region and
         seed grid of :func:`dfiglab.poles.closed_loop_poles` (|f_dq| <= 1 kHz, seeds every
-        25 1/s x 5 Hz, 20 Newton steps; the RHP count stays guaranteed: the search grows
-        until every RHP zero counted by the argument principle is located).
+        25 1/s x 5 Hz, 20 Newton steps); pole_max_growth : rounds the region may grow to
+        locate every RHP zero the argument principle counts (bounded: a model with RHP
+        zeros far out, e.g. ``converter.hold_model = "sampled"`` near 10 kHz, reports
+        ``complete = false`` instead of searching for seconds).
     kp_tol : width of the final bracket of the critical K_pPLL [p.u.] (the midpoint is
         sent: the true crossing is within kp_tol / 2);
         kp_scan : coarse scan points (log-spaced over :data:`KP_BRACKET`).
@@ -68,6 +70,7 @@ class ViewOptions:
     pole_n_sigma: int = 29
     pole_n_freq: int = 201
     pole_newton_iterations: int = 20
+    pole_max_growth: int = 2
     kp_tol: float = 1e-3
     kp_scan: int = KP_SCAN
 
@@ -225,7 +228,8 @@ def _poles_view(system, options: ViewOptions) -> dict[str, Any]:
 
     ps = closed_loop_poles(system.device, system.grid, f_max_hz=options.pole_f_max_hz,
                            n_sigma=options.pole_n_sigma, n_freq=options.pole_n_freq,
-                           newton_iterations=options.pole_newton_iterations)
+                           newton_iterations=options.pole_newton_iterations,
+                           max_growth=options.pole_max_growth)
     return {"poles": [{k: finite(v) for k, v in p.as_dict().items()} for p in ps.poles],
             "rhp_count": int(ps.rhp_count), "rhp_expected": int(ps.rhp_expected),
             "complete": bool(ps.complete), "sigma_range": [float(x) for x in ps.sigma_range],
@@ -272,9 +276,10 @@ def compute_views(case: Case, options: ViewOptions = ViewOptions(),
             "phase_difference_deg": finite(principal.phase_difference_deg)},
         "oscillation_hz": gnc["oscillation_hz"],
         "closed_loop_rhp_poles": gnc["closed_loop_rhp_poles"],
-        "rhp_poles_found": poles["rhp_count"],
-        "methods_agree": gnc["closed_loop_rhp_poles"] == poles["rhp_count"]
-        and poles["complete"],
+        "rhp_poles_counted": poles["rhp_expected"],    # argument principle, dq axis
+        "rhp_poles_found": poles["rhp_count"],         # located in the searched region
+        "poles_complete": poles["complete"],
+        "methods_agree": gnc["closed_loop_rhp_poles"] == poles["rhp_expected"],
     }
     return {**base, "status": "ok", "message": "", "verdict": verdict, "critical_kp": crit,
             "impedance": imp, "gnc": gnc, "poles": poles,

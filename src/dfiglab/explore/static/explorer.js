@@ -152,7 +152,9 @@ function render(d, settings) {
     (ck.status === "stable_throughout" ? `> ${ck.bracket[1]} p.u. (stable in ${ck.bracket.join("–")})` :
       ck.status === "unstable_throughout" ? `none (unstable in ${ck.bracket.join("–")})` : ck.status.replaceAll("_", " "));
   $("critical").title = ck.crossings.map((c) => `verdict changes in ${fmt(c.low, 3)}–${fmt(c.high, 3)} (stable ${c.stable_side})`).join("; ");
-  $("counts").textContent = `${v.closed_loop_rhp_poles} / ${v.rhp_poles_found} RHP` + (v.methods_agree ? "" : " (disagree!)");
+  $("counts").textContent = `${v.closed_loop_rhp_poles} / ${v.rhp_poles_counted} RHP` + (v.methods_agree ? "" : " (disagree!)") +
+    (v.poles_complete ? "" : ` (${v.rhp_poles_found} located)`);
+  $("counts").title = "closed-loop RHP poles: GNC (eq. 15) / argument principle on det(I + Y·Z_g) along the dq axis; the pole map locates them";
   drawImpedance(d.impedance);
   drawGnc(d.gnc);
   drawPoles(d.poles);
@@ -184,8 +186,8 @@ function drawImpedance(im) {
     xaxis2: { type: "log", title: "frequency [Hz] (stationary frame)" }, yaxis2: { title: "phase [deg]", range: [-200, 200], dtick: 90 },
     annotations, hovermode: "closest",
   }, PLOT_CFG);
-  const rows = im.intersections.map((p) => `<tr class="${p.oscillation ? "osc" : ""}"><td>${p.sequence}</td><td>${signed(p.f_hz, 2)} Hz</td><td>${fmt(p.phase_difference_deg, 2)}°</td><td>${p.oscillation ? "> 180°: oscillation" : ""}</td></tr>`);
-  $("intersections").innerHTML = rows.length ? `<table class="it"><tr><th>sequence</th><th>f</th><th>phase difference</th><th></th></tr>${rows.join("")}</table>` : "no intersection in 1 Hz – 5 kHz";
+  const rows = im.intersections.map((p) => `<tr class="${p.oscillation ? "osc" : ""}"><td>${p.sequence}</td><td>${signed(p.f_hz, 2)} Hz</td><td>${fmt(p.phase_difference_deg, 2)}°</td><td>${p.principal ? "principal" : ""}</td><td>${p.oscillation ? "> 180°: oscillation" : ""}</td></tr>`);
+  $("intersections").innerHTML = rows.length ? `<table class="it"><tr><th>sequence</th><th>f</th><th>phase difference</th><th></th><th></th></tr>${rows.join("")}</table>` : "no intersection in 1 Hz – 5 kHz";
 }
 
 function drawGnc(g) {
@@ -212,7 +214,8 @@ function drawPoles(p) {
     marker: { symbol: "x", size: 10, color, line: { width: 2 } }, customdata: arr.map((q) => [q.alphabeta_hz, q.damping_ratio]),
     hovertemplate: "σ = %{x:.2f} 1/s<br>f_dq = %{y:+.2f} Hz (αβ %{customdata[0]:+.1f} Hz)<br>ζ = %{customdata[1]:.4f}<extra></extra>" });
   Plotly.react("plot-poles", [tr(lhp, "stable", C.peq), tr(rhp, "right half-plane", C.bad)], {
-    title: { text: `Closed-loop poles, det(I + Y·Z_g) = 0 (exact delay): ${p.rhp_count} in the RHP`, font: { size: 14 } },
+    title: { text: `Closed-loop poles, det(I + Y·Z_g) = 0 (exact delay): ${p.rhp_count} in the RHP` +
+      (p.complete ? "" : ` (${p.rhp_expected} counted, the rest outside the region)`), font: { size: 14 } },
     font: FONT, margin: { l: 55, r: 15, t: 40, b: 40 }, legend: { x: 0, y: 1 },
     xaxis: { range: p.sigma_range, title: "Re s [1/s]" }, yaxis: { title: "Im s / 2π [Hz] (dq frame)", range: [-fmax, fmax] },
     shapes: [{ type: "rect", xref: "x", yref: "paper", x0: 0, x1: p.sigma_range[1], y0: 0, y1: 1, fillcolor: "rgba(207,34,46,0.06)", line: { width: 0 } },
