@@ -7,8 +7,9 @@ phase step to excite the critical mode, and run to 1.5 s. The waveforms are the 
 and stator current; the FFT is the two-sided spectrum of the PCC-voltage space vector over
 the last part of the run after the step, so a positive-sequence component shows at +f and
 a negative-sequence one at -f. The predicted frequencies marked on it are the alpha-beta
-frequencies of the least-damped closed-loop pole pair and the GNC crossing frequencies of
-the *simulated* system (R_s kept, the chosen PLL implementation), computed analytically.
+frequencies of the closed-loop pole pair with the largest real part (the mode that
+dominates the waveform) and the GNC oscillation frequencies of the *simulated* system
+(R_s kept, the chosen PLL implementation), computed analytically.
 
 :func:`run_pattern` is what the worker process runs; it needs only the case and options
 and reports progress through a callback.
@@ -128,8 +129,8 @@ def fig9_pattern(case: Case, options: PatternOptions = PatternOptions()) -> Patt
 
 def predicted_frequencies(case: Case, pll: str) -> dict[str, Any]:
     """Alpha-beta frequencies [Hz] the analytical model predicts for the simulated system:
-    the least-damped closed-loop pole pair (dq f -> f + f_1 and -f + f_1) and the GNC
-    crossings left of -1."""
+    the closed-loop pole pair with the largest real part (dq f -> f + f_1 and -f + f_1) and
+    the GNC oscillation frequencies."""
     from dfiglab.poles import closed_loop_poles
     from dfiglab.stability import generalized_nyquist
     from dfiglab.system import build_system

@@ -131,7 +131,10 @@ function render(d, settings) {
   const b = $("verdict");
   b.dataset.kp = String(settings["pll.kp_pu"]);
   b.dataset.mode = String(settings["reshaping.mode"]);
-  $("options").textContent = "model: " + Object.entries(d.model_options).map(([k, v]) => `${k} = ${v}`).join(", ");
+  const show = (v) => (typeof v === "number" ? Number(v.toPrecision(4)) : (v && typeof v === "object" ? JSON.stringify(v) : v));
+  const opts = Object.entries(d.model_options).filter(([k]) => k !== "system").map(([k, v]) => `${k} = ${show(v)}`);
+  const sys = d.model_options.system ? Object.entries(d.model_options.system).map(([k, v]) => `${k} = ${show(v)}`) : [];
+  $("options").textContent = "model: " + opts.join(", ") + (sys.length ? "; system: " + sys.join(", ") : "");
   $("timing").textContent = `server ${fmt(d.timing_ms.total, 0)} ms`;
   if (d.status !== "ok") {
     b.className = "badge pending"; b.textContent = "no operating point"; b.dataset.state = "no_operating_point";
@@ -300,7 +303,7 @@ function drawSim(res) {
   }, PLOT_CFG);
   const peaks = fft.peaks.slice(0, 4).map((p) => `${signed(p.f_hz, 1)} Hz (${p.amplitude_pu.toExponential(2)} p.u.)`).join(", ");
   $("sim-peaks").innerHTML = `<b>simulated peaks</b> (fundamental excluded): <span id="sim-peak-list">${peaks || "none"}</span>; ` +
-    `<b>predicted</b> (least-damped pole pair, same system, R_s kept, ${res.pll} PLL): ${pred.map((f) => signed(f, 1) + " Hz").join(" / ") || "–"}` +
+    `<b>predicted</b> (fastest-growing closed-loop pole pair of the simulated system: R_s kept, ${res.pll} PLL): ${pred.map((f) => signed(f, 1) + " Hz").join(" / ") || "–"}` +
     (res.diverged ? ` — <span class="error">${res.message}</span>` : "") + ` — simulated ${fmt(res.simulated_s, 2)} s in ${fmt(res.wall_s, 2)} s of kernel time`;
 }
 
