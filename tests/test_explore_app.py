@@ -320,6 +320,7 @@ def test_simulation_job_end_to_end():
                 break
             time.sleep(0.05)
         assert d["state"] == "done", d
+        assert "running" in seen                            # progress was reported
         assert c.get(f"/api/simulate/{first['id']}").json()["state"] == "cancelled"
         res = d["result"]
         pred = res["predicted"]["pole_pair_hz"]

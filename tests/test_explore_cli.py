@@ -30,14 +30,18 @@ def _url(proc, timeout_s=60):
     return m.group(1), line
 
 
-def test_explore_serves_on_localhost_and_stops_cleanly_on_ctrl_c():
-    proc = _start("--port", "0", "--set", "pll.kp_pu=2.0")
+def test_explore_serves_on_localhost_and_stops_cleanly_on_ctrl_c(tmp_path):
+    case = tmp_path / "weak.toml"
+    case.write_text('name = "weak"\n[grid]\nscr = 2.5\n[pll]\nkp_pu = 1.5\n')
+    proc = _start("--port", "0", "--case", str(case), "--set", "pll.kp_pu=2.0")
     try:
         url, line = _url(proc)
         assert url.startswith("http://127.0.0.1:")
-        assert "Ctrl-C" in line
+        assert "Ctrl-C" in line and "'weak'" in line
         with urllib.request.urlopen(url + "api/schema", timeout=20) as r:
-            assert b'"pll.kp_pu":2.0' in r.read()           # --set reached the page
+            body = r.read()
+        assert b'"pll.kp_pu":2.0' in body                   # --set over --case
+        assert b'"grid.scr":2.5' in body                    # the case file
         with urllib.request.urlopen(url, timeout=20) as r:
             assert b"dfiglab explorer" in r.read()
     finally:
