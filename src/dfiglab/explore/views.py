@@ -55,8 +55,7 @@ class ViewOptions:
         seed grid of :func:`dfiglab.poles.closed_loop_poles` (|f_dq| <= 1 kHz, seeds every
         25 1/s x 5 Hz, 20 Newton steps); pole_max_growth : rounds the region may grow to
         locate every RHP zero the argument principle counts (bounded: a model with RHP
-        zeros far out, e.g. ``converter.hold_model = "sampled"`` near 10 kHz, reports
-        ``complete = false`` instead of searching for seconds).
+        zeros far out reports ``complete = false`` instead of searching for seconds).
     kp_tol : width of the final bracket of the critical K_pPLL [p.u.] (the midpoint is
         sent: the true crossing is within kp_tol / 2);
         kp_scan : coarse scan points (log-spaced over :data:`KP_BRACKET`).
