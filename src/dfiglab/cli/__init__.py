@@ -36,6 +36,7 @@ SUMMARIES: dict[str, str] = {
     "map": "stability map / Table II view of a sweep file",
     "boundary": "stability boundary by bisection on the GNC verdict",
     "case": "write, show and document case files (every key, unit, range)",
+    "explore": "interactive stability explorer in the browser",
 }
 """One-line summary per command for ``dfiglab --help`` without importing the command's module
 (a command missing here is imported to list it: correct, only slower)."""

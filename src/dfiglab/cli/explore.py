@@ -18,8 +18,9 @@ DEFAULT_PORT = 8765
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("explore", help="interactive stability explorer in the browser",
-                              description=__doc__)
+    from dfiglab.cli import SUMMARIES
+
+    p = subparsers.add_parser("explore", help=SUMMARIES["explore"], description=__doc__)
     add_case_arguments(p)
     p.add_argument("--port", type=int, default=DEFAULT_PORT, metavar="N",
                    help=f"TCP port (default {DEFAULT_PORT}; 0 = any free port)")
