@@ -81,6 +81,13 @@ def test_schema_has_every_case_field(client):
     mode = next(f for f in d["fields"] if f["key"] == "reshaping.mode")
     assert {"none", "gz1", "gz2"} <= set(mode["choices"])
     assert [s.key for s in field_specs(PAPER_CASE)][0] == "pll.kp_pu"
+    # every slider end is an allowed value (checked by the case's own validation)
+    for f in d["fields"]:
+        if f["kind"] == "slider":
+            for end in (f["low"], f["high"]):
+                with_overrides(PAPER_CASE, {f["key"]: end})
+    disc = next(f for f in d["fields"] if f["key"] == "pll.discretization")
+    assert {"continuous", "sampled"} <= set(disc["choices"])      # from the PLL registry
 
 
 def test_views_paper_verdicts_and_critical_gain(client):
@@ -179,7 +186,7 @@ def test_no_operating_point_shows_no_stale_plots(client):
 
 
 BAD_REQUESTS = [
-    ({"settings": {"pll.kp_pu": -1}}, "pll.kp_pu", "allowed (0, inf)"),
+    ({"settings": {"pll.kp_pu": -1}}, "pll.kp_pu", "allowed ["),
     ({"settings": {"pll.kp_pu": 0}}, "pll.kp_pu", "allowed"),
     ({"settings": {"pll.kp_pu": "abc"}}, "pll.kp_pu", "expected a number"),
     ({"settings": {"pll.kp_pu": "nan"}}, "pll.kp_pu", "NaN"),

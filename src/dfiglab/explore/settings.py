@@ -15,15 +15,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from dfiglab.constants import (
-    CURRENT_GAIN_BASES,
-    PLL_DISCRETIZATIONS,
-    PLL_GAIN_BASES,
-    RESHAPING_MODES,
-)
-from dfiglab.params import HOLD_MODELS, Case, ParameterError, case_to_dict, with_overrides
+from dfiglab.params import PARAMETERS, Case, ParameterError, case_to_dict, with_overrides
 
-__all__ = ["FieldSpec", "SLIDERS", "CHOICES", "MAX_BODY_BYTES", "field_specs",
+__all__ = ["FieldSpec", "SLIDERS", "MAX_BODY_BYTES", "field_specs",
            "flat_settings", "case_from_request", "RequestError"]
 
 MAX_BODY_BYTES = 256 * 1024
@@ -42,7 +36,7 @@ class FieldSpec:
 
     ``kind``: "slider" (number with a display range), "number", "choice", "bool", "text".
     ``low``/``high``/``step`` are the slider's display range [field unit], not the allowed
-    range (that is the case's validation).
+    range (that is the case's validation, ``allowed`` its text from the parameter table).
     """
 
     key: str
@@ -54,11 +48,15 @@ class FieldSpec:
     step: float | None = None
     choices: tuple[str, ...] = ()
     main: bool = False
+    unit: str = ""
+    allowed: str = ""
+    meaning: str = ""
 
     def as_dict(self) -> dict[str, Any]:
         return {"key": self.key, "label": self.label, "kind": self.kind,
                 "section": self.section, "low": self.low, "high": self.high,
-                "step": self.step, "choices": list(self.choices), "main": self.main}
+                "step": self.step, "choices": list(self.choices), "main": self.main,
+                "unit": self.unit, "allowed": self.allowed, "meaning": self.meaning}
 
 
 SLIDERS: dict[str, tuple[str, float, float, float]] = {
@@ -74,20 +72,12 @@ SLIDERS: dict[str, tuple[str, float, float, float]] = {
     "current_control.ki_printed": ("current PI K_i (printed) [p.u./s]", 0.0, 5000.0, 1.0),
     "reshaping.hpf_cutoff_hz": ("HPF cut-off [Hz] (eq. 13)", 0.1, 20.0, 0.1),
     "reshaping.hpf_q": ("HPF Q (eq. 13)", 0.1, 5.0, 0.01),
-    "reshaping.hpf_gain": ("HPF gain A(inf) (eq. 13)", 0.0, 3.0, 0.01),
+    "reshaping.hpf_gain": ("HPF gain A(inf) (eq. 13)", 0.01, 3.0, 0.01),
 }
 """Slider fields: key -> (label, display low, display high, step)."""
 
 MAIN_CHOICES = ("reshaping.mode",)
-
-CHOICES: dict[str, tuple[str, ...]] = {
-    "reshaping.mode": RESHAPING_MODES,
-    "converter.hold_model": HOLD_MODELS,
-    "current_control.gain_basis": CURRENT_GAIN_BASES,
-    "pll.gain_basis": PLL_GAIN_BASES,
-    "pll.discretization": PLL_DISCRETIZATIONS,
-}
-"""String fields with a fixed set of values (shown as a select)."""
+"""Choice fields shown with the sliders (the rest under "All case fields")."""
 
 
 def flat_settings(case: Case) -> dict[str, Any]:
@@ -101,22 +91,37 @@ def flat_settings(case: Case) -> dict[str, Any]:
 
 
 def field_specs(case: Case) -> list[FieldSpec]:
-    """One :class:`FieldSpec` per case field, the main ones (sliders, reshaping mode) first."""
+    """One :class:`FieldSpec` per case field, the main ones (sliders, reshaping mode) first.
+
+    Kinds, units, allowed values and ranges come from the parameter table
+    (:data:`dfiglab.params.PARAMETERS`); a choice field lists the values allowed *now*
+    (e.g. the registered PLL types).
+    """
     specs = []
     for key, value in flat_settings(case).items():
         section = key.partition(".")[0]
-        if key in SLIDERS:
+        spec = PARAMETERS.get(key)
+        info = {} if spec is None else {"unit": spec.unit, "allowed": spec.range_text,
+                                        "meaning": spec.meaning}
+        if spec is not None and spec.allowed:
+            specs.append(FieldSpec(key, key, "choice", section, choices=tuple(spec.allowed),
+                                   main=key in MAIN_CHOICES, **info))
+        elif key in SLIDERS:
             label, lo, hi, step = SLIDERS[key]
-            specs.append(FieldSpec(key, label, "slider", section, lo, hi, step, main=True))
-        elif key in CHOICES:
-            specs.append(FieldSpec(key, key, "choice", section, choices=CHOICES[key],
-                                   main=key in MAIN_CHOICES))
+            if spec is not None:                     # the slider never leaves the allowed range
+                if spec.low is not None and lo < spec.low and not (spec.zero_ok and lo == 0):
+                    lo = spec.low
+                if spec.high is not None and hi > spec.high:
+                    hi = spec.high
+            specs.append(FieldSpec(key, label, "slider", section, lo, hi, step, main=True,
+                                   **info))
         elif isinstance(value, bool):
-            specs.append(FieldSpec(key, key, "bool", section))
+            specs.append(FieldSpec(key, key, "bool", section, **info))
         elif isinstance(value, (int, float)) or value == "inf":
-            specs.append(FieldSpec(key, key, "number", section))
+            label = key if spec is None or spec.unit in ("-", "1", "") else f"{key} [{spec.unit}]"
+            specs.append(FieldSpec(key, label, "number", section, **info))
         else:
-            specs.append(FieldSpec(key, key, "text", section))
+            specs.append(FieldSpec(key, key, "text", section, **info))
     order = [*SLIDERS][:1] + list(MAIN_CHOICES) + [*SLIDERS][1:]
     rank = {k: i for i, k in enumerate(order)}
     return sorted(specs, key=lambda s: (not s.main, rank.get(s.key, len(rank))))

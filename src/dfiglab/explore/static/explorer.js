@@ -21,7 +21,7 @@ function makeField(f, value) {
   div.dataset.field = f.key;
   const label = document.createElement("label");
   label.textContent = f.label;
-  label.title = f.key;
+  label.title = `${f.key}: ${f.meaning || ""}${f.allowed ? ` (allowed ${f.allowed})` : ""}`;
   div.appendChild(label);
   if (f.kind === "slider") {
     const r = document.createElement("input");
