@@ -235,8 +235,17 @@ def _crossings(f, seg, eig, values_fn, poles) -> list[Crossing]:
     if k.size == 0:
         return []
     b = np.concatenate(branch)
-    fa, fb = f[k], f[k + 1]
     la, lb = eig[k, b], eig[k + 1, b]
+    # after refinement a step turns 1 + lambda by at most tol_rad, so the chord's crossing
+    # is within a few per cent of |1 + lambda| of the true one: solve only the brackets that
+    # can be left of -1 (most real-axis crossings are far right of it)
+    t_lin = la.imag / (la.imag - lb.imag)
+    re_lin = la.real + t_lin * (lb.real - la.real)
+    keep = (re_lin + 1.0) < 0.05 * np.abs(re_lin + 1.0)
+    k, b, la, lb = k[keep], b[keep], la[keep], lb[keep]
+    if k.size == 0:
+        return []
+    fa, fb = f[k], f[k + 1]
 
     def branch_at(x, ia):
         t = (x - fa[ia]) / (fb[ia] - fa[ia])
@@ -251,7 +260,7 @@ def _crossings(f, seg, eig, values_fn, poles) -> list[Crossing]:
         ia = np.resize(np.arange(n), x.size)
         return branch_at(x, ia).imag
 
-    root = bracketed_roots(im_fn, fa, fb, la.imag, lb.imag, xtol=1e-10)
+    root = bracketed_roots(im_fn, fa, fb, la.imag, lb.imag, xtol=1e-10, max_iter=20)
     lam = branch_at(root, np.arange(n))
     # d lambda / d f on the axis by a central difference on the same branch
     h = 1e-4 * np.maximum(1.0, np.abs(root))
