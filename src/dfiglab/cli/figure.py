@@ -12,6 +12,7 @@ from dfiglab.cli.common import (
     fail,
     prepare_out_dir,
 )
+from dfiglab.io.formats import export_data_files, parse_formats
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import ParameterError
 from dfiglab.report import write_fig3
@@ -28,6 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("name", choices=sorted(FIGURES), help="which figure")
     add_out_dir_arguments(p)
     add_case_arguments(p)
+    p.add_argument("--format", default="csv", metavar="FMT[,FMT]",
+                   help="data files besides <name>.csv: csv, csv-wide, mat, json")
     p.set_defaults(func=run)
 
 
@@ -41,8 +44,10 @@ def run(args: argparse.Namespace) -> int:
     """
     try:
         case = case_from_args(args)
+        formats = parse_formats(args.format, "frequency_response", "csv")
         out = prepare_out_dir(args.out, args.force, expected=(f"{args.name}.png", f"{args.name}.csv"))
         written = FIGURES[args.name](out, case)
+        written.update(export_data_files(out, written, formats))
         out = commit_out_dir(out)
     except (ParameterError, NoOperatingPointError) as exc:
         return fail(str(exc))

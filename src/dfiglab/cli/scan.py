@@ -22,6 +22,7 @@ from dfiglab.cli.common import (
     print_json,
 )
 from dfiglab.executors import ExecutorError, make_executor
+from dfiglab.io.formats import export, parse_formats
 from dfiglab.io.frequency_response import write_frequency_response_csv
 from dfiglab.io.jsonable import to_jsonable
 from dfiglab.operating import NoOperatingPointError
@@ -72,6 +73,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="existing Dask scheduler tcp://HOST:PORT (default: local cluster)")
     p.add_argument("--workers", type=int, default=2, help="local cluster workers")
     p.add_argument("--serial", action="store_true", help="run in this process, no Dask")
+    p.add_argument("--format", default="csv", metavar="FMT[,FMT]",
+                   help="response files besides scan.csv/model.csv: csv, csv-wide, mat, json")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -87,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
         spec = ScanSpec(tuple(float(x) for x in f), args.amplitude, args.resolution,
                         args.settle, args.tones_per_run, args.pll)
         check_scan_frequencies(scan_case(case, spec), spec)
+        formats = [fm for fm in parse_formats(args.format, "frequency_response", "csv")
+                   if fm.name != "csv"]                   # scan.csv is always written
         out = prepare_out_dir(args.out, args.force, expected=("scan.csv", "scan.json"))
         executor = make_executor(serial=args.serial, scheduler=args.scheduler,
                                  n_workers=args.workers)
@@ -144,6 +149,9 @@ def run(args: argparse.Namespace) -> int:
         "files": ["scan.csv", "scan.json", "model.csv", "model.json", "errors.csv",
                   "scan_vs_model.png"],
     }
+    for stem, resp in (("scan", scan), ("model", model)):
+        for names in export(resp, out / stem, tuple(formats), meta).values():
+            summary["files"] += names
     # scan.json (side file of scan.csv) carries frame, quantity, case, conventions, summary
     write_frequency_response_csv(out / "scan.csv", scan, to_jsonable(dict(meta, summary=summary)))
     try:

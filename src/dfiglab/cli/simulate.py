@@ -10,6 +10,7 @@ import time
 from dataclasses import replace
 
 from dfiglab.cli.common import commit_out_dir, fail, prepare_out_dir, print_json, to_jsonable
+from dfiglab.io.formats import export, parse_formats
 from dfiglab.params import ParameterError
 
 __all__ = ["register", "run"]
@@ -33,6 +34,9 @@ def register(subparsers) -> None:
                    help="spectrum window [s] (default: the scenario's, else the last 0.4 s)")
     p.add_argument("--window", choices=("hann", "flattop"), default="hann",
                    help="FFT window (amplitude-corrected)")
+    p.add_argument("--format", default="csv,npz", metavar="FMT[,FMT]",
+                   help="waveform files: csv, npz, mat, comtrade-ascii, comtrade-binary, "
+                        "comtrade-binary32 (default csv,npz; see docs/formats.md)")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG plot")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -86,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
             if args.pll not in pll_names():
                 raise ParameterError(f"--pll: {args.pll!r} is not one of "
                                      f"{', '.join(pll_names())}")
+        formats = parse_formats(args.format, "waveforms", "csv,npz")
         options = scenario.options if args.pll is None else replace(scenario.options,
                                                                     pll=args.pll)
         dec = scenario.decimation if args.decimation is None else args.decimation
@@ -98,7 +103,6 @@ def run(args: argparse.Namespace) -> int:
         return fail(str(exc), args.json)
 
     from dfiglab.emt.simulate import SimulationDivergedError, simulate_scenario
-    from dfiglab.io.timeseries import write_timeseries_csv, write_timeseries_npz
     status = 0
     try:
         result = simulate_scenario(scenario, decimation=dec, options=options,
@@ -114,8 +118,10 @@ def run(args: argparse.Namespace) -> int:
             "r_s_pu": result.r_s_pu, "sample_time_s": result.sample_time_s,
             "decimation": result.decimation, "frame": "abc stationary; dq columns in the "
             "PLL frame; motor convention"}
-    files = {"csv": write_timeseries_csv(ts, out / "waveforms.csv", meta).name,
-             "npz": write_timeseries_npz(ts, out / "waveforms.npz", meta).name}
+    try:
+        files = {k: ", ".join(v) for k, v in export(ts, out / "waveforms", formats, meta).items()}
+    except ParameterError as exc:    # e.g. beyond a COMTRADE limit: that format wrote nothing
+        return fail(str(exc), args.json)
     if ts.t_s.size:
         t_end = float(ts.t_s[-1]) + result.sample_time_s * result.decimation
         if args.fft is not None:

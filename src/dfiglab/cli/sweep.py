@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from dfiglab.cli.common import fail, print_json
+from dfiglab.io.formats import export, parse_formats
 from dfiglab.params import ParameterError
 
 __all__ = ["register", "run"]
@@ -44,6 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="seconds to reach --scheduler and to wait for a worker (default 10); "
                         "a cluster lost for 3x this long stops the run")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--format", default="parquet", metavar="FMT[,FMT]",
+                   help="parquet (always written) and/or csv (FILE stem + .csv/.json after the run)")
     p.add_argument("--json", action="store_true", help="print the run summary as JSON")
     p.set_defaults(func=run)
 
@@ -67,6 +71,10 @@ def run(args: argparse.Namespace) -> int:
     if args.serial and args.scheduler:
         return fail("--serial and --scheduler exclude each other", args.json)
     try:
+        formats = parse_formats(args.format, "sweep", "parquet")
+    except ParameterError as exc:
+        return fail(str(exc), args.json)
+    try:
         spec = load_spec(args.spec)
         executor = make_executor(serial=args.serial, scheduler=args.scheduler,
                                  n_workers=args.workers, retries=args.retries,
@@ -83,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         summary = run_sweep(spec, args.out, executor, batch_size=args.batch_size,
                             progress=not args.no_progress)
+        exported = export(args.out, Path(args.out).with_suffix(""), formats)
     except (SweepResumeError, ParameterError, LockedError) as exc:
         return fail(str(exc), args.json)
     except SweepInterrupted as exc:
@@ -95,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"dfiglab: interrupted; finished batches are kept in {args.out}.parts/, "
               f"re-run the same command to resume", file=sys.stderr)
         return 130
-    d = summary.as_dict()
+    d = dict(summary.as_dict(), files=[f for v in exported.values() for f in v])
     if args.json:
         print_json(d)
     else:

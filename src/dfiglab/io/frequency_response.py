@@ -1,64 +1,141 @@
-"""CSV exchange format for 2x2 frequency responses.
+"""Frequency responses (2x2) as plain CSV (two layouts) and JSON; one reader for every form.
 
-One row per (frequency, element[, part]): columns ``f_hz, [part,] element, real, imag``
-with element in 11|12|21|22. A JSON side file (same stem, ``.json``) carries the frame, the
-quantity and any metadata (case parameters, conventions) so that a file read back is the
-same :class:`~dfiglab.response.FrequencyResponse`.
+CSV, long layout (``layout="long"``, what ``scan.csv`` and ``fig3.csv`` are): one row per
+(frequency, element[, part]), columns ``f_hz, [part,] element, real, imag`` with element in
+11|12|21|22.
+
+CSV, wide layout (``layout="wide"``): one row per frequency[, part], columns
+``f_hz, [part,] re_11, im_11, re_12, im_12, re_21, im_21, re_22, im_22``. The reader also
+accepts ``mag_db_XX, phase_deg_XX`` instead of ``re_XX, im_XX`` (measured data exported by
+other tools).
+
+Both CSV layouts start with their header line (no comment or metadata line, so a spreadsheet,
+``pandas.read_csv`` or ``csv.DictReader`` opens them as they are) and write 17 significant
+digits (lossless). The metadata lives in a sidecar ``<stem>.json``: ``frame``, ``quantity``,
+``layout``, ``columns``, ``units`` and whatever the caller adds (case, conventions).
+
+JSON (:func:`write_frequency_response_json`, file ``<stem>.fr.json``):
+``{"format": "dfiglab.frequency_response", "version": 1, "metadata": {...}, "responses":
+[{"part", "label", "frame", "quantity", "f_hz": [...], "real": n x 2 x 2, "imag": n x 2 x 2}]}``.
+
+:func:`read_frequency_responses` reads any of these and the ``.mat`` of
+:mod:`dfiglab.io.matlab` into ``(dict[part, FrequencyResponse], metadata)``;
+:func:`read_frequency_response` returns one ``(FrequencyResponse, metadata)``.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from dfiglab.constants import ELEMENTS
+from dfiglab.io.atomic import atomic_write_text
+from dfiglab.io.jsonable import to_jsonable
 from dfiglab.response import FrequencyResponse
 
-__all__ = ["write_frequency_response_csv", "read_frequency_response_csv"]
+__all__ = ["write_frequency_response_csv", "read_frequency_response_csv",
+           "write_frequency_response_json", "read_frequency_response_json",
+           "read_frequency_responses", "read_frequency_response", "JSON_SUFFIX"]
+
+JSON_SUFFIX = ".fr.json"
+_FORMAT_TAG = "dfiglab.frequency_response"
+_WIDE = [f"{p}_{e}" for e in ELEMENTS for p in ("re", "im")]
+
+
+def _items(responses) -> dict[str, FrequencyResponse]:
+    return {"": responses} if isinstance(responses, FrequencyResponse) else dict(responses)
+
+
+def _num(x: np.ndarray) -> np.ndarray:
+    return np.array([repr(float(v)) for v in np.ravel(x)], dtype=object).reshape(np.shape(x))
 
 
 def write_frequency_response_csv(path: str | Path,
                                  responses: FrequencyResponse | Mapping[str, FrequencyResponse],
-                                 metadata: Mapping[str, Any] | None = None) -> Path:
-    """Write one response (columns f_hz, element, real, imag) or several keyed by part
-    (columns f_hz, part, element, real, imag), plus ``<stem>.json`` with frame/quantity."""
+                                 metadata: Mapping[str, Any] | None = None,
+                                 layout: Literal["long", "wide"] = "long") -> Path:
+    """Write one response, or several keyed by part, as CSV plus ``<stem>.json``.
+
+    Parameters
+    ----------
+    path : path
+        The CSV file (written atomically; so is the sidecar).
+    responses : FrequencyResponse or mapping part -> FrequencyResponse
+        Values (n_freq, 2, 2) [p.u.] on ``f_hz`` (n_freq,) [Hz]; all of one frame and quantity.
+    metadata : mapping, optional
+        Added to the sidecar JSON.
+    layout : "long" or "wide"
+        See the module docstring.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    if layout not in ("long", "wide"):
+        raise ValueError(f"layout: {layout!r} is not one of ('long', 'wide')")
     path = Path(path)
-    single = isinstance(responses, FrequencyResponse)
-    items = {"": responses} if single else dict(responses)
+    items = _items(responses)
+    single = list(items) == [""]
     first = next(iter(items.values()))
-    header = ["f_hz", "element", "real", "imag"] if single else \
-        ["f_hz", "part", "element", "real", "imag"]
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with tmp.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        for part, resp in items.items():
-            for k, f in enumerate(resp.f_hz):
-                for e in ELEMENTS:
-                    v = resp.values[k, int(e[0]) - 1, int(e[1]) - 1]
-                    row = [repr(float(f)), e, repr(float(v.real)), repr(float(v.imag))]
-                    if not single:
-                        row.insert(1, part)
-                    w.writerow(row)
-    tmp.replace(path)
-    meta = {"frame": first.frame, "quantity": first.quantity,
-            "columns": header, "units": {"f_hz": "Hz", "real": "p.u.", "imag": "p.u."}}
-    meta.update(metadata or {})
-    path.with_suffix(".json").write_text(json.dumps(meta, indent=2, default=str))
+    for r in items.values():
+        if (r.frame, r.quantity) != (first.frame, first.quantity):
+            raise ValueError("responses: all parts must share frame and quantity")
+    lead = ["f_hz"] if single else ["f_hz", "part"]
+    header = lead + (["element", "real", "imag"] if layout == "long" else _WIDE)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for part, r in items.items():
+        f = _num(r.f_hz)
+        flat = r.values.reshape(r.n_freq, 4)            # columns 11, 12, 21, 22
+        re, im = _num(flat.real), _num(flat.imag)
+        if layout == "long":
+            for k in range(r.n_freq):
+                for j, e in enumerate(ELEMENTS):
+                    w.writerow([f[k]] + ([] if single else [part]) + [e, re[k, j], im[k, j]])
+        else:
+            inter = np.empty((r.n_freq, 8), dtype=object)
+            inter[:, 0::2], inter[:, 1::2] = re, im
+            for k in range(r.n_freq):
+                w.writerow([f[k]] + ([] if single else [part]) + list(inter[k]))
+    atomic_write_text(path, buf.getvalue())
+    units = {"f_hz": "Hz"} | ({"real": "p.u.", "imag": "p.u."} if layout == "long"
+                              else {c: "p.u." for c in _WIDE})
+    meta = to_jsonable(dict(metadata or {}))      # the file's own description wins
+    meta.update({"frame": first.frame, "quantity": first.quantity, "layout": layout,
+                 "columns": header, "units": units})
+    atomic_write_text(path.with_suffix(".json"), json.dumps(meta, indent=2, default=str))
     return path
+
+
+def _wide_value(r: Mapping[str, str], e: str, path: Path) -> complex:
+    if f"re_{e}" in r:
+        return complex(float(r[f"re_{e}"]), float(r[f"im_{e}"]))
+    if f"mag_db_{e}" in r:
+        return 10 ** (float(r[f"mag_db_{e}"]) / 20) * np.exp(1j * np.radians(
+            float(r[f"phase_deg_{e}"])))
+    raise ValueError(f"{path}: no column re_{e}/im_{e} or mag_db_{e}/phase_deg_{e}")
 
 
 def read_frequency_response_csv(path: str | Path, frame: str | None = None,
                                 quantity: str | None = None
                                 ) -> FrequencyResponse | dict[str, FrequencyResponse]:
-    """Read a file written by :func:`write_frequency_response_csv` (or by another tool in
-    the same layout). Frame and quantity come from the JSON side file when present."""
-    path = Path(path)
+    """Read a CSV of either layout (written by :func:`write_frequency_response_csv` or by
+    another tool in the same columns). Frame and quantity come from the sidecar JSON when
+    present, else pass them. A file with a ``part`` column returns a dict keyed by part."""
+    responses, _ = _read_csv(Path(path), frame, quantity)
+    return responses[""] if list(responses) == [""] else responses
+
+
+def _read_csv(path: Path, frame: str | None, quantity: str | None
+              ) -> tuple[dict[str, FrequencyResponse], dict[str, Any]]:
     side = path.with_suffix(".json")
     meta = json.loads(side.read_text()) if side.is_file() else {}
     frame = frame or meta.get("frame")
@@ -68,16 +145,25 @@ def read_frequency_response_csv(path: str | Path, frame: str | None = None,
     rows: dict[str, dict[float, dict[str, complex]]] = {}
     with path.open(newline="") as fh:
         reader = csv.DictReader(fh)
-        need = {"f_hz", "element", "real", "imag"}
-        if not need <= set(reader.fieldnames or []):
-            raise ValueError(f"{path}: expected columns {sorted(need)}, got {reader.fieldnames}")
-        has_part = "part" in reader.fieldnames
+        cols = set(reader.fieldnames or [])
+        long = {"f_hz", "element", "real", "imag"} <= cols
+        if not long and not ("f_hz" in cols and ({"re_11", "im_11"} <= cols
+                                                  or {"mag_db_11", "phase_deg_11"} <= cols)):
+            raise ValueError(f"{path}: expected columns f_hz,element,real,imag or f_hz,re_11,"
+                             f"im_11,... or f_hz,mag_db_11,phase_deg_11,...; got "
+                             f"{reader.fieldnames}")
+        has_part = "part" in cols
         for r in reader:
-            if r["element"] not in ELEMENTS:
-                raise ValueError(f"{path}: element {r['element']!r} is not one of {ELEMENTS}")
             part = r["part"] if has_part else ""
-            rows.setdefault(part, {}).setdefault(float(r["f_hz"]), {})[r["element"]] = \
-                complex(float(r["real"]), float(r["imag"]))
+            by_f = rows.setdefault(part, {}).setdefault(float(r["f_hz"]), {})
+            if long:
+                if r["element"] not in ELEMENTS:
+                    raise ValueError(f"{path}: element {r['element']!r} is not one of "
+                                     f"{ELEMENTS}")
+                by_f[r["element"]] = complex(float(r["real"]), float(r["imag"]))
+            else:
+                for e in ELEMENTS:
+                    by_f[e] = _wide_value(r, e, path)
     out = {}
     for part, by_f in rows.items():
         f = np.array(sorted(by_f))
@@ -87,7 +173,82 @@ def read_frequency_response_csv(path: str | Path, frame: str | None = None,
             missing = [e for e in ELEMENTS if e not in el]
             if missing:
                 raise ValueError(f"{path}: f_hz {fk} lacks element(s) {missing}")
-            for e in ELEMENTS:
-                vals[k, int(e[0]) - 1, int(e[1]) - 1] = el[e]
+            vals[k] = [[el["11"], el["12"]], [el["21"], el["22"]]]
         out[part] = FrequencyResponse(f, vals, frame, quantity, part)
-    return out[""] if list(out) == [""] else out
+    if not out:
+        raise ValueError(f"{path}: no data rows")
+    return out, meta
+
+
+def write_frequency_response_json(responses: FrequencyResponse | Mapping[str, FrequencyResponse],
+                                  path: str | Path,
+                                  metadata: Mapping[str, Any] | None = None) -> Path:
+    """Write responses as one JSON document (``<stem>.fr.json``; see the module docstring).
+
+    Non-finite values are refused (JSON has no NaN/Infinity). Returns the path written.
+    """
+    path = Path(path)
+    items = _items(responses)
+    docs = []
+    for part, r in items.items():
+        if not np.all(np.isfinite(r.values)):
+            raise ValueError(f"responses[{part!r}]: non-finite values cannot be written as JSON")
+        docs.append({"part": part, "label": r.label, "frame": r.frame, "quantity": r.quantity,
+                     "unit": "p.u.", "f_hz": r.f_hz.tolist(), "real": r.values.real.tolist(),
+                     "imag": r.values.imag.tolist()})
+    doc = {"format": _FORMAT_TAG, "version": 1, "metadata": to_jsonable(dict(metadata or {})),
+           "responses": docs}
+    return atomic_write_text(path, json.dumps(doc, allow_nan=False))
+
+
+def read_frequency_response_json(path: str | Path
+                                 ) -> tuple[dict[str, FrequencyResponse], dict[str, Any]]:
+    """Read a file written by :func:`write_frequency_response_json`."""
+    doc = json.loads(Path(path).read_text())
+    if not isinstance(doc, dict) or doc.get("format") != _FORMAT_TAG:
+        raise ValueError(f"{path}: not a dfiglab frequency-response JSON "
+                         f"(format tag {_FORMAT_TAG!r} missing)")
+    out = {}
+    for r in doc["responses"]:
+        v = np.asarray(r["real"], float) + 1j * np.asarray(r["imag"], float)
+        out[r.get("part", "")] = FrequencyResponse(np.asarray(r["f_hz"], float), v, r["frame"],
+                                                   r["quantity"], r.get("label", ""))
+    return out, doc.get("metadata", {})
+
+
+def read_frequency_responses(path: str | Path, frame: str | None = None,
+                             quantity: str | None = None
+                             ) -> tuple[dict[str, FrequencyResponse], dict[str, Any]]:
+    """Read any dfiglab frequency-response file: CSV (long or wide, with its sidecar),
+    ``.fr.json`` or ``.mat``.
+
+    Returns
+    -------
+    responses : dict part -> FrequencyResponse
+        ``""`` is the key of a file holding a single response.
+    metadata : dict
+        The sidecar (CSV) or the stored metadata (JSON, MAT).
+    """
+    path = Path(path)
+    if path.name.endswith(JSON_SUFFIX):
+        return read_frequency_response_json(path)
+    if path.suffix.lower() == ".mat":
+        from dfiglab.io.matlab import read_frequency_response_mat
+        return read_frequency_response_mat(path)
+    if path.suffix.lower() == ".json":        # a CSV's sidecar: read the CSV beside it
+        path = path.with_suffix(".csv")
+    return _read_csv(path, frame, quantity)
+
+
+def read_frequency_response(path: str | Path, part: str | None = None
+                            ) -> tuple[FrequencyResponse, dict[str, Any]]:
+    """One response and the metadata from any form :func:`read_frequency_responses`
+    reads; ``part`` picks one of a file with several (e.g. ``"full"`` of fig3.csv)."""
+    responses, meta = read_frequency_responses(path)
+    if part is None:
+        if len(responses) != 1:
+            raise ValueError(f"{path}: holds parts {sorted(responses)}; pass part=")
+        return next(iter(responses.values())), meta
+    if part not in responses:
+        raise ValueError(f"{path}: part {part!r} is not one of {sorted(responses)}")
+    return responses[part], meta

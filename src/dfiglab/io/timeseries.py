@@ -3,8 +3,8 @@
 Symmetric pairs: ``write_timeseries_csv``/``read_timeseries_csv`` and
 ``write_timeseries_npz``/``read_timeseries_npz``; the readers return
 ``(TimeSeries, metadata)`` with the metadata dict that was written (JSON-serialisable).
-COMTRADE is not written: the ``comtrade`` package on PyPI is a reader, see
-docs/simulator.md.
+COMTRADE (IEEE C37.111-2013) is in :mod:`dfiglab.io.comtrade`, MATLAB in
+:mod:`dfiglab.io.matlab`; docs/formats.md describes every format.
 """
 
 from __future__ import annotations
