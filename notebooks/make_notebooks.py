@@ -95,8 +95,9 @@ for scr in (2.0, 5.0, 10.0):
 OWN = [
     md("""
 # Your own DFIG
-A case is a TOML file with the sections `machine`, `converter`, `current_control`, `pll`,
-`reshaping`, `grid`, `operating` and `model`; anything left out keeps the paper's value.
+`dfiglab case init FILE` writes a case file to edit: TOML with the sections `machine`,
+`converter`, `current_control`, `pll`, `reshaping`, `grid`, `operating` and `model`, every
+key with its unit and range; anything left out keeps the paper's value.
 `load_case` validates it and names the bad key; `with_overrides` changes fields by dotted key.
 """),
     code("""
@@ -104,24 +105,20 @@ import tempfile
 from pathlib import Path
 
 from dfiglab import load_case, with_overrides
+from dfiglab.cli import main
 from dfiglab.params import ParameterError, case_to_dict
 from dfiglab.stability import assess
 
 work = Path(tempfile.mkdtemp())
-(work / "my_dfig.toml").write_text('''
-name = "my_dfig"
-[machine]
-rotor_frequency_hz = 45.0     # sub-synchronous
-l_ls_pu = 0.07
-[pll]
-kp_pu = 1.5
-[grid]
-scr = 3.0
-x_over_r = 10.0               # some grid resistance
-[operating]
-p_ref_pu = -0.8
-''')
-case = load_case(work / "my_dfig.toml")
+path = work / "my_dfig.toml"
+# `dfiglab case init FILE` writes a commented case file (every key, unit and range);
+# here from Python, with the machine's own values set on the way
+assert main(["case", "init", str(path), "--set", "machine.rotor_frequency_hz=45.0",
+             "--set", "machine.l_ls_pu=0.07", "--set", "pll.kp_pu=1.5",
+             "--set", "grid.scr=3.0", "--set", "grid.x_over_r=10.0",
+             "--set", "operating.p_ref_pu=-0.8"]) == 0
+print("\\n".join(path.read_text().splitlines()[:12]), "\\n...")
+case = load_case(path)
 print({k: case_to_dict(case)[k] for k in ("grid", "pll", "operating")})
 """),
     code("""
@@ -235,8 +232,9 @@ resumable Parquet file, exported as CSV, and drawn as a stability map.
 import tempfile
 from pathlib import Path
 
-from dfiglab.executors import make_executor, run_sweep
+from dfiglab.executors import make_executor
 from dfiglab.sweeps import spec_from_dict
+from dfiglab.sweeps.runner import run_sweep
 
 spec = spec_from_dict({
     "name": "notebook_map", "base": "paper", "combine": "product",
