@@ -314,3 +314,13 @@ def test_emt_check_simulates_each_point_with_its_own_pll():
         "sampled"
     assert emt_confirm(case, EmtCheck(sample=1, duration_s=0.3, step_at_s=0.05,
                                       pll="continuous"))["emt_pll"] == "continuous"
+
+
+def test_spec_with_an_integer_beyond_python_limits_is_one_line(tmp_path):
+    # tomllib raises ValueError (not TOMLDecodeError) for integers of more than 4300 digits
+    from dfiglab.sweeps import SweepSpecError, load_spec
+
+    p = tmp_path / "s.toml"
+    p.write_text("[[axes]]\nkey = 'pll.kp_pu'\nvalues = [" + "9" * 5000 + "]\n")
+    with pytest.raises(SweepSpecError, match="cannot be read"):
+        load_spec(p)

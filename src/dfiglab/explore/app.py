@@ -148,6 +148,11 @@ def create_app(base: Case = PAPER_CASE, jobs=None) -> Starlette:
                 data = tomllib.loads(body["toml"])
             except tomllib.TOMLDecodeError as exc:
                 raise RequestError(f"case file: not valid TOML: {exc}") from None
+            except RecursionError:
+                raise RequestError("case file: tables or arrays nested too deeply") from None
+            except ValueError as exc:     # e.g. an integer of more than 4300 digits
+                raise RequestError(f"case file: a value cannot be read "
+                                   f"({str(exc).splitlines()[0][:100]})") from None
             case = case_from_dict(data)
         except ParameterError as exc:
             return _error(str(exc))

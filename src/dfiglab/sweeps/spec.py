@@ -405,6 +405,9 @@ def load_spec(path: str | Path) -> SweepSpec:
     except RecursionError:
         raise SweepSpecError(f"spec file {str(p)!r}: tables or arrays nested too deeply"
                              ) from None
+    except ValueError as exc:             # e.g. an integer of more than 4300 digits
+        raise SweepSpecError(f"spec file {str(p)!r}: a value cannot be read "
+                             f"({str(exc).splitlines()[0][:100]})") from None
     return spec_from_dict(data, base_dir=p.parent, source_text=text)
 
 
