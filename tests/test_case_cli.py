@@ -90,11 +90,14 @@ def test_parameter_table_ranges_are_enforced_at_both_ends():
             value = int(bound) if spec.unit == "1 (integer)" else float(bound)
             step = 1 if spec.unit == "1 (integer)" else max(abs(value) * 1e-6, 1e-300)
             base = with_overrides(PAPER_CASE, {"model.include_stator_resistance": False})
+            # an open bound (grid.series_compensation < 1) is itself the first refused value
+            is_open = spec.low_open if outside < 0 else spec.high_open
+            inside = value - outside * step if is_open else value
             try:
-                with_overrides(base, {key: value})
+                with_overrides(base, {key: inside})
             except ParameterError as exc:            # a coupled key (none today) would say so
-                pytest.fail(f"{key} = {value} (a bound) refused: {exc}")
-            bad = value + outside * step
+                pytest.fail(f"{key} = {inside} (at a bound) refused: {exc}")
+            bad = value if is_open else value + outside * step
             if spec.zero_ok and bad <= 0 <= value:
                 bad = value / 2
             with pytest.raises(ParameterError, match=key.replace(".", r"\.") + ".*allowed"):

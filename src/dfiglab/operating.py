@@ -68,7 +68,8 @@ def _stator_voltage_magnitude(p: float, q: float, z_g: complex, v_g: float,
     # The nose itself (e.g. SCR = 2 at rated power, disc = 0 exactly) is a valid,
     # if marginal, steady state: accept round-off below it.
     if disc < -1e-12 * max(1.0, v_g**4):
-        limit = max_transfer_scr(p, q, z_g, v_g)
+        # in the case's SCR (of the line: with a series capacitor |Z_g| = |Z_line| |..| too)
+        limit = max_transfer_scr(p, q, z_g, v_g) * abs(z_g) * scr
         raise NoOperatingPointError(
             f"no steady state: P = {p:g} p.u., Q = {q:g} p.u. cannot be transferred through "
             f"|Z_g| = {abs(z_g):.4g} p.u. (SCR {scr:g}) from |V_g| = {v_g:g} p.u.; "
@@ -100,8 +101,12 @@ def max_transfer_scr(p: float, q: float, z_g: complex, v_g: float) -> float:
     return 1.0 / k_max if k_max > 0 else math.inf
 
 
-def operating_point(case: Case) -> OperatingPoint:
-    """Steady state for ``case.operating`` (P_ref, Q_ref) behind the Thevenin grid.
+def operating_point(case: Case, z_grid_pu: complex | None = None) -> OperatingPoint:
+    """Steady state for ``case.operating`` (P_ref, Q_ref) behind the grid.
+
+    ``z_grid_pu``: Z_g(f_1) [p.u.] when the grid is not the case's Thevenin grid (a
+    tabulated one, :func:`dfiglab.grid.impedance_at_f1`); default
+    ``case.grid.impedance_pu`` (R_g + j X_L (1 - k) with a series capacitor).
 
     Stator: ``v_s = R_s i_s + j psi_s`` (p.u. reactances at f_1, R_s only when
     ``case.model.include_stator_resistance``); rotor: ``v_r = R_r i_r + j s_l psi_r``
@@ -115,7 +120,7 @@ def operating_point(case: Case) -> OperatingPoint:
     """
     m = case.machine
     p, q = case.operating.p_ref_pu, case.operating.q_ref_pu
-    z_g = case.grid.impedance_pu
+    z_g = case.grid.impedance_pu if z_grid_pu is None else complex(z_grid_pu)
     v = _stator_voltage_magnitude(p, q, z_g, case.grid.voltage_pu, case.grid.scr)
     i_s = complex(p, -q) / v          # S = v i* with v real
     v_g = v + z_g * i_s

@@ -61,6 +61,8 @@ class ParamSpec:
         """The allowed values as text, e.g. ``[1, 1000]`` or ``0 or [1e-12, 0.5]``."""
         if self.allowed:
             return ", ".join(self.allowed)
+        if self.unit == "file":
+            return 'a file name ("" = none)'
         if self.low is None and self.high is None:
             return "true, false" if self.unit == "bool" else "any"
         lo = "(-inf" if self.low is None else ("(" if self.low_open else "[") + f"{self.low:g}"
@@ -76,6 +78,12 @@ class ParamSpec:
         if self.unit == "bool":
             if not isinstance(value, bool):
                 raise ParameterError(f"{key}: expected true or false, got {_short(value)}")
+            return
+        if self.unit == "file":
+            if not isinstance(value, str) or len(value) > 4096 or any(c in value for c in
+                                                                       "\n\r\x00"):
+                raise ParameterError(f"{key}: expected a file name (a string, \"\" = none), "
+                                     f"got {_short(value)}")
             return
         if self.allowed:
             if not isinstance(value, str) or value not in self.allowed:

@@ -13,10 +13,11 @@ Method (modified-sequence convention of eq. (9), docs/scan.md):
   the resolution grid).
 * With x = [X(f_p); conj(X(f_c))] for each run, Y = [i_A i_B] [v_A v_B]^-1.
 * The PCC voltage phasor is the Fourier component of the *continuous* PCC voltage,
-  ``V_s(f) = V_g(f) - (R_g + j 2 pi f L_g) I_s(f)`` (the simulator's own grid equation,
-  exact for every f): the recorded samples v_s(t_k^-) sit at one side of the step that
-  every hold update puts on the PCC voltage (through L_g di_s/dt, 0.76 of the rotor-voltage
-  step in the paper case) and are half a sample late for that part, which biased Y11/Y21
+  ``V_s(f) = V_g(f) - Z_g(f) I_s(f)`` with Z_g(f) = R_g + j 2 pi f L_g + 1/(j 2 pi f C)
+  (the series capacitor, if any; the simulator's own grid equation, exact for every f):
+  the recorded samples v_s(t_k^-) sit at one side of the step that every hold update
+  puts on the PCC voltage (through L_g di_s/dt, 0.76 of the rotor-voltage step in the
+  paper case) and are half a sample late for that part, which biased Y11/Y21
   at 2-5 Hz by 6-18 deg and the elements above 300 Hz by up to 4 dB / 27 deg
   (``pcc_voltage="sampled"`` keeps the biased estimate for diagnosis; docs/scan.md).
 * Several scan frequencies share a run (multi-tone) when none of their f_p, f_c coincide,
@@ -41,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dfiglab.admittance import admittance_alphabeta
-from dfiglab.grid import grid_rl
+from dfiglab.grid import series_impedance_ab
 from dfiglab.params import Case, ParameterError, with_overrides
 from dfiglab.response import FrequencyResponse
 
@@ -243,14 +244,13 @@ def run_injection(case: Case, spec: ScanSpec, run: ScanRun) -> dict:
         v = v_sampled
     else:
         # the continuous PCC voltage from the simulator's grid equation (stationary frame):
-        # v_s = v_g - R_g i_s - L_g di_s/dt; the source is V_g (angle 0 at t = 0) at f_1
-        # plus the injected tones
-        r_g, l_g = grid_rl(case)
+        # v_s = v_g - R_g i_s - L_g di_s/dt - v_c (series capacitor, if any); the source is
+        # V_g (angle 0 at t = 0) at f_1 plus the injected tones
         v_g = np.zeros(freqs.size, complex)
         v_g[0] = case.grid.voltage_pu
         for tone in tones:
             v_g[np.isclose(freqs, tone.f_hz, rtol=0, atol=1e-9)] += tone.amplitude_pu
-        v = v_g - (r_g + 2j * np.pi * freqs * l_g) * i
+        v = v_g - series_impedance_ab(case, freqs) * i
     k = fp.size
     # the model's dq frame is aligned with the steady PCC voltage: its angle at t = 0
     theta0 = float(np.angle(v[0]))
@@ -324,8 +324,10 @@ def frequency_scan(case: Case, spec: ScanSpec = ScanSpec(), executor=None,
     ScanResult
         ``response`` is the (n, 2, 2) alpha-beta admittance [p.u.]; ``pll`` the PLL type.
     """
+    from dfiglab.emt.model import simulation_case
     from dfiglab.executors import SerialExecutor
 
+    simulation_case(case)          # a case the simulator refuses (a grid table) fails here, once
     t0 = time.perf_counter()
     case = scan_case(case, spec)
     check_scan_frequencies(case, spec)

@@ -4,6 +4,19 @@
 stability functions then work on the pair (:mod:`dfiglab.stability`, :mod:`dfiglab.poles`).
 The reshaping mode is part of the case (``case.reshaping.mode``), so it is part of what
 builds the device and is not threaded through call sites.
+
+The grid is the case's Thevenin grid (:func:`dfiglab.grid.thevenin_grid`, with the series
+capacitor of ``grid.series_compensation``) or, when ``grid.impedance_file`` names a table,
+a :class:`dfiglab.grid_table.TabulatedGrid`, whose Z_g(f_1) then sets the operating point.
+
+Series capacitor and R_s: with R_s neglected the stator flux has an undamped mode at
+alpha-beta 0 Hz that an inductive grid cancels in Y Z_g; a series capacitor (a pole of Z_g
+at 0 Hz) no longer cancels it, so the result would hinge on a marginal mode that the
+simulator (which always keeps R_s) does not have. A tabulated grid need not cancel it either
+(and cannot be indented around it: no model off the axis). With
+``grid.series_compensation > 0`` or a ``grid.impedance_file`` the device is therefore built
+with ``model.include_stator_resistance = true``; ``System.case`` carries that and
+``describe()`` says so (docs/grids.md).
 """
 
 from __future__ import annotations
@@ -11,11 +24,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from dfiglab.device import DFIGDevice
-from dfiglab.grid import thevenin_grid
+from dfiglab.grid import impedance_at_f1, thevenin_grid
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.params import Case, with_overrides
 
-__all__ = ["System", "build_system"]
+__all__ = ["System", "build_system", "grid_of"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -29,23 +42,48 @@ class System:
 
     def describe(self) -> dict:
         """Model options used, for summaries (device and grid)."""
-        return {**self.device.describe(), **self.grid.describe()}
+        d = {**self.device.describe(), **self.grid.describe()}
+        if _forces_stator_resistance(self.case):
+            d["stator_resistance_forced_by_grid"] = True
+        return d
 
 
-def build_system(case: Case, reshaping: str | None = None) -> System:
-    """Operating point, DFIG device and Thevenin grid of ``case``.
+def _forces_stator_resistance(case: Case) -> bool:
+    return case.grid.series_compensation > 0 or bool(case.grid.impedance_file)
+
+
+def grid_of(case: Case):
+    """The grid of ``case``: a tabulated grid when ``grid.impedance_file`` is set, else the
+    Thevenin R-L(-C) grid. Raises ParameterError naming the file for a bad table."""
+    if case.grid.impedance_file:
+        from dfiglab.grid_table import tabulated_grid
+        return tabulated_grid(case)
+    return thevenin_grid(case)
+
+
+def build_system(case: Case, reshaping: str | None = None, device=None) -> System:
+    """Operating point, DFIG device and grid of ``case``.
 
     Parameters
     ----------
     case : the case; ``case.reshaping.mode`` selects the reshaping branch.
     reshaping : optional mode that replaces ``case.reshaping.mode`` (none|gz1|gz2|ideal);
         the returned ``System.case`` carries it.
+    device : optional device that replaces the case's DFIG model (a measured admittance,
+        :class:`dfiglab.device.ResponseDevice`, or a fitted one) against the case's grid.
 
     Raises
     ------
     NoOperatingPointError : when the case has no steady state.
+    ParameterError : when ``grid.impedance_file`` cannot be read.
     """
+    updates = {}
     if reshaping is not None and reshaping != case.reshaping.mode:
-        case = with_overrides(case, {"reshaping.mode": reshaping})
-    op = operating_point(case)
-    return System(case, op, DFIGDevice(case, op), thevenin_grid(case))
+        updates["reshaping.mode"] = reshaping
+    if _forces_stator_resistance(case) and not case.model.include_stator_resistance:
+        updates["model.include_stator_resistance"] = True
+    if updates:
+        case = with_overrides(case, updates)
+    grid = grid_of(case)
+    op = operating_point(case, None if not case.grid.impedance_file else impedance_at_f1(grid))
+    return System(case, op, DFIGDevice(case, op) if device is None else device, grid)

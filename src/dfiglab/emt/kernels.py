@@ -8,10 +8,13 @@ Plant (eqs. (1)-(2) of [1]_, large signal) in a frame rotating at the fixed omeg
 (angle omega_1 t from the alpha axis), complex vectors x = x_d + j x_q, motor convention,
 p.u. with time in seconds::
 
-    d psi_t/dt = v_g - (R_s + R_g) i_s - j w1 psi_t       psi_t = psi_s + l_g i_s
+    d psi_t/dt = v_g - v_c - (R_s + R_g) i_s - j w1 psi_t   psi_t = psi_s + l_g i_s
     d psi_r/dt = v_r - R_r i_r - j w_sl psi_r
+    d v_c/dt = i_s / C - j w1 v_c                          (series capacitor, 1/C = P_CINV)
     [psi_t; psi_r] = [[l_s + l_g, l_m], [l_m, l_r]] [i_s; i_r]
-    v_s = v_g - R_g i_s - l_g (d/dt + j w1) i_s           (PCC voltage, no algebraic loop)
+    v_s = v_g - v_c - R_g i_s - l_g (d/dt + j w1) i_s     (PCC voltage, no algebraic loop)
+
+Without a capacitor (P_CINV = 0) v_c stays 0 and the plant is the R-L one bit for bit.
 
 References
 ----------
@@ -46,6 +49,7 @@ from dfiglab.emt.layout import (
     P_C11,
     P_C12,
     P_C22,
+    P_CINV,
     P_FLUXBOUND,
     P_G12,
     P_G22,
@@ -103,6 +107,8 @@ from dfiglab.emt.layout import (
     Y_PSI_TQ,
     Y_THETA,
     Y_THETA_SL,
+    Y_VC_D,
+    Y_VC_Q,
     Y_XPLL,
     Y_XPLL2,
     Y_XPLL3,
@@ -143,6 +149,11 @@ def _plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy):
     vgd, vgq = grid_source(t, p, tone_f, tone_a)
     w1, wsl = p[P_W1], p[P_WSL]
     rt = p[P_RS] + p[P_RG]
+    # series capacitor of the line (0 without compensation)
+    vgd -= y[Y_VC_D]
+    vgq -= y[Y_VC_Q]
+    dy[Y_VC_D] = p[P_CINV] * isd + w1 * y[Y_VC_Q]
+    dy[Y_VC_Q] = p[P_CINV] * isq - w1 * y[Y_VC_D]
     # eq. (1), stator side in series with the grid: total flux behind the source
     dy[Y_PSI_TD] = vgd - rt * isd + w1 * y[Y_PSI_TQ]
     dy[Y_PSI_TQ] = vgq - rt * isq - w1 * y[Y_PSI_TD]

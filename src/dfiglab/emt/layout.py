@@ -3,10 +3,11 @@ controller state ``ctrl``, parameters ``p``, record columns, status and divergen
 :mod:`dfiglab.emt.model` packs and unpacks the arrays by these names."""
 
 # --- continuous state y -------------------------------------------------------------------
-# fluxes, PLL angle and first loop-filter state, slip angle, two more PLL filter states
+# fluxes, PLL angle and first loop-filter state, slip angle, two more PLL filter states,
+# series-capacitor voltage (zero without one)
 (Y_PSI_TD, Y_PSI_TQ, Y_PSI_RD, Y_PSI_RQ, Y_THETA, Y_XPLL, Y_THETA_SL, Y_XPLL2,
- Y_XPLL3) = range(9)
-N_Y = 9
+ Y_XPLL3, Y_VC_D, Y_VC_Q) = range(11)
+N_Y = 11
 
 # --- controller state ctrl ----------------------------------------------------------------
 C_XI_D, C_XI_Q, C_F1, C_F2, C_VA_D, C_VA_Q = range(6)
@@ -16,8 +17,8 @@ N_CTRL = 6
 (P_W1, P_WSL, P_RS, P_RR, P_RG, P_LG, P_C11, P_C12, P_C22, P_VG, P_PHIG, P_PLL0, _P_PLL1,
  _P_PLL2, _P_PLL3, _P_PLL4, _P_PLL5, P_KP_I, P_KI_I, P_TS, P_IRD_REF, P_IRQ_REF, P_B0, P_B1,
  P_B2, P_A1, P_A2, P_G12, P_G22, P_VLIM, P_ITRIP, P_BOUND, P_NSUB, P_NDELAY, P_T_INJ, P_VGD,
- P_VGQ, P_VBOUND, P_FLUXBOUND, P_SBOUND, P_WBOUND) = range(41)
-N_P = 41
+ P_VGQ, P_VBOUND, P_FLUXBOUND, P_SBOUND, P_WBOUND, P_CINV) = range(42)
+N_P = 42
 N_PLL_P = 6
 """PLL parameter slots p[P_PLL0 : P_PLL0 + N_PLL_P] (the built-ins use K_p, K_i)."""
 P_KP_PLL, P_KI_PLL = P_PLL0, P_PLL0 + 1

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.signal import cont2discrete
 
 from dfiglab.emt import kernels as K
-from dfiglab.grid import grid_rl
+from dfiglab.grid import capacitor_elastance, grid_rl
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.params import Case, ParameterError, with_overrides
 from dfiglab.timeseries import TimeSeries  # noqa: F401  (re-exported)
@@ -32,7 +32,7 @@ __all__ = [
 ]
 
 STATE_NAMES: tuple[str, ...] = ("psi_t_d", "psi_t_q", "psi_r_d", "psi_r_q", "theta_pll",
-                                "x_pll", "theta_slip", "x_pll_2", "x_pll_3")
+                                "x_pll", "theta_slip", "x_pll_2", "x_pll_3", "v_c_d", "v_c_q")
 """Names of the continuous state ``y`` (index = position)."""
 
 QUANTITY_NAMES: dict[int, tuple[str, str]] = {
@@ -176,7 +176,12 @@ def simulation_case(case: Case, options: SimOptions | None = None) -> Case:
     """The case as the simulator sees it: R_s = machine.r_s_pu is always kept, so the
     analytical operating point is computed with model.include_stator_resistance = true; an
     explicit ``options.pll`` replaces ``pll.discretization`` (one case, one system: the
-    simulated PLL is always ``case.pll.discretization`` of the returned case)."""
+    simulated PLL is always ``case.pll.discretization`` of the returned case). A tabulated
+    grid (``grid.impedance_file``) has no time-domain form: refused."""
+    if case.grid.impedance_file:
+        raise ParameterError(f"grid.impedance_file: {case.grid.impedance_file!r}: the "
+                             "simulator needs a model of the grid, a table is for the "
+                             "analytical stability functions only (allowed: \"\")")
     updates: dict[str, Any] = {}
     if not case.model.include_stator_resistance:
         updates["model.include_stator_resistance"] = True
@@ -342,6 +347,7 @@ def pack_params(case: Case, op: OperatingPoint, options: SimOptions,
     p[K.P_NSUB] = options.substeps
     p[K.P_NDELAY] = delay_split(case)
     p[K.P_T_INJ] = injection_start_s
+    p[K.P_CINV] = capacitor_elastance(case)
     return p
 
 
@@ -382,6 +388,8 @@ def initial_state(case: Case, p: np.ndarray, op: OperatingPoint) -> InitialState
     y = np.zeros(K.N_Y)
     fluxes_from_currents(p, case, i_s, i_r, y)
     y[K.Y_THETA] = theta0
+    v_c = -1j * (p[K.P_CINV] / p[K.P_W1]) * i_s      # series capacitor: -j X_C i_s at f_1
+    y[K.Y_VC_D], y[K.Y_VC_Q] = v_c.real, v_c.imag
     v_r = complex(op.v_rd0, op.v_rq0)
     ctrl = np.zeros(K.N_CTRL)
     ctrl[K.C_XI_D], ctrl[K.C_XI_Q] = v_r.real, v_r.imag

@@ -229,6 +229,8 @@ def _apply_event(ev: SimEvent, case: Case, options: SimOptions, p: np.ndarray,
     p_new = pack_params(new_case, op, options, phi_g, t_inj)
     if p_new[K.P_LG] != p[K.P_LG]:
         fluxes_from_currents(p_new, new_case, i_s, i_r, y)   # currents stay continuous
+    if p_new[K.P_CINV] == 0.0:
+        y[K.Y_VC_D] = y[K.Y_VC_Q] = 0.0      # capacitor bypassed (a new one is inserted at 0 V)
     if new_case.reshaping.mode != case.reshaping.mode:
         ctrl[K.C_F1] = ctrl[K.C_F2] = 0.0                    # reset rule: new branch from rest
     return new_case, p_new, phi_g
