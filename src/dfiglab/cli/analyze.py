@@ -7,7 +7,7 @@ import argparse
 from dfiglab.cli.common import add_case_arguments, case_from_args, count_arg, fail, print_json
 from dfiglab.constants import RESHAPING_MODES
 from dfiglab.operating import NoOperatingPointError
-from dfiglab.params import ParameterError
+from dfiglab.params import ParameterError, with_overrides
 from dfiglab.stability import assess
 
 __all__ = ["register", "run", "analysis_dict"]
@@ -23,6 +23,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--poles", type=count_arg, default=6, metavar="N",
                    help="how many least-damped closed-loop poles to report (default 6)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    # data instead of models (docs/grids.md)
+    p.add_argument("--admittance", default=None, metavar="FILE",
+                   help="measured device admittance (dfiglab scan.csv or a plain CSV table) "
+                        "instead of the DFIG model")
+    p.add_argument("--grid-file", default=None, metavar="FILE",
+                   help="grid impedance table (same as --set grid.impedance_file=FILE)")
+    p.add_argument("--fit", action="store_true",
+                   help="with --admittance: fit a rational model to get closed-loop poles")
     p.set_defaults(func=run)
 
 
@@ -121,12 +129,26 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        Exit status: 0 done, 2 bad input or no operating point (one line on stderr).
+        Exit status: 0 done, 2 bad input, no operating point, data that do not cover the
+        band the analysis needs or cannot be analysed (one line on stderr).
     """
+    from dfiglab.errors import AnalysisError, CoverageError
+
+    data = args.admittance is not None
     try:
         case = case_from_args(args)
+        if args.grid_file is not None:
+            case = with_overrides(case, {"grid.impedance_file": args.grid_file})
+        if data or case.grid.impedance_file:
+            from dfiglab.cli.analyze_data import data_analysis_dict, print_data_text
+
+            if args.reshaping is not None:
+                case = with_overrides(case, {"reshaping.mode": args.reshaping})
+            d = data_analysis_dict(case, args.admittance, args.fit, args.poles)
+            print_json(d) if args.json else print_data_text(d)
+            return 0
         d = analysis_dict(case, args.reshaping, args.poles)
-    except (ParameterError, NoOperatingPointError) as exc:
+    except (ParameterError, NoOperatingPointError, CoverageError, AnalysisError) as exc:
         return fail(str(exc), args.json)
     if args.json:
         print_json(d)
