@@ -213,9 +213,11 @@ def test_missing_band_is_named(tmp_path, capsys):
 def test_missing_table_file_and_compensation_with_table(tmp_path, capsys):
     assert main(["analyze", "--grid-file", str(tmp_path / "nope.csv")]) == 2
     assert "nope.csv" in capsys.readouterr().err
-    with pytest.raises(ParameterError, match="grid.series_compensation.*impedance_file"):
-        with_overrides(PAPER_CASE, {"grid.impedance_file": "x.csv",
-                                    "grid.series_compensation": 0.2})
+    path = _sequence_table(tmp_path / "g.csv", BASE, np.geomspace(0.5, 5000, 50))
+    assert main(["analyze", "--grid-file", str(path), "--set",
+                 "grid.series_compensation=0.2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot be combined with grid.impedance_file" in err[0]
 
 
 # --- a measured device: scan -> --admittance ------------------------------------------------
@@ -299,17 +301,15 @@ def test_fitted_scan_yields_the_models_closed_loop_poles(scan_kp2, capsys):
     assert got["real_per_s"] == pytest.approx(ref.real_per_s, rel=0.10)
 
 
-def test_relative_table_path_in_a_case_file_is_beside_it(tmp_path, monkeypatch):
-    from dfiglab.params import load_case
-
+def test_relative_table_path_in_a_case_file_is_beside_it(tmp_path, monkeypatch, capsys):
     d = tmp_path / "study"
     d.mkdir()
     _sequence_table(d / "z.csv", BASE, np.geomspace(0.5, 5000, 50))
     (d / "case.toml").write_text('[grid]\nimpedance_file = "z.csv"\n')
     monkeypatch.chdir(tmp_path)
-    c = load_case(d / "case.toml")
-    assert c.grid.impedance_file == str(d / "z.csv")
-    assert build_system(c).grid.describe()["table_frame"] == "sequence"
+    assert main(["analyze", "--case", str(d / "case.toml"), "--json"]) == 0
+    opts = json.loads(capsys.readouterr().out)["model_options"]
+    assert opts["table_frame"] == "sequence" and opts["impedance_file"] == str(d / "z.csv")
 
 
 def test_measured_device_on_a_tabulated_grid(scan_kp2, tmp_path, capsys):

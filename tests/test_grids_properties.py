@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dfiglab.grid import grid_rl, impedance, impedance_at_f1, thevenin_grid
+from dfiglab.grid import grid_rl, impedance, impedance_at_f1, line_impedance_pu, thevenin_grid
 from dfiglab.grid_table import grid_from_table
 from dfiglab.io.table_csv import TableError, read_response_table, write_response_table
 from dfiglab.params import PAPER_CASE, ParameterError, with_overrides
@@ -28,7 +28,7 @@ def test_compensated_grid_identities(k, scr, xr, f):
                                     "grid.x_over_r": xr})
     r, l_g = grid_rl(c)
     g = thevenin_grid(c)
-    z_line = c.grid.line_impedance_pu
+    z_line = line_impedance_pu(c)
     assert abs(impedance_at_f1(g) - complex(z_line.real, z_line.imag * (1 - k))) \
         <= 1e-9 * abs(z_line)
     f = np.asarray(sorted(set(f)))

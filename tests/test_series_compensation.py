@@ -22,6 +22,7 @@ from dfiglab.grid import (
     grid_rl,
     impedance,
     impedance_at_f1,
+    line_impedance_pu,
     series_impedance_ab,
     series_resonance_hz,
     thevenin_grid,
@@ -52,7 +53,7 @@ def test_k_zero_is_the_rl_grid_bit_for_bit():
 @pytest.mark.parametrize("k", [0.1, 0.5, 0.9])
 def test_f1_impedance_is_r_plus_jxl_times_one_minus_k(k):
     c = _case(k)
-    z_line = c.grid.line_impedance_pu
+    z_line = line_impedance_pu(c)
     want = complex(z_line.real, z_line.imag * (1 - k))
     assert impedance_at_f1(thevenin_grid(c)) == pytest.approx(want, rel=1e-12)
     assert c.grid.impedance_pu == pytest.approx(want, rel=1e-15)

@@ -22,6 +22,7 @@ the grid declares both as axis poles so the GNC indents around them. At dq s = 0
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -33,7 +34,8 @@ from dfiglab.response import FrequencyResponse
 
 __all__ = ["Grid", "TheveninGrid", "thevenin_grid", "grid_rl", "grid_impedance_s",
            "grid_impedance_dq", "grid_impedance_alphabeta", "impedance", "capacitor_elastance",
-           "series_impedance_ab", "series_resonance_hz", "impedance_at_f1"]
+           "series_impedance_ab", "series_resonance_hz", "impedance_at_f1",
+           "line_impedance_pu"]
 
 
 @runtime_checkable
@@ -165,7 +167,7 @@ def series_resonance_hz(case: Case, x_device_pu: float | None = None) -> float:
     m = case.machine
     if x_device_pu is None:
         x_device_pu = m.l_ls_pu + m.l_lr_pu * m.l_m_pu / (m.l_lr_pu + m.l_m_pu)
-    x_l = case.grid.line_impedance_pu.imag
+    x_l = line_impedance_pu(case).imag
     x_c = case.grid.series_compensation * x_l
     if x_c == 0:
         return float("nan")
@@ -190,9 +192,19 @@ def impedance(grid, f_hz, frame: str = "alphabeta") -> FrequencyResponse:
     raise ValueError(f"frame: {frame!r} is not 'dq' or 'alphabeta'")
 
 
+def line_impedance_pu(case: Case) -> complex:
+    """R_g + j X_L at f_1 [p.u.] of the line without its capacitor: |.| = 1/SCR, angle
+    atan(X/R) (``case.grid.impedance_pu`` is R_g + j X_L (1 - k))."""
+    z = 1.0 / case.grid.scr
+    if math.isinf(case.grid.x_over_r):
+        return complex(0.0, z)
+    r = z / math.sqrt(1.0 + case.grid.x_over_r**2)
+    return complex(r, r * case.grid.x_over_r)
+
+
 def grid_rl(case: Case) -> tuple[float, float]:
     """(R_g [p.u.], l_g [p.u. s]) of the line from SCR and X/R (without its capacitor)."""
-    z = case.grid.line_impedance_pu
+    z = line_impedance_pu(case)
     return z.real, z.imag / case.bases.omega_rad_s
 
 

@@ -158,12 +158,8 @@ PARAMETERS: dict[str, ParamSpec] = {s.key: s for s in (
               low=0.1, allow_inf=True),
     ParamSpec("grid.voltage_pu", "p.u.", "grid source voltage |V_g|", "of V_b (rated peak phase "
               "voltage)", low=0.5, high=1.5),
-    ParamSpec("grid.series_compensation", "1", "series compensation k = X_C / X_L of the line "
-              "at f_1 (0 = no capacitor; Z_g(f_1) = R_g + j X_L (1 - k); docs/grids.md)",
-              low=0, high=1, high_open=True),
-    ParamSpec("grid.impedance_file", "file", "CSV table of Z_g(f) replacing the Thevenin grid "
-              "in the analytical model, not in the simulator (relative to the case file; "
-              "format in docs/grids.md)"),
+    ParamSpec("grid.series_compensation", "1", "series capacitor k = X_C/X_L", low=0, high=1, high_open=True),
+    ParamSpec("grid.impedance_file", "file", "Z_g(f) table, analytical model only (docs/grids.md)"),
     # operating point
     ParamSpec("operating.p_ref_pu", "p.u.", "stator active-power reference, motor sign "
               "(-1 = rated generation)", "of S_b = machine.rated_power_w", low=-2, high=2),
@@ -322,46 +318,25 @@ class ReshapingParams:
 
 @dataclass(frozen=True)
 class GridParams:
-    """Thevenin grid: ideal source behind R_g + L_g, |R_g + j X_L| = 1/SCR p.u.,
-    ``x_over_r = inf`` for a purely inductive grid.
-
-    ``series_compensation`` = k = X_C / X_L at f_1, 0 <= k < 1: a series capacitor in the
-    line, so the f_1 impedance is R_g + j X_L (1 - k) (k = 0: no capacitor;
-    docs/grids.md). ``impedance_file``: a CSV table of Z_g(f) that replaces the Thevenin
-    grid in the analytical model (not in the simulator; ``""`` = none; format in
-    docs/grids.md).
-    """
+    """Thevenin grid R_g + L_g (|R_g + j X_L| = 1/SCR p.u.); capacitor, tables: docs/grids.md."""
 
     scr: float = 2.0
     x_over_r: float = math.inf
     voltage_pu: float = 1.0
-    series_compensation: float = 0.0
-    impedance_file: str = ""
+    series_compensation: float = 0.0     # k = X_C / X_L of the line at f_1
+    impedance_file: str = ""             # a Z_g(f) table for the analytical model
 
     def validate(self, p: str = "grid") -> None:
         _validate_fields(self, p)
-        if self.impedance_file and self.series_compensation > 0:
-            raise ParameterError(f"{p}.series_compensation: {self.series_compensation!r} "
-                                 f"cannot be combined with {p}.impedance_file (the table "
-                                 "holds the whole grid); allowed 0 with a table")
-
-    @property
-    def line_impedance_pu(self) -> complex:
-        """R_g + j X_L at f_1 [p.u.] (the line without its series capacitor): magnitude
-        1/SCR, angle atan(X/R)."""
-        z = 1.0 / self.scr
-        if math.isinf(self.x_over_r):
-            return complex(0.0, z)
-        r = z / math.sqrt(1.0 + self.x_over_r**2)
-        return complex(r, r * self.x_over_r)
 
     @property
     def impedance_pu(self) -> complex:
-        """Z_g at f_1 [p.u.] of the Thevenin grid: R_g + j X_L (1 - k)."""
-        z = self.line_impedance_pu
-        if self.series_compensation == 0:
-            return z
-        return complex(z.real, z.imag * (1.0 - self.series_compensation))
+        """Z_g at f_1 [p.u.]: R_g + j X_L (1 - k), |R_g + j X_L| = 1/SCR, angle atan(X/R)."""
+        z = 1.0 / self.scr
+        if math.isinf(self.x_over_r):
+            return complex(0.0, z * (1.0 - self.series_compensation))
+        r = z / math.sqrt(1.0 + self.x_over_r**2)
+        return complex(r, r * self.x_over_r * (1.0 - self.series_compensation))
 
 
 @dataclass(frozen=True)
@@ -592,9 +567,7 @@ def load_case(path: str | Path | None = None, overrides: Mapping[str, Any] | Non
     paper's, ``"generic_2mw"`` ...) and apply dotted-key ``overrides``.
 
     A file may start from a built-in case with ``base = "generic_2mw"`` (default ``paper``).
-    ``x_over_r = inf`` (or ``"inf"``) is accepted. A relative ``grid.impedance_file`` in a
-    case file is taken from the case file's folder (one given in ``overrides`` from the
-    current directory).
+    ``x_over_r = inf`` (or ``"inf"``) is accepted.
     """
     if path is None or str(path) in BUILTIN_CASES:
         case = BUILTIN_CASES["paper" if path is None else str(path)]
@@ -607,9 +580,6 @@ def load_case(path: str | Path | None = None, overrides: Mapping[str, Any] | Non
         if not isinstance(base, str) or base not in BUILTIN_CASES:
             raise ParameterError(f"base: {_short(base)} is not one of {', '.join(BUILTIN_CASES)}")
         case = case_from_dict(data, BUILTIN_CASES[base])
-        f = case.grid.impedance_file
-        if f and not Path(f).is_absolute():      # a table named in a case file sits beside it
-            case = with_overrides(case, {"grid.impedance_file": str(Path(path).parent / f)})
     return with_overrides(case, overrides or {})
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from dfiglab.device import DFIGDevice
 from dfiglab.grid import impedance_at_f1, thevenin_grid
 from dfiglab.operating import OperatingPoint, operating_point
-from dfiglab.params import Case, with_overrides
+from dfiglab.params import Case, ParameterError, with_overrides
 
 __all__ = ["System", "build_system", "grid_of"]
 
@@ -56,6 +56,10 @@ def grid_of(case: Case):
     """The grid of ``case``: a tabulated grid when ``grid.impedance_file`` is set, else the
     Thevenin R-L(-C) grid. Raises ParameterError naming the file for a bad table."""
     if case.grid.impedance_file:
+        if case.grid.series_compensation > 0:
+            raise ParameterError(f"grid.series_compensation: {case.grid.series_compensation!r} "
+                                 "cannot be combined with grid.impedance_file (the table holds "
+                                 "the whole grid); allowed 0 with a table")
         from dfiglab.grid_table import tabulated_grid
         return tabulated_grid(case)
     return thevenin_grid(case)

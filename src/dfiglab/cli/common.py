@@ -87,6 +87,10 @@ def case_from_args(args: argparse.Namespace) -> Case:
         base = load_case(case_arg)
     except ParameterError as exc:
         raise ParameterError(f"--case: {exc}") from None
+    table = base.grid.impedance_file
+    if table and not Path(table).is_absolute() and Path(str(case_arg)).is_file():
+        # a grid table named in a case file sits beside it (docs/grids.md)
+        base = with_overrides(base, {"grid.impedance_file": str(Path(case_arg).parent / table)})
     try:
         return with_overrides(base, overrides)
     except ParameterError as exc:
