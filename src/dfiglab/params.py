@@ -158,6 +158,8 @@ PARAMETERS: dict[str, ParamSpec] = {s.key: s for s in (
               low=0.1, allow_inf=True),
     ParamSpec("grid.voltage_pu", "p.u.", "grid source voltage |V_g|", "of V_b (rated peak phase "
               "voltage)", low=0.5, high=1.5),
+    ParamSpec("grid.series_compensation", "1", "series capacitor k = X_C/X_L", low=0, high=1, high_open=True),
+    ParamSpec("grid.impedance_file", "file", "Z_g(f) table, analytical model only (docs/grids.md)"),
     # operating point
     ParamSpec("operating.p_ref_pu", "p.u.", "stator active-power reference, motor sign "
               "(-1 = rated generation)", "of S_b = machine.rated_power_w", low=-2, high=2),
@@ -316,24 +318,25 @@ class ReshapingParams:
 
 @dataclass(frozen=True)
 class GridParams:
-    """Thevenin grid: ideal source behind R_g + L_g, |Z_g| = 1/SCR p.u.,
-    ``x_over_r = inf`` for a purely inductive grid."""
+    """Thevenin grid R_g + L_g (|R_g + j X_L| = 1/SCR p.u.); capacitor, tables: docs/grids.md."""
 
     scr: float = 2.0
     x_over_r: float = math.inf
     voltage_pu: float = 1.0
+    series_compensation: float = 0.0     # k = X_C / X_L of the line at f_1
+    impedance_file: str = ""             # a Z_g(f) table for the analytical model
 
     def validate(self, p: str = "grid") -> None:
         _validate_fields(self, p)
 
     @property
     def impedance_pu(self) -> complex:
-        """Z_g at f_1 [p.u.]: magnitude 1/SCR, angle atan(X/R)."""
+        """Z_g at f_1 [p.u.]: R_g + j X_L (1 - k), |R_g + j X_L| = 1/SCR, angle atan(X/R)."""
         z = 1.0 / self.scr
         if math.isinf(self.x_over_r):
-            return complex(0.0, z)
+            return complex(0.0, z * (1.0 - self.series_compensation))
         r = z / math.sqrt(1.0 + self.x_over_r**2)
-        return complex(r, r * self.x_over_r)
+        return complex(r, r * self.x_over_r * (1.0 - self.series_compensation))
 
 
 @dataclass(frozen=True)
