@@ -309,3 +309,23 @@ def test_transfer_limit_counts_the_capacitor():
                                                  "grid.series_compensation": 0.1}))
     assert build_system(with_overrides(PAPER_CASE, {"grid.scr": 1.85,
                                                     "grid.series_compensation": 0.1}))
+
+
+def test_gnc_does_not_read_the_capacitor_pole_arc_as_an_oscillation():
+    """On a compensated line the loci cross left of -1 about 0.24 Hz from the capacitor's axis
+    poles (alpha-beta 0 and 100 Hz) with |lambda| in the hundreds to thousands: that is the
+    pole's arc (the encirclements are real, the frequency is not the mode's). Those crossings
+    are flagged and not listed as oscillation frequencies; the poles give the mode."""
+    from dfiglab.params import PAPER_CASE, with_overrides
+    from dfiglab.poles import closed_loop_poles
+    from dfiglab.stability import generalized_nyquist
+    from dfiglab.system import build_system
+
+    sy = build_system(with_overrides(PAPER_CASE, {"grid.series_compensation": 0.3,
+                                                  "grid.x_over_r": 10.0}))
+    g = generalized_nyquist(sy.device, sy.grid)
+    ps = closed_loop_poles(sy.device, sy.grid)
+    assert not g.stable and ps.rhp_count == g.closed_loop_rhp_poles == 2
+    assert g.crossings and all(c.near_axis_pole for c in g.crossings)
+    assert g.oscillation_hz == ()
+    assert sorted(round(p.alphabeta_hz) for p in ps.poles if p.real_per_s > 0) == [13, 87]

@@ -29,11 +29,11 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from dfiglab.admittance import admittance_full_s, open_loop_rhp_poles
-from dfiglab.errors import CoverageError
 from dfiglab.frames import dq_to_sequence, sequence_to_dq
 from dfiglab.operating import OperatingPoint
 from dfiglab.params import Case
 from dfiglab.response import FrequencyResponse
+from dfiglab.tabulated import mirrored_axis_values, mirrored_range_ab_hz
 
 __all__ = ["Device", "DFIGDevice", "ParallelDevice", "ScaledDevice", "ResponseDevice",
            "admittance"]
@@ -246,36 +246,10 @@ class ResponseDevice:
     @property
     def frequency_range_ab_hz(self) -> tuple[float, float]:
         """Alpha-beta range covered by the table and its mirror image (gaps raise)."""
-        a, b = float(self._f_dq[0]), float(self._f_dq[-1])
-        top = max(abs(a), abs(b))
-        return self.f1_hz - top, self.f1_hz + top
-
-    def _interp(self, x: np.ndarray) -> np.ndarray:
-        vals = np.empty(x.shape + (2, 2), dtype=complex)
-        for i in range(2):
-            for j in range(2):   # 4 elements, each vectorised over frequency
-                v = self._y_dq[:, i, j]
-                vals[:, i, j] = (np.interp(x, self._f_dq, v.real)
-                                 + 1j * np.interp(x, self._f_dq, v.imag))
-        return vals
+        return mirrored_range_ab_hz(self._f_dq, self.f1_hz)
 
     def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
-        s = np.atleast_1d(np.asarray(s_dq, dtype=complex))
-        if np.any(np.abs(s.real) > 1e-9 * np.maximum(1.0, np.abs(s))):
-            raise ValueError("ResponseDevice: tabulated data is known on the imaginary axis only")
-        f = s.imag / (2 * np.pi)
-        a, b = self._f_dq[0], self._f_dq[-1]
-        tol = 1e-9 * max(1.0, abs(a), abs(b))
-        direct = (f >= a - tol) & (f <= b + tol)
-        mirror = ~direct & (-f >= a - tol) & (-f <= b + tol)
-        if not np.all(direct | mirror):
-            miss = f[~(direct | mirror)] + self.f1_hz
-            raise CoverageError(
-                f"admittance data covers alpha-beta {a + self.f1_hz:g}..{b + self.f1_hz:g} Hz "
-                f"(and its mirror about f_1); the analysis needs {miss.min():g}..{miss.max():g} "
-                "Hz as well")
-        vals = self._interp(np.clip(np.where(direct, f, -f), a, b))
-        return np.where(mirror[:, None, None], np.conj(vals), vals)
+        return mirrored_axis_values(s_dq, self._f_dq, self._y_dq, self.f1_hz, "admittance data")
 
     def axis_poles_ab_hz(self) -> tuple[float, ...]:
         return ()

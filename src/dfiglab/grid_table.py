@@ -35,14 +35,14 @@ from __future__ import annotations
 
 import functools
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from dfiglab.errors import CoverageError
 from dfiglab.frames import sequence_to_dq
 from dfiglab.io.table_csv import ResponseTable, TableError, read_response_table
 from dfiglab.params import Case
+from dfiglab.tabulated import interp_stack, mirrored_axis_values, mirrored_range_ab_hz
 
 __all__ = ["TabulatedGrid", "tabulated_grid", "grid_from_table", "MAX_BRIDGE_HZ",
            "MIRROR_RTOL"]
@@ -52,15 +52,6 @@ MAX_BRIDGE_HZ = 5.0
 MIRROR_RTOL = 0.05
 """Relative mismatch (of the largest element) above which a 2x2 table fails the real-system
 identity Z_dq(-f) = conj(Z_dq(f)) where its points and mirror points overlap."""
-
-
-def _interp_stack(x: np.ndarray, xp: np.ndarray, vals: np.ndarray) -> np.ndarray:
-    out = np.empty(x.shape + (2, 2), dtype=complex)
-    for i in range(2):
-        for j in range(2):      # 4 elements, each vectorised over frequency
-            v = vals[:, i, j]
-            out[..., i, j] = np.interp(x, xp, v.real) + 1j * np.interp(x, xp, v.imag)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,7 +75,6 @@ class TabulatedGrid:
     source: str = ""
     frame: str = "dq"
     bridged_hz: float = 0.0
-    _range: tuple[float, float] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         f = np.asarray(self.f_dq_hz, float)
@@ -96,36 +86,17 @@ class TabulatedGrid:
             raise ValueError("TabulatedGrid: NaN or inf in the table")
         object.__setattr__(self, "f_dq_hz", f)
         object.__setattr__(self, "z_dq", z)
-        object.__setattr__(self, "_range", (float(f[0]), float(f[-1])))
 
     analytic = property(lambda self: False)
 
     @property
     def frequency_range_ab_hz(self) -> tuple[float, float]:
         """Alpha-beta range covered by the table and its mirror image (gaps raise)."""
-        a, b = self._range
-        top = max(abs(a), abs(b))
-        return self.f1_hz - top, self.f1_hz + top
+        return mirrored_range_ab_hz(self.f_dq_hz, self.f1_hz)
 
     def impedance_s(self, s_dq: np.ndarray) -> np.ndarray:
-        s = np.atleast_1d(np.asarray(s_dq, dtype=complex))
-        if np.any(np.abs(s.real) > 1e-9 * np.maximum(1.0, np.abs(s))):
-            raise ValueError("TabulatedGrid: tabulated data is known on the imaginary axis only")
-        f = s.imag / (2 * np.pi)
-        a, b = self._range
-        tol = 1e-9 * max(1.0, abs(a), abs(b))
-        direct = (f >= a - tol) & (f <= b + tol)
-        mirror = ~direct & (-f >= a - tol) & (-f <= b + tol)
-        if not np.all(direct | mirror):
-            miss = f[~(direct | mirror)] + self.f1_hz
-            band = (f"{miss.min():g} Hz" if miss.min() == miss.max()
-                    else f"{miss.min():g}..{miss.max():g} Hz")
-            raise CoverageError(
-                f"grid impedance table {self.source or ''} covers alpha-beta "
-                f"{a + self.f1_hz:g}..{b + self.f1_hz:g} Hz (and its mirror about f_1); the "
-                f"analysis needs {band} as well")
-        vals = _interp_stack(np.clip(np.where(direct, f, -f), a, b), self.f_dq_hz, self.z_dq)
-        return np.where(mirror[:, None, None], np.conj(vals), vals)
+        return mirrored_axis_values(s_dq, self.f_dq_hz, self.z_dq, self.f1_hz,
+                                    f"grid impedance table {self.source or ''}".rstrip())
 
     def axis_poles_ab_hz(self) -> tuple[float, ...]:
         return ()
@@ -145,7 +116,7 @@ def _check_mirror(table: ResponseTable, f_dq: np.ndarray, z_dq: np.ndarray) -> N
     inside = (-f_dq >= f_dq[0]) & (-f_dq <= f_dq[-1])
     if not np.any(inside):
         return
-    mirror = np.conj(_interp_stack(-f_dq[inside], f_dq, z_dq))
+    mirror = np.conj(interp_stack(-f_dq[inside], f_dq, z_dq))
     own = z_dq[inside]
     scale = np.abs(own).reshape(own.shape[0], -1).max(axis=1)
     err = np.abs(own - mirror).reshape(own.shape[0], -1).max(axis=1) / np.maximum(scale, 1e-300)

@@ -46,6 +46,11 @@ INDENT_HZ = 1e-3
 NEAR_POLE_HZ = 0.1
 """Crossings closer than this to an axis pole belong to the pole's arc (the locus runs to
 infinity there), not to an oscillation mode."""
+POLE_ARC_HZ = 5.0
+POLE_ARC_GAIN = 20.0
+"""A crossing within POLE_ARC_HZ of an axis pole where |lambda| > POLE_ARC_GAIN is on that
+pole's arc too (a series capacitor makes the loop gain hundreds to thousands there): the
+encirclement is real, but its frequency is the pole's, not the mode's."""
 
 
 def default_axis_hz(f_min_hz: float = 0.05, f_max_hz: float = F_MAX_HZ,
@@ -118,8 +123,9 @@ class Crossing:
 
     ``f_hz``: alpha-beta frequency [Hz] (signed); ``real``: where it crosses;
     ``clockwise``: True when Im(lambda) goes from - to + as f increases (the direction that
-    adds a clockwise encirclement of -1); ``near_axis_pole``: within
-    :data:`NEAR_POLE_HZ` of a pole on the axis (part of that pole's arc, not a mode).
+    adds a clockwise encirclement of -1); ``near_axis_pole``: within :data:`NEAR_POLE_HZ`
+    of a pole on the axis, or within :data:`POLE_ARC_HZ` of it with |lambda| above
+    :data:`POLE_ARC_GAIN` (part of that pole's arc, not a mode).
     """
 
     f_hz: float
@@ -271,7 +277,8 @@ def _crossings(f, seg, eig, values_fn, poles) -> list[Crossing]:
     for i in range(n):
         if not (np.isfinite(lam[i]) and lam[i].real < -1.0):
             continue
-        near = any(abs(root[i] - p) < NEAR_POLE_HZ for p in poles)
+        d_pole = min((abs(root[i] - p) for p in poles), default=np.inf)
+        near = d_pole < NEAR_POLE_HZ or (d_pole < POLE_ARC_HZ and abs(lam[i]) > POLE_ARC_GAIN)
         ok = np.isfinite(ds[i])
         out.append(Crossing(float(root[i]), float(lam[i].real), int(b[i]),
                             bool(lb[i].imag > la[i].imag), near,

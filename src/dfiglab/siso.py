@@ -152,7 +152,8 @@ def intersections(device, grid, f_min_hz: float = 1.0, f_max_hz: float = 5000.0,
     list[Intersection], positive sequence first, each by |f|.
     """
     f1 = check_same_f1(device, grid)
-    r = device.frequency_range_ab_hz
+    ranges = [r for r in (device.frequency_range_ab_hz, grid.frequency_range_ab_hz) if r]
+    r = (max(x[0] for x in ranges), min(x[1] for x in ranges)) if ranges else None
     n = int(points_per_decade * math.log10(f_max_hz / f_min_hz)) + 1
     grid_f = np.geomspace(f_min_hz, f_max_hz, n)
     # the HPF and PI corners put narrow features within a few Hz of f_1: sample densely

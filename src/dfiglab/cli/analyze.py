@@ -73,6 +73,8 @@ def analysis_dict(case, reshaping: str | None, n_poles: int = 6) -> dict:
         "siso_stable": a.siso_stable,
         "closed_loop_poles": [p.as_dict() for p in poles.least_damped(n_poles)],
         "closed_loop_rhp_poles_found": poles.rhp_count,
+        "oscillation_from_poles_hz": sorted(p.alphabeta_hz for p in poles.poles
+                                            if p.real_per_s > 0),
         "closed_loop_rhp_poles_expected": poles.rhp_expected,
         "pole_search_complete": poles.complete,
         "pole_search_region": {"real_per_s": list(poles.sigma_range), "f_max_hz": poles.f_max_hz},
@@ -93,9 +95,14 @@ def _print_text(d: dict) -> None:
     g = d["gnc"]
     verdict = "STABLE" if d["stable"] else "UNSTABLE"
     osc = ", ".join(f"{f:+.1f} Hz" for f in g["oscillation_hz"])
+    if osc:
+        reading = f"oscillation at {osc}"
+    elif d["stable"]:
+        reading = "no oscillation"
+    else:   # the encirclements come from the arc of an axis pole (e.g. a series capacitor)
+        reading = "no crossing away from the axis poles; see the closed-loop poles"
     print(f"GNC (eq. 15): {verdict}: {g['encirclements']} encirclement(s) of -1, "
-          f"{g['open_loop_rhp_poles']} open-loop RHP pole(s); "
-          + (f"oscillation at {osc}" if osc else "no oscillation"))
+          f"{g['open_loop_rhp_poles']} open-loop RHP pole(s); " + reading)
     print("intersections |Z_eq| = |Z_geq| (eq. 16):")
     for it in d["intersections"]:
         if it["oscillation"]:
