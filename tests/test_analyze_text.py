@@ -50,6 +50,7 @@ def test_stable_gz1_does_not_flag_the_49_hz_crossing(capsys):
 def test_empty_pole_list_says_where_it_looked(capsys, monkeypatch):
     class NoPoles:
         sigma_range, f_max_hz, rhp_count, rhp_expected, complete = (-300.0, 300.0), 2000.0, 0, 0, True
+        poles = ()
 
         def least_damped(self, n):
             return []
