@@ -34,6 +34,7 @@ from dfiglab import mat2
 from dfiglab.constants import ADMITTANCE_PARTS
 from dfiglab.frames import dq_to_sequence
 from dfiglab.operating import OperatingPoint, operating_point
+from dfiglab.pade import pade_delay
 from dfiglab.params import Case
 from dfiglab.pll import hold_gain, pll_model, pll_q_column
 from dfiglab.reshaping import compensation_dq
@@ -155,8 +156,15 @@ def delay(case: Case, s: np.ndarray) -> np.ndarray:
     ``x / sinh(x)``, ``x = s T_s / 2``: the folding of the hold's images back into the
     synchronously sampled rotor and stator currents, exact for an inductive plant
     (``sum_k ZOH(s + j k w_s)/(s + j k w_s) = T_s/(e^{s T_s} - 1)``; docs/scan.md).
+
+    With ``converter.delay_model = "pade"`` the exponential is replaced by its [n/n] Pade
+    approximation, ``n = converter.pade_order`` (:func:`dfiglab.pade.pade_delay`), the delay
+    of the state-space model (docs/modes.md).
     """
-    gd = np.exp(-case.converter.delay_s * s)
+    if case.converter.delay_model == "pade":
+        gd = pade_delay(s, case.converter.delay_s, case.converter.pade_order)
+    else:
+        gd = np.exp(-case.converter.delay_s * s)
     if case.converter.hold_model == "sampled":
         x = 0.5 * case.converter.sample_time_s * np.asarray(s, dtype=complex)
         small = np.abs(x) < 1e-8
