@@ -1,0 +1,342 @@
+"""Modal analysis: eigenvalues, participation factors, mode shapes and eigenvalue
+sensitivities of the linearised DFIG system (continuous :mod:`dfiglab.statespace` or
+discrete :mod:`dfiglab.discrete`), and the paper's three-way table (eigenvalue vs zero of
+det(I + Y Z_g) vs GNC crossing).
+
+Definitions (docs/modes.md): right eigenvectors V (columns), left eigenvectors
+W = V^{-1} (rows), participation ``p_ki = V_ki W_ik`` (complex, ``sum_k p_ki = 1`` per mode
+i), reported as ``|p_ki| / sum_k |p_ki|``; mode shape ``V_:i / V_mi`` (m: largest
+component); eigenvalue sensitivity ``d lambda_i / d p = W_i (dA/dp) V_i`` (W_i V_i = 1)
+with dA/dp by a central difference of the model matrix (discrete: dz, then
+ds = dz / (z T_s)). Frequencies: dq ``f = Im(s)/(2 pi)``, alpha-beta ``f + f_1`` (eq. (9)).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from dfiglab.operating import NoOperatingPointError
+from dfiglab.params import Case, ParameterError, with_overrides
+from dfiglab.statespace import STATE_GROUPS, LinearModel, closed_loop_model
+
+__all__ = ["Mode", "ModalAnalysis", "Sensitivity", "modal_analysis", "system_model",
+           "sensitivities", "SENSITIVITY_PARAMETERS", "modes_summary", "paper_modes_table",
+           "PaperModeRow"]
+
+SENSITIVITY_PARAMETERS: tuple[str, ...] = ("pll.kp_pu", "pll.ki_pu", "current_control.kp_printed",
+                                           "current_control.ki_printed", "grid.scr")
+"""Default parameters of :func:`sensitivities` (dotted case keys)."""
+
+_HIDDEN_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One eigenvalue ``s = real_per_s + j 2 pi f_dq_hz`` [1/s] with its participation.
+
+    ``hidden``: the stator-flux mode at dq +-j w1 with R_s = R_g = 0 (marginal, decoupled
+    from the controls, cancelled in det(I + Y Z_g)); excluded from the verdict.
+    ``participation``: (n_states,) normalised magnitudes, summing to 1.
+    """
+
+    index: int
+    s: complex
+    z: complex | None
+    f1_hz: float
+    hidden: bool
+    participation: np.ndarray
+    shape: np.ndarray
+
+    @property
+    def real_per_s(self) -> float:
+        return float(self.s.real)
+
+    @property
+    def f_dq_hz(self) -> float:
+        return float(self.s.imag / (2 * np.pi))
+
+    @property
+    def f_alphabeta_hz(self) -> float:
+        return self.f_dq_hz + self.f1_hz
+
+    @property
+    def damping_ratio(self) -> float:
+        return float(-self.s.real / abs(self.s)) if abs(self.s) > 0 else 1.0
+
+
+@dataclass(frozen=True)
+class ModalAnalysis:
+    """Eigen-decomposition of one model; ``modes`` sorted least damped first."""
+
+    modes: tuple[Mode, ...]
+    states: tuple[str, ...]
+    groups: tuple[str, ...]
+    participation_complex: np.ndarray      # (n_states, n_modes), columns in ``modes`` order
+    left: np.ndarray                       # (n_modes, n_states) rows W_i, W_i V_i = 1
+    right: np.ndarray                      # (n_states, n_modes)
+    discrete: bool
+    sample_time_s: float | None
+    options: dict
+
+    @property
+    def visible(self) -> tuple[Mode, ...]:
+        return tuple(m for m in self.modes if not m.hidden)
+
+    @property
+    def critical(self) -> Mode:
+        """The least-damped mode (largest real part) that is not hidden."""
+        return self.visible[0]
+
+    @property
+    def stable(self) -> bool:
+        return self.critical.real_per_s < 0.0
+
+    @property
+    def rhp_count(self) -> int:
+        return sum(m.real_per_s > 0 for m in self.visible)
+
+    def group_participation(self, mode: Mode) -> dict[str, float]:
+        """Participation of ``mode`` summed per :data:`STATE_GROUPS` entry (sums to 1)."""
+        out = dict.fromkeys(STATE_GROUPS, 0.0)
+        for g, p in zip(self.groups, mode.participation):
+            out[g] += float(p)
+        return out
+
+
+def system_model(case: Case, discrete: bool = False, pll: str = "sampled"):
+    """The closed-loop model of ``case``: continuous state-space, or the discrete model of
+    the digital controller (``pll`` as in the simulator's SimOptions)."""
+    if discrete:
+        from dfiglab.discrete import discrete_model   # imports the simulator's numba kernels
+        return discrete_model(case, pll)
+    return closed_loop_model(case)
+
+
+def _matrix(model) -> np.ndarray:
+    return model.a if isinstance(model, LinearModel) else model.f
+
+
+def modal_analysis(model) -> ModalAnalysis:
+    """Eigenvalues, participation factors and mode shapes of a LinearModel (A) or a
+    DiscreteModel (F, eigenvalues z mapped to s = ln(z)/T_s; z = 0 maps to
+    Re s = ln(1e-300)/T_s, a finite stand-in for a dead-beat state)."""
+    a = _matrix(model)
+    lam, v = np.linalg.eig(a)
+    w = np.linalg.inv(v)
+    discrete = not isinstance(model, LinearModel)
+    ts = getattr(model, "sample_time_s", None)
+    if discrete:
+        z = lam
+        s = np.log(np.where(np.abs(z) < 1e-300, 1e-300, z)) / ts
+    else:
+        z, s = None, lam
+    f1 = float(model.options.get("f1_hz", 50.0))
+    hidden = np.zeros(s.size, bool)
+    if model.options.get("lossless_stator_flux", False):
+        w1 = 2 * np.pi * f1
+        hidden = ((np.abs(s - 1j * w1) < _HIDDEN_TOL * w1) | (np.abs(s + 1j * w1) < _HIDDEN_TOL * w1))
+    order = np.lexsort((-s.imag, -s.real))
+    part = v * w.T                              # p_ki = V_ki W_ik
+    mag = np.abs(part)
+    mag = mag / mag.sum(axis=0, keepdims=True)
+    modes = []
+    for rank, i in enumerate(order):
+        vi = v[:, i]
+        shape = vi / vi[np.argmax(np.abs(vi))]
+        modes.append(Mode(rank, complex(s[i]), None if z is None else complex(z[i]), f1,
+                          bool(hidden[i]), mag[:, i], shape))
+    return ModalAnalysis(tuple(modes), model.states, model.groups, part[:, order], w[order],
+                         v[:, order], discrete, ts, dict(model.options))
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    """d s / d p of one mode [1/s per unit of p] and p d s/d p (scaled) at parameter value p."""
+
+    parameter: str
+    value: float
+    ds_dp: complex
+    one_sided: bool
+
+    @property
+    def scaled(self) -> complex:
+        """p ds/dp [1/s]: the change of s for a 100 % change of p (to first order)."""
+        return self.value * self.ds_dp
+
+    @property
+    def df_dq_hz_dp(self) -> float:
+        return float(self.ds_dp.imag / (2 * np.pi))
+
+    def as_dict(self) -> dict:
+        return {"parameter": self.parameter, "value": self.value,
+                "d_real_per_s_dp": self.ds_dp.real, "d_f_hz_dp": self.df_dq_hz_dp,
+                "scaled_real_per_s": self.scaled.real,
+                "scaled_f_hz": float(self.scaled.imag / (2 * np.pi)),
+                "one_sided": self.one_sided}
+
+
+def _get(case: Case, key: str) -> float:
+    section, _, name = key.partition(".")
+    try:
+        value = getattr(getattr(case, section), name)
+    except AttributeError:
+        raise ParameterError(f"{key}: unknown key for a sensitivity") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{key}: not a numeric parameter")
+    return float(value)
+
+
+def sensitivities(case: Case, parameters: Sequence[str] = SENSITIVITY_PARAMETERS,
+                  mode: Mode | None = None, discrete: bool = False, pll: str = "sampled",
+                  relative_step: float = 1e-5) -> tuple[ModalAnalysis, list[Sensitivity]]:
+    """Sensitivity of ``mode`` (default: the critical mode) to each parameter.
+
+    ``d lambda = W_i (dA/dp) V_i`` with ``dA/dp = (A(p + h) - A(p - h)) / 2h``,
+    ``h = relative_step max(|p|, 1e-3)``; where p - h has no operating point (e.g. SCR at
+    the nose of the P-V curve, where dV_s/dSCR is unbounded) the forward difference is
+    used and ``one_sided`` is set.
+    """
+    base = system_model(case, discrete, pll)
+    ana = modal_analysis(base)
+    mode = ana.critical if mode is None else mode
+    w_i, v_i = ana.left[mode.index], ana.right[:, mode.index]
+    out = []
+    for key in parameters:
+        p0 = _get(case, key)
+        h = relative_step * max(abs(p0), 1e-3)
+        mats, one_sided = [], False
+        for sign in (+1, -1):
+            try:
+                mats.append(_matrix(system_model(with_overrides(case, {key: p0 + sign * h}),
+                                                 discrete, pll)))
+            except (NoOperatingPointError, ParameterError):
+                mats.append(None)
+        if mats[0] is not None and mats[1] is not None:
+            da = (mats[0] - mats[1]) / (2 * h)
+        elif mats[0] is not None:
+            da, one_sided = (mats[0] - _matrix(base)) / h, True
+        elif mats[1] is not None:
+            da, one_sided = (_matrix(base) - mats[1]) / h, True
+        else:
+            raise ParameterError(f"{key}: no operating point on either side of {p0:g}")
+        dl = complex(w_i @ da @ v_i)
+        if discrete:
+            dl = dl / (mode.z * base.sample_time_s)
+        out.append(Sensitivity(key, p0, dl, one_sided))
+    return ana, out
+
+
+def _mode_dict(ana: ModalAnalysis, m: Mode, top: int = 5) -> dict:
+    order = np.argsort(-m.participation)[:top]
+    d = {"real_per_s": m.real_per_s, "f_dq_hz": m.f_dq_hz, "f_alphabeta_hz": m.f_alphabeta_hz,
+         "damping_ratio": m.damping_ratio, "hidden": m.hidden,
+         "dominant_group": max(ana.group_participation(m).items(), key=lambda kv: kv[1])[0],
+         "top_states": [{"state": ana.states[k], "participation": float(m.participation[k])}
+                        for k in order]}
+    if m.z is not None:
+        d["z_abs"], d["z_angle_rad"] = abs(m.z), float(np.angle(m.z))
+    return d
+
+
+def modes_summary(case: Case, discrete: bool = False, pll: str = "sampled",
+                  n_modes: int | None = None) -> dict:
+    """Everything ``dfiglab modes --json`` prints, as plain data (no NaN/inf)."""
+    ana, sens = sensitivities(case, discrete=discrete, pll=pll)
+    crit = ana.critical
+    modes = ana.modes if n_modes is None else ana.modes[:n_modes]
+    return {
+        "case": case.name,
+        "options": ana.options,
+        "n_states": len(ana.states),
+        "stable": ana.stable,
+        "rhp_modes": ana.rhp_count,
+        "hidden_modes": [_mode_dict(ana, m, 2) for m in ana.modes if m.hidden],
+        "critical_mode": dict(_mode_dict(ana, crit),
+                              group_participation=ana.group_participation(crit),
+                              participation={s: float(p) for s, p in
+                                             zip(ana.states, crit.participation)},
+                              shape={s: {"magnitude": float(abs(x)),
+                                         "angle_deg": float(np.degrees(np.angle(x)))}
+                                     for s, x in zip(ana.states, crit.shape)}),
+        "sensitivities": [x.as_dict() for x in sens],
+        "modes": [_mode_dict(ana, m, 3) for m in modes],
+        "states": [{"state": s, "group": g} for s, g in zip(ana.states, ana.groups)],
+    }
+
+
+@dataclass(frozen=True)
+class PaperModeRow:
+    """One row of the three-way table: state-space eigenvalue, pole-search zero of
+    det(I + Y Z_g) nearest to it (None if the search did not find it), GNC crossings."""
+
+    kp_pu: float
+    reshaping: str
+    eigenvalue: complex
+    eigen_f_alphabeta_hz: float
+    characteristic_residual: float
+    pole: complex | None
+    gnc_oscillation_hz: tuple[float, ...]
+    gnc_stable: bool
+    eigen_stable: bool
+    pole_rhp_count: int
+
+    def as_dict(self) -> dict:
+        return {"kp_pu": self.kp_pu, "reshaping": self.reshaping,
+                "eigen_real_per_s": self.eigenvalue.real,
+                "eigen_f_dq_hz": self.eigenvalue.imag / (2 * np.pi),
+                "eigen_f_alphabeta_hz": self.eigen_f_alphabeta_hz,
+                "characteristic_residual": self.characteristic_residual,
+                "pole_real_per_s": None if self.pole is None else self.pole.real,
+                "pole_f_dq_hz": None if self.pole is None else self.pole.imag / (2 * np.pi),
+                "gnc_oscillation_hz": list(self.gnc_oscillation_hz),
+                "gnc_stable": self.gnc_stable, "eigen_stable": self.eigen_stable,
+                "pole_rhp_count": self.pole_rhp_count}
+
+
+def paper_modes_table(base: Case | None = None, kp_values: Sequence[float] = (1.0, 2.57, 5.0),
+                      reshaping: Sequence[str] = ("none", "gz1", "gz2")) -> dict:
+    """The three-way table for the paper's cases (issue 13), as plain data.
+
+    Every method sees the same system: ``converter.delay_model = "pade"`` with the case's
+    ``pade_order``. Returns ``{"rows": [...], "participation_kp257": {...}, "options": ...}``
+    where the participation is that of the critical mode at K_pPLL = 2.57 p.u. without
+    reshaping. The eigenvalue reported is the least-damped visible one with Im s >= 0.
+    """
+    from dfiglab.poles import characteristic, closed_loop_poles
+    from dfiglab.stability import generalized_nyquist
+    from dfiglab.params import PAPER_CASE
+
+    base = PAPER_CASE if base is None else base
+    rows, part = [], None
+    for kp in kp_values:
+        for mode in reshaping:
+            c = with_overrides(base, {"pll.kp_pu": kp, "reshaping.mode": mode,
+                                      "converter.delay_model": "pade"})
+            ana = modal_analysis(closed_loop_model(c))
+            crit = next(m for m in ana.visible if m.s.imag >= 0)
+            res = float(abs(characteristic(c, [crit.s])[0])
+                        / max(abs(characteristic(c, [crit.s + 10.0])[0]), 1e-300))
+            ps = closed_loop_poles(c)
+            near = min((p.s for p in ps.poles), key=lambda q: abs(q - crit.s), default=None)
+            if near is not None and abs(near - crit.s) > max(1.0, 0.005 * abs(crit.s)):
+                near = None
+            g = generalized_nyquist(c)
+            rows.append(PaperModeRow(kp, mode, crit.s, crit.f_alphabeta_hz, res, near,
+                                     g.oscillation_hz, g.stable, ana.stable, ps.rhp_count))
+            if kp == 2.57 and mode == "none":
+                part = {"mode": _mode_dict(ana, crit),
+                        "group_participation": ana.group_participation(crit),
+                        "participation": {s: float(p) for s, p in zip(ana.states, crit.participation)}}
+    return {"rows": [r.as_dict() for r in rows], "participation_kp257": part,
+            "options": model_options_text(base)}
+
+
+def model_options_text(case: Case) -> str:
+    """One line naming the model options of the table."""
+    return (f"continuous state-space, Pade order {case.converter.pade_order} delay "
+            f"({case.converter.delay_samples:g} T_s) in all three methods, R_s "
+            f"{'kept' if case.model.include_stator_resistance else 'neglected'}, "
+            f"continuous PLL, SCR {case.grid.scr:g}")

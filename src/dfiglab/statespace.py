@@ -1,0 +1,330 @@
+"""Linearised continuous-time state-space model of the DFIG + RSC + PLL (+ grid) system.
+
+The same small-signal system as the impedance model of eqs. (1)-(8) of [1]_ (and as the
+EMT plant, docs/simulator.md), assembled *analytically* from blocks in the
+stator-voltage-oriented dq frame (V_sq0 = 0), motor convention, p.u. with time in seconds:
+
+* plant (eqs. (1)-(2)), states ``psi_t`` (2), ``psi_r`` (2), ``psi_t = psi_s + l_g i_s``::
+
+      d psi_t/dt = v_g - (R_s + R_g) i_s - j w1 psi_t
+      d psi_r/dt = v_r - R_r i_r - j w_sl psi_r
+      v_s = v_g - R_g i_s - l_g (d/dt + j w1) i_s
+
+  (R_s only with ``model.include_stator_resistance``, as in the analytical model; without
+  a grid, l_g = R_g = 0, ``psi_t = psi_s`` and the input is the PCC voltage v_s);
+* SRF-PLL (eq. (7)), states ``theta``, ``x_pll``: ``v_sq^c = v_sq - V_sd0 theta``,
+  ``theta' = K_p v_sq^c + x``, ``x' = K_i v_sq^c``;
+* reshaping branch (eqs. (11)-(14)), ``g = k(s) v_sq^c``: gz1 two states, gz2 one, ideal
+  none (its k(s) = (K_p s + K_i)/s^2 is the PLL's own, so ``g = theta`` exactly);
+* current PI (eq. (5)), states ``xi``: ``e = -(i_r^c + [-I_rq0; I_rd0] g)`` with
+  ``i_r^c = i_r + theta [I_rq0; -I_rd0]``, ``u = K_p e + xi``, ``xi' = K_i e``, rotated back
+  ``v_rot = u + theta [-V_rq0; V_rd0]`` (eq. (6));
+* delay G_d: the [n/n] Pade approximation of exp(-1.5 T_s s), n = ``converter.pade_order``,
+  per axis (2n states, :mod:`dfiglab.pade`).
+
+Blocks are joined by :func:`connect` (algebraic loops solved exactly). The transfer
+function of :func:`device_model` from v_s to i_s equals Y_dq of eq. (8) with
+``converter.delay_model = "pade"`` (tests/test_statespace.py, to 1e-9), and the eigenvalues
+of :func:`closed_loop_model` are the zeros of det(I + Y Z_g) (dfiglab.poles) plus, with
+R_s = R_g = 0, the stator-flux mode at dq +-j w1 that cancels in det(I + Y Z_g)
+(docs/modes.md).
+
+Not representable here (refused with a ParameterError naming the field):
+``converter.hold_model = "sampled"`` (x/sinh x is not rational) and
+``pll.discretization = "sampled"``; the sampled controller is :mod:`dfiglab.discrete`.
+
+References
+----------
+.. [1] X. Xiong et al., "Impedance Reshaping Method of DFIG System Based on Compensating
+   Rotor Current Dynamic to Eliminate PLL Influence."
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dfiglab.grid import grid_rl
+from dfiglab.operating import OperatingPoint, operating_point
+from dfiglab.pade import pade_statespace
+from dfiglab.params import Case, ParameterError
+
+__all__ = ["STATE_GROUPS", "Block", "LinearModel", "connect", "device_model",
+           "closed_loop_model", "plant_block", "model_options"]
+
+STATE_GROUPS: tuple[str, ...] = ("machine", "current_loop", "pll", "delay", "reshaping", "grid")
+"""Groups of states for participation sums. A series R-L grid has no state of its own (its
+flux is part of ``psi_t = psi_s + l_g i_s``), so "grid" is empty for today's grids."""
+
+J = np.array([[0.0, -1.0], [1.0, 0.0]])
+I2 = np.eye(2)
+
+
+@dataclass(frozen=True)
+class Block:
+    """One linear block ``x' = A x + B u``, ``y = C x + D u`` with named signals."""
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    group: str
+
+    def __post_init__(self) -> None:
+        n, m, p = len(self.states), len(self.inputs), len(self.outputs)
+        for name, arr, shape in (("a", self.a, (n, n)), ("b", self.b, (n, m)),
+                                 ("c", self.c, (p, n)), ("d", self.d, (p, m))):
+            if np.shape(arr) != shape:
+                raise ValueError(f"block {self.group}: {name} has shape {np.shape(arr)}, "
+                                 f"expected {shape}")
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """A continuous-time state-space model ``x' = A x + B u``, ``y = C x + D u``.
+
+    Shapes: a (n, n), b (n, m), c (p, n), d (p, m); time in seconds, signals in p.u. (dq,
+    deviations from the operating point). ``groups[k]`` is the :data:`STATE_GROUPS` entry
+    of state k; ``options`` records the model options used (see :func:`model_options`).
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    states: tuple[str, ...]
+    groups: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    options: dict
+    operating_point: OperatingPoint
+
+    @property
+    def n_states(self) -> int:
+        return len(self.states)
+
+    def transfer_s(self, s: np.ndarray) -> np.ndarray:
+        """C (s I - A)^-1 B + D at complex s [rad/s]: an (n_s, p, m) stack (vectorised)."""
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        n = self.n_states
+        lhs = s[:, None, None] * np.eye(n)[None] - self.a[None]
+        x = np.linalg.solve(lhs, np.broadcast_to(self.b, (s.size,) + self.b.shape))
+        return self.c[None] @ x + self.d[None]
+
+    def select(self, outputs: tuple[str, ...], inputs: tuple[str, ...]) -> LinearModel:
+        """The same states with a subset of the outputs and inputs (by name)."""
+        oi = [self.outputs.index(o) for o in outputs]
+        ii = [self.inputs.index(i) for i in inputs]
+        return LinearModel(self.a, self.b[:, ii], self.c[oi], self.d[np.ix_(oi, ii)],
+                           self.states, self.groups, tuple(inputs), tuple(outputs),
+                           self.options, self.operating_point)
+
+
+def connect(blocks: list[Block], external: tuple[str, ...], outputs: tuple[str, ...]
+            ) -> tuple[np.ndarray, ...]:
+    """Join blocks: every block input is the block output (or ``external`` input) of the
+    same name. Solves the algebraic loop ``y = C x + D (K y + E w)`` exactly.
+
+    Returns (A, B, C, D, states, groups) with B over ``external`` and C over ``outputs``.
+    """
+    a = _blockdiag([b.a for b in blocks])
+    bb = _blockdiag([b.b for b in blocks])
+    cc = _blockdiag([b.c for b in blocks])
+    dd = _blockdiag([b.d for b in blocks])
+    ys = [o for b in blocks for o in b.outputs]
+    us = [i for b in blocks for i in b.inputs]
+    if len(set(ys)) != len(ys):
+        raise ValueError("connect: output names are not unique")
+    k = np.zeros((len(us), len(ys)))
+    e = np.zeros((len(us), len(external)))
+    for row, name in enumerate(us):
+        if name in external:
+            e[row, external.index(name)] = 1.0
+        elif name in ys:
+            k[row, ys.index(name)] = 1.0
+        else:
+            raise ValueError(f"connect: input {name!r} is not connected")
+    m = np.linalg.inv(np.eye(len(ys)) - dd @ k)
+    a_cl = a + bb @ k @ m @ cc
+    b_cl = bb @ k @ m @ dd @ e + bb @ e
+    sel = np.zeros((len(outputs), len(ys)))
+    for row, name in enumerate(outputs):
+        sel[row, ys.index(name)] = 1.0
+    states = tuple(s for b in blocks for s in b.states)
+    groups = tuple(b.group for b in blocks for _ in b.states)
+    return a_cl, b_cl, sel @ m @ cc, sel @ m @ dd @ e, states, groups
+
+
+def _blockdiag(mats: list[np.ndarray]) -> np.ndarray:
+    rows = sum(m.shape[0] for m in mats)
+    cols = sum(m.shape[1] for m in mats)
+    out = np.zeros((rows, cols))
+    r = c = 0
+    for m in mats:
+        out[r:r + m.shape[0], c:c + m.shape[1]] = m
+        r, c = r + m.shape[0], c + m.shape[1]
+    return out
+
+
+def _dq(name: str) -> tuple[str, str]:
+    return f"{name}_d", f"{name}_q"
+
+
+def plant_block(case: Case, with_grid: bool, r_s: float | None = None) -> Block:
+    """Machine (+ series grid) of eqs. (1)-(2), states psi_t (or psi_s) and psi_r.
+
+    Inputs (v_g or v_s, v_r); outputs (i_s, i_r) and, with the grid, the PCC voltage v_s.
+    ``r_s`` defaults to the analytical model's choice (``model.include_stator_resistance``).
+    """
+    m = case.machine
+    wb = case.bases.omega_rad_s
+    l_s, l_r, l_m = m.l_s_pu / wb, m.l_r_pu / wb, m.l_m_pu / wb
+    if r_s is None:
+        r_s = m.r_s_pu if case.model.include_stator_resistance else 0.0
+    r_g, l_g = grid_rl(case) if with_grid else (0.0, 0.0)
+    lt = l_s + l_g
+    det = lt * l_r - l_m**2
+    c11, c12, c22 = l_r / det, -l_m / det, lt / det
+    w1, wsl = case.omega1, 2 * np.pi * m.slip_frequency_hz
+    z = np.zeros((2, 2))
+    # i_s = c11 psi_t + c12 psi_r, i_r = c12 psi_t + c22 psi_r
+    ci_s = np.hstack([c11 * I2, c12 * I2])
+    ci_r = np.hstack([c12 * I2, c22 * I2])
+    a = np.vstack([-(r_s + r_g) * ci_s - np.hstack([w1 * J, z]),
+                   -m.r_r_pu * ci_r - np.hstack([z, wsl * J])])
+    b = np.vstack([np.hstack([I2, z]), np.hstack([z, I2])])        # inputs (v_g, v_r)
+    c = np.vstack([ci_s, ci_r])
+    d = np.zeros((4, 4))
+    outputs = _dq("i_s") + _dq("i_r")
+    if with_grid:
+        # v_s = v_g - R_g i_s - l_g (c11 dpsi_t + c12 dpsi_r) - l_g w1 J i_s
+        di = np.hstack([c11 * I2, c12 * I2])
+        c = np.vstack([c, -r_g * ci_s - l_g * di @ a - l_g * w1 * J @ ci_s])
+        d = np.vstack([d, np.hstack([I2, z]) - l_g * di @ b])
+        outputs = outputs + _dq("v_s")
+    flux = "psi_t" if with_grid else "psi_s"
+    inputs = (_dq("v_g") if with_grid else _dq("v_s")) + _dq("v_r")
+    return Block(a, b, c, d, _dq(flux) + _dq("psi_r"), inputs, outputs, "machine")
+
+
+def _pll_block(case: Case, op: OperatingPoint) -> Block:
+    kp, ki = case.pll_gains
+    v = op.v_sd0
+    a = np.array([[-kp * v, 1.0], [-ki * v, 0.0]])
+    b = np.array([[0.0, kp], [0.0, ki]])
+    c = np.array([[1.0, 0.0], [-v, 0.0]])
+    d = np.array([[0.0, 0.0], [0.0, 1.0]])
+    return Block(a, b, c, d, ("theta_pll", "x_pll"), _dq("v_s"), ("theta", "v_sq_c"), "pll")
+
+
+def _reshaping_block(case: Case, mode: str) -> Block | None:
+    kp, ki = case.pll_gains
+    r = case.reshaping
+    w = 2 * np.pi * r.hpf_cutoff_hz
+    ins = ("v_sq_c", "theta")
+    if mode == "none":
+        return None
+    if mode == "ideal":       # eq. (11): k(s) = (K_p s + K_i)/s^2, the PLL's own loop: g = theta
+        return Block(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)),
+                     np.array([[0.0, 1.0]]), (), ins, ("g",), "reshaping")
+    if mode == "gz1":         # eq. (12): A (K_p s + K_i)/(s^2 + w s/Q + w^2)
+        a = np.array([[-w / r.hpf_q, -w * w], [1.0, 0.0]])
+        b = np.array([[1.0, 0.0], [0.0, 0.0]])
+        c = np.array([[r.hpf_gain * kp, r.hpf_gain * ki]])
+        return Block(a, b, c, np.zeros((1, 2)), ("gz1_x1", "gz1_x2"), ins, ("g",), "reshaping")
+    if mode == "gz2":         # eq. (14): K_p/(s + w)
+        return Block(np.array([[-w]]), np.array([[1.0, 0.0]]), np.array([[kp]]),
+                     np.zeros((1, 2)), ("gz2_x",), ins, ("g",), "reshaping")
+    raise ParameterError(f"reshaping.mode: {mode!r} is not one of none, ideal, gz1, gz2")
+
+
+def _current_block(case: Case, op: OperatingPoint, with_g: bool, out: str) -> Block:
+    kp, ki = case.current_pi_gains
+    # e = -(i_r + theta [I_rq0; -I_rd0] + g [-I_rq0; I_rd0]), columns (i_rd, i_rq, theta, g)
+    de = -np.array([[1.0, 0.0, op.i_rq0, -op.i_rq0], [0.0, 1.0, -op.i_rd0, op.i_rd0]])
+    if not with_g:
+        de = de[:, :3]
+    rot = np.zeros((2, de.shape[1]))
+    rot[:, 2] = [-op.v_rq0, op.v_rd0]          # e^{j theta} u = u + j theta V_r0 (eq. (6))
+    inputs = _dq("i_r") + ("theta",) + (("g",) if with_g else ())
+    return Block(np.zeros((2, 2)), ki * de, I2.copy(), kp * de + rot,
+                 ("xi_d", "xi_q"), inputs, _dq(out), "current_loop")
+
+
+def _delay_block(case: Case) -> Block | None:
+    tau = case.converter.delay_s
+    if tau == 0.0:
+        return None
+    n = case.converter.pade_order
+    a1, b1, c1, d1 = pade_statespace(tau, n)
+    a, b = np.kron(I2, a1), np.kron(I2, b1)
+    c, d = np.kron(I2, c1), d1 * I2
+    states = tuple(f"delay_{ax}{k + 1}" for ax in "dq" for k in range(n))
+    return Block(a, b, c, d, states, _dq("v_rot"), _dq("v_r"), "delay")
+
+
+def _check_representable(case: Case) -> None:
+    if case.converter.hold_model == "sampled":
+        raise ParameterError("converter.hold_model: 'sampled' has no finite state-space "
+                             "realisation (x/sinh x); use 'delay' here, or the discrete "
+                             "model (dfiglab modes --discrete) for the sampled controller")
+    if case.pll.discretization == "sampled":
+        raise ParameterError("pll.discretization: 'sampled' is a discrete-time PLL; the "
+                             "continuous state-space model needs 'continuous' (use the "
+                             "discrete model, dfiglab modes --discrete)")
+
+
+def model_options(case: Case, with_grid: bool = True) -> dict:
+    """The model options a state-space result was computed with (for every summary).
+
+    ``lossless_stator_flux``: R_s (as modelled) + R_g = 0 with the grid, so the total stator
+    flux has the undamped mode at dq +-j w1 that no control input reaches."""
+    r_s = case.machine.r_s_pu if case.model.include_stator_resistance else 0.0
+    r_g = grid_rl(case)[0] if with_grid else 0.0
+    return {"model": "continuous state-space (analytical block assembly)",
+            "f1_hz": case.machine.f1_hz,
+            "lossless_stator_flux": bool(with_grid and r_s + r_g == 0.0),
+            "delay": f"Pade order {case.converter.pade_order} of exp(-{case.converter.delay_samples:g} "
+                     f"T_s s), T_s = {case.converter.sample_time_s:g} s",
+            "include_stator_resistance": case.model.include_stator_resistance,
+            "reshaping": case.reshaping.mode, "pll": "continuous (eq. 7)",
+            "grid": f"SCR {case.grid.scr:g}, X/R {case.grid.x_over_r:g}"}
+
+
+def _assemble(case: Case, op: OperatingPoint | None, with_grid: bool) -> LinearModel:
+    _check_representable(case)
+    op = operating_point(case) if op is None else op
+    mode = case.reshaping.mode
+    delay = _delay_block(case)
+    shaping = _reshaping_block(case, mode)
+    blocks = [plant_block(case, with_grid), _pll_block(case, op),
+              _current_block(case, op, shaping is not None, "v_rot" if delay else "v_r")]
+    blocks += [b for b in (delay, shaping) if b is not None]
+    external = _dq("v_g") if with_grid else _dq("v_s")
+    outputs = _dq("i_s") + (_dq("v_s") if with_grid else ()) + _dq("i_r")
+    a, b, c, d, states, groups = connect(blocks, external, outputs)
+    return LinearModel(a, b, c, d, states, groups, external, outputs,
+                       model_options(case, with_grid), op)
+
+
+def device_model(case: Case, op: OperatingPoint | None = None) -> LinearModel:
+    """The DFIG + RSC + PLL seen from the PCC: input v_s, outputs (i_s, i_r) [p.u.].
+
+    ``transfer_s`` of ``select(("i_s_d", "i_s_q"), ("v_s_d", "v_s_q"))`` is Y_dq of eq. (8)
+    with the Pade delay. Raises ParameterError for options without a realisation and
+    NoOperatingPointError beyond the nose of the P-V curve.
+    """
+    return _assemble(case, op, with_grid=False)
+
+
+def closed_loop_model(case: Case, op: OperatingPoint | None = None) -> LinearModel:
+    """Device + Thevenin grid: input the grid source v_g, outputs (i_s, v_s, i_r) [p.u.].
+
+    Its eigenvalues are the closed-loop poles (zeros of det(I + Y Z_g), dfiglab.poles,
+    with the same Pade delay), plus the stator-flux mode at +-j w1 when R_s = R_g = 0.
+    """
+    return _assemble(case, op, with_grid=True)
