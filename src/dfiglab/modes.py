@@ -110,7 +110,7 @@ def system_model(case: Case, discrete: bool = False, pll: str = "sampled"):
     """The closed-loop model of ``case``: continuous state-space, or the discrete model of
     the digital controller (``pll`` as in the simulator's SimOptions)."""
     if discrete:
-        from dfiglab.discrete import discrete_model   # imports the simulator's numba kernels
+        from dfiglab.discrete import discrete_model  # imports the simulator's numba kernels
         return discrete_model(case, pll)
     return closed_loop_model(case)
 
@@ -305,9 +305,9 @@ def paper_modes_table(base: Case | None = None, kp_values: Sequence[float] = (1.
     where the participation is that of the critical mode at K_pPLL = 2.57 p.u. without
     reshaping. The eigenvalue reported is the least-damped visible one with Im s >= 0.
     """
+    from dfiglab.params import PAPER_CASE
     from dfiglab.poles import characteristic, closed_loop_poles
     from dfiglab.stability import generalized_nyquist
-    from dfiglab.params import PAPER_CASE
 
     base = PAPER_CASE if base is None else base
     rows, part = [], None
