@@ -23,7 +23,7 @@ from dfiglab import __version__
 __all__ = ["main", "build_parser", "COMMANDS", "SUMMARIES"]
 
 COMMANDS: tuple[str, ...] = ("analyze", "figure", "reproduce", "simulate", "scan",
-                             "sweep", "map", "boundary", "case", "explore")
+                             "sweep", "map", "boundary", "case", "explore", "modes")
 """Command modules, in the order ``dfiglab --help`` lists them."""
 
 SUMMARIES: dict[str, str] = {

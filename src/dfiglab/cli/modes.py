@@ -1,0 +1,115 @@
+"""``dfiglab modes``: eigenvalues, participation factors, mode shapes and sensitivities of
+the linearised system: which states and controllers drive the critical mode."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+from pathlib import Path
+
+from dfiglab.cli.common import (
+    add_case_arguments,
+    case_from_args,
+    fail,
+    prepare_out_dir,
+    print_json,
+    to_jsonable,
+)
+from dfiglab.constants import RESHAPING_MODES
+from dfiglab.operating import NoOperatingPointError
+from dfiglab.params import ParameterError, with_overrides
+
+__all__ = ["register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("modes", help="modal analysis: eigenvalues, participation factors, "
+                       "mode shapes, sensitivities", description=__doc__)
+    add_case_arguments(p)
+    p.add_argument("--reshaping", choices=RESHAPING_MODES, default=None,
+                   help="reshaping branch (default: the case's reshaping.mode)")
+    p.add_argument("--discrete", action="store_true",
+                   help="z-domain model of the digital controller (as the simulator) "
+                        "instead of the continuous state-space model")
+    p.add_argument("--pll", choices=("sampled", "continuous"), default="sampled",
+                   help="PLL of the discrete model, as the simulator's --pll (default sampled)")
+    p.add_argument("--modes", type=int, default=12, metavar="N",
+                   help="how many least-damped modes to list (default 12, 1..1000)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="also write modes.json and participation.png into DIR")
+    p.add_argument("--force", action="store_true", help="overwrite dfiglab files in DIR")
+    p.set_defaults(func=run)
+
+
+def _write_atomic(path: Path, write) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _print_text(d: dict) -> None:
+    o = d["options"]
+    print(f"case {d['case']}: {o['model']}; reshaping {o['reshaping']}, PLL {o['pll']}, "
+          f"{d['n_states']} states")
+    verdict = "STABLE" if d["stable"] else f"UNSTABLE ({d['rhp_modes']} RHP eigenvalue(s))"
+    print(f"verdict: {verdict}")
+    for h in d["hidden_modes"]:
+        print(f"  hidden (R_s = R_g = 0 stator flux, excluded): {h['real_per_s']:+.3g} 1/s "
+              f"at dq {h['f_dq_hz']:+.2f} Hz")
+    print("   real [1/s]   f_dq [Hz]   f_ab [Hz]     zeta   dominant group / states")
+    for m in d["modes"]:
+        top = ", ".join(f"{t['state']} {t['participation']:.2f}" for t in m["top_states"])
+        print(f"  {m['real_per_s']:+11.3f} {m['f_dq_hz']:+11.2f} {m['f_alphabeta_hz']:+11.2f} "
+              f"{m['damping_ratio']:+8.4f}   {m['dominant_group']}: {top}"
+              + ("  (hidden)" if m["hidden"] else ""))
+    c = d["critical_mode"]
+    print(f"critical mode {c['real_per_s']:+.3f} 1/s at alpha-beta {c['f_alphabeta_hz']:+.2f} Hz; "
+          "participation per controller:")
+    for g, p in c["group_participation"].items():
+        print(f"  {g:>13}: {p:.3f}")
+    print("sensitivities of the critical mode (d Re s / dp [1/s per unit], p dRe s/dp [1/s]):")
+    for s in d["sensitivities"]:
+        note = "  (one-sided: no operating point below)" if s["one_sided"] else ""
+        print(f"  {s['parameter']:>27} = {s['value']:<8g} {s['d_real_per_s_dp']:+12.4g} "
+              f"{s['scaled_real_per_s']:+12.4g}{note}")
+
+
+def run(args: argparse.Namespace) -> int:
+    from dfiglab.modes import modal_analysis, modes_summary, system_model
+
+    try:
+        if not 1 <= args.modes <= 1000:
+            raise ParameterError(f"--modes: {args.modes} is out of range, allowed [1, 1000]")
+        case = case_from_args(args)
+        if args.reshaping is not None:
+            case = with_overrides(case, {"reshaping.mode": args.reshaping})
+        out = None
+        if args.out is not None:
+            out = prepare_out_dir(args.out, args.force, marker="modes.json")
+        d = modes_summary(case, discrete=args.discrete, pll=args.pll, n_modes=args.modes)
+    except (ParameterError, NoOperatingPointError) as exc:
+        return fail(str(exc), args.json)
+    if out is not None:
+        from dfiglab.plots.modes import plot_participation
+
+        ana = modal_analysis(system_model(case, args.discrete, args.pll))
+        fig = plot_participation(ana)
+        _write_atomic(out / "participation.png", lambda p: fig.savefig(p, dpi=110, format="png"))
+        text = json.dumps(to_jsonable(d), indent=2, allow_nan=False)
+        _write_atomic(out / "modes.json", lambda p: Path(p).write_text(text + "\n"))
+        d = dict(d, written=[str(out / "modes.json"), str(out / "participation.png")])
+    if args.json:
+        print_json(d)
+    else:
+        _print_text(d)
+        if out is not None:
+            print(f"wrote {out / 'modes.json'}, {out / 'participation.png'}")
+    return 0
