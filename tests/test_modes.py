@@ -1,0 +1,245 @@
+"""Modal analysis (dfiglab.modes) and the discrete model (dfiglab.discrete), checked against
+independent methods: zeros of det(I + Y Z_g) (argument principle and dfiglab.poles), the GNC
+verdict, the EMT kernel's own one-sample map, and the simulator's growth rate."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import butter, hilbert, sosfiltfilt
+
+from dfiglab import PAPER_CASE, with_overrides
+from dfiglab.discrete import discrete_model
+from dfiglab.emt import kernels as K
+from dfiglab.emt.model import SimEvent, SimOptions, fluxes_from_currents, pack_params, simulation_case
+from dfiglab.modes import modal_analysis, paper_modes_table, sensitivities
+from dfiglab.operating import NoOperatingPointError, max_transfer_scr, operating_point
+from dfiglab.params import ParameterError
+from dfiglab.poles import characteristic, closed_loop_poles
+from dfiglab.stability import generalized_nyquist
+from dfiglab.statespace import closed_loop_model, device_model
+
+F_TOL = 0.005        # issue 13: 0.5 % in frequency
+SIGMA_TOL = 1.0      # and 1 1/s in real part
+BAND = 0.5           # verdicts compared outside |Re s_critical| < 0.5 1/s
+
+
+def _zeros_in_box(case, s0: complex) -> int:
+    """Zeros of F(s) = det(I + Y Z_g) inside the box Re s0 +- 1 1/s, Im s0 +- max(0.5 %,
+    0.05 Hz): the argument principle on its boundary (zeros - poles, independent of the
+    closed-loop A) plus the open-loop poles of Y in the box (with R_s the device's own
+    stator-flux pole sits within 1 1/s of the closed-loop one near +-j w1)."""
+    h_im = max(F_TOL * abs(s0.imag), 2 * np.pi * 0.05)
+    lo, hi = complex(s0.real - SIGMA_TOL, s0.imag - h_im), complex(s0.real + SIGMA_TOL, s0.imag + h_im)
+    t = np.linspace(0.0, 1.0, 400, endpoint=False)
+    corners = [lo, complex(hi.real, lo.imag), hi, complex(lo.real, hi.imag), lo]
+    path = np.concatenate([a + (b - a) * t for a, b in zip(corners[:-1], corners[1:])] + [[lo]])
+    f = characteristic(case, path)
+    step = np.angle(f[1:] / f[:-1])
+    assert np.max(np.abs(step)) < 1.0, "contour too coarse for the winding count"
+    open_loop = np.linalg.eigvals(device_model(case).a)
+    inside = ((open_loop.real > lo.real) & (open_loop.real < hi.real)
+              & (open_loop.imag > lo.imag) & (open_loop.imag < hi.imag))
+    return int(round(step.sum() / (2 * np.pi))) + int(inside.sum())
+
+
+def _random_cases(rng, n):
+    """Broad cases (ranges of tests/test_stability.py, wider K_pPLL and SCR, X/R, R_s) and,
+    every third one, a case just above the nose of the P-V curve on a pure-L grid with a
+    large PLL gain and 1.5 or 2.5 T_s delay: strongly unstable (Re s up to ~+600 1/s)."""
+    tried = skipped = 0
+    while n > 0:
+        tried += 1
+        over = {"pll.kp_pu": float(rng.uniform(0.5, 8.0)), "grid.scr": float(rng.uniform(1.5, 5.0)),
+                "operating.p_ref_pu": float(rng.uniform(-1.0, 0.0)),
+                "operating.q_ref_pu": float(rng.uniform(-0.5, 0.3)),
+                "grid.x_over_r": float(rng.choice([math.inf, 10.0, 5.0])),
+                "machine.rotor_frequency_hz": float(rng.uniform(40, 60)),
+                "model.include_stator_resistance": bool(rng.random() < 0.3),
+                "reshaping.mode": str(rng.choice(["none", "gz1", "gz2"])),
+                "converter.delay_model": "pade"}
+        if tried % 3 == 0:
+            p, q = float(rng.uniform(-1.0, -0.9)), float(rng.uniform(-0.1, 0.05))
+            over.update({"pll.kp_pu": float(rng.uniform(2.5, 8.0)), "operating.p_ref_pu": p,
+                         "operating.q_ref_pu": q, "grid.x_over_r": math.inf,
+                         "grid.scr": max_transfer_scr(p, q, 1j, 1.0) * float(rng.uniform(1.0005, 1.1)),
+                         "converter.delay_samples": float(rng.choice([1.5, 2.5])),
+                         "model.include_stator_resistance": False, "reshaping.mode": "none"})
+        c = with_overrides(PAPER_CASE, over)
+        try:
+            model = closed_loop_model(c)
+        except NoOperatingPointError:
+            skipped += 1
+            continue
+        n -= 1
+        yield c, model, (tried, skipped)
+
+
+def test_random_cases_eigenvalues_are_det_zeros_and_verdicts_agree(rng):
+    """>= 200 seeded random cases (K_pPLL 0.5-8, SCR 1.5-5, P, Q, X/R inf/10/5, f_r, R_s on/off,
+    none/gz1/gz2; a third strongly unstable). For each: the least-damped visible eigenvalue has
+    exactly one zero of det(I + Y Z_g) within 0.5 % in frequency and 1 1/s (argument
+    principle), every pole dfiglab.poles finds (Re s in [-300, 300], f <= 2 kHz) is an
+    eigenvalue, and outside |Re s| < 0.5 1/s the RHP counts of eigenvalues and GNC agree."""
+    n_cases, unstable, max_real, compared = 220, 0, -np.inf, 0
+    counts = (0, 0)
+    for k, (c, model, seen) in enumerate(_random_cases(rng, n_cases)):
+        counts = seen
+        ana = modal_analysis(model)
+        crit = next(m for m in ana.visible if m.s.imag >= 0)
+        assert _zeros_in_box(c, crit.s) == 1, (c, crit.s)
+        unstable += not ana.stable
+        max_real = max(max_real, crit.real_per_s)
+        ev = np.array([m.s for m in ana.visible])
+        if k % 5 == 0:      # the pole search costs 10x the rest: every 5th case
+            for p in closed_loop_poles(c).poles:
+                d = ev - p.s
+                j = np.argmin(np.abs(d))
+                assert abs(d[j].real) < SIGMA_TOL and abs(d[j].imag) <= F_TOL * abs(p.s.imag) + 1e-6, (c, p)
+        if abs(crit.real_per_s) > BAND:
+            compared += 1
+            g = generalized_nyquist(c)
+            assert g.closed_loop_rhp_poles == ana.rhp_count, (c, ana.rhp_count, g)
+    tried, skipped = counts
+    assert compared >= 200 and unstable >= 40 and max_real > 300, \
+        (compared, unstable, max_real, tried, skipped)
+
+
+def test_sensitivities_match_finite_differences_of_the_eigenvalue():
+    # independent of the eigenvector formula: track the eigenvalue itself as p moves
+    c = with_overrides(PAPER_CASE, {"pll.kp_pu": 2.57, "grid.scr": 3.0, "reshaping.mode": "gz2"})
+    for discrete in (False, True):
+        ana, sens = sensitivities(c, discrete=discrete)
+        s0 = ana.critical.s
+        for x in sens:
+            assert not x.one_sided
+            h = 1e-4 * x.value
+            ev = []
+            for sign in (1, -1):
+                from dfiglab.modes import system_model
+                a2 = modal_analysis(system_model(with_overrides(c, {x.parameter: x.value + sign * h}),
+                                                 discrete))
+                ev.append(min((m.s for m in a2.modes), key=lambda s: abs(s - s0)))
+            fd = (ev[0] - ev[1]) / (2 * h)
+            # both are differences of computed matrices: 0.2 % + 1e-6 |s| of round-off/truncation
+            assert abs(x.ds_dp - fd) <= 2e-3 * abs(fd) + 1e-6 * abs(s0), (discrete, x.parameter, x.ds_dp, fd)
+
+
+def test_scr_sensitivity_at_the_nose_is_one_sided(kp257):
+    _, sens = sensitivities(kp257, parameters=("grid.scr",))
+    assert sens[0].one_sided and sens[0].ds_dp.real < 0    # a stronger grid damps the mode
+    with pytest.raises(ParameterError, match="reshaping.mode"):
+        sensitivities(kp257, parameters=("reshaping.mode",))
+
+
+def _kernel_state(case, pll):
+    """Equilibrium (y, ctrl, buf) of the EMT kernel in the frame of the PCC voltage."""
+    case = simulation_case(case)
+    op = operating_point(case)
+    p = pack_params(case, op, SimOptions(pll=pll), grid_phase_rad=op.grid_angle_rad)
+    y = np.zeros(K.N_Y)
+    fluxes_from_currents(p, case, complex(op.i_sd0, op.i_sq0), complex(op.i_rd0, op.i_rq0), y)
+    ctrl = np.zeros(K.N_CTRL)
+    ctrl[K.C_XI_D], ctrl[K.C_XI_Q] = op.v_rd0, op.v_rq0
+    ctrl[K.C_VA_D], ctrl[K.C_VA_Q] = op.v_rd0, op.v_rq0
+    buf = np.tile([op.v_rd0, op.v_rq0], (int(p[K.P_NDELAY]), 1))
+    return p, y, ctrl, buf
+
+
+def _pack(names, y, ctrl, buf):
+    where = {"psi_t_d": ("y", 0), "psi_t_q": ("y", 1), "psi_r_d": ("y", 2), "psi_r_q": ("y", 3),
+             "theta_pll": ("y", K.Y_THETA), "x_pll": ("y", K.Y_XPLL), "xi_d": ("c", K.C_XI_D),
+             "xi_q": ("c", K.C_XI_Q), "filter_1": ("c", K.C_F1), "filter_2": ("c", K.C_F2),
+             "v_a_d": ("c", K.C_VA_D), "v_a_q": ("c", K.C_VA_Q)}
+    out = []
+    for n in names:
+        if n.startswith("buffer"):
+            k, ax = n[6:].split("_")
+            out.append(("b", (int(k) - 1, "dq".index(ax))))
+        else:
+            out.append(where[n])
+    return out
+
+
+@pytest.mark.parametrize("pll,mode", [("sampled", "none"), ("sampled", "gz1"), ("continuous", "gz2")])
+def test_discrete_model_is_the_linearised_kernel_sample_map(kp257, pll, mode):
+    """F of the z-domain model vs a central-difference linearisation of one call of
+    emt.kernels.run_samples (the simulator itself, RK4 with 2 substeps): 1e-6 relative
+    (RK4 truncation ~1e-9, differences ~1e-10)."""
+    c = with_overrides(kp257, {"reshaping.mode": mode, "grid.x_over_r": 10.0})
+    dm = discrete_model(c, pll)
+    p, y0, c0, b0 = _kernel_state(c, pll)
+    loc = _pack(dm.states, y0, c0, b0)
+    none = (np.zeros(0), np.zeros((0, 2)))
+
+    def step(x):
+        y, ctrl, buf = y0.copy(), c0.copy(), b0.copy()
+        for (kind, idx), v in zip(loc, x):
+            {"y": y, "c": ctrl, "b": buf}[kind][idx] = v
+        K.run_samples(y, ctrl, buf, p, *none, 0, 1, 1, np.zeros((1, K.N_REC)), 0, 0,
+                      np.zeros((0, 4)), np.zeros(3, np.int64))
+        return np.array([{"y": y, "c": ctrl, "b": buf}[kind][idx] for kind, idx in loc])
+
+    x0 = np.array([{"y": y0, "c": c0, "b": b0}[kind][idx] for kind, idx in loc])
+    np.testing.assert_allclose(step(x0), x0, atol=1e-12)       # equilibrium of the kernel
+    jac = np.zeros((x0.size, x0.size))
+    for k in range(x0.size):
+        h = 1e-6 * max(1.0, abs(x0[k]))
+        e = np.zeros(x0.size)
+        e[k] = h
+        jac[:, k] = (step(x0 + e) - step(x0 - e)) / (2 * h)
+    np.testing.assert_allclose(dm.f, jac, rtol=1e-6, atol=1e-6 * np.abs(jac).max())
+
+
+@pytest.mark.parametrize("pll,known", [("sampled", 4.6), ("continuous", 0.11)])
+def test_discrete_growth_rate_predicts_the_simulator(kp257, pll, known):
+    """Issue 13: ln|z|/T_s of the critical mode vs the envelope of a simulated run at
+    K_pPLL = 2.57 p.u. within 0.5 1/s (docs/simulator.md measured 4.6 1/s sampled, 0.11 1/s
+    continuous). Envelope: 60-120 Hz band-pass of the PLL frequency, Hilbert magnitude,
+    log-linear fit over 0.5-1.5 s; frequency from the phase slope."""
+    from dfiglab.emt import simulate_case
+
+    ana = modal_analysis(discrete_model(kp257, pll))
+    crit = ana.critical
+    r = simulate_case(kp257, 1.6, events=[SimEvent(0.05, grid_phase_step_deg=0.002)],
+                      options=SimOptions(pll=pll))
+    t = r.timeseries.t_s
+    x = r.timeseries.column("f_pll") - kp257.machine.f1_hz
+    sos = butter(4, [60, 120], btype="bandpass", fs=1 / (t[1] - t[0]), output="sos")
+    z = hilbert(sosfiltfilt(sos, x))
+    sel = (t > 0.5) & (t < 1.5)
+    growth = np.polyfit(t[sel], np.log(np.abs(z[sel])), 1)[0]
+    f_sim = np.polyfit(t[sel], np.unwrap(np.angle(z[sel])), 1)[0] / (2 * np.pi)
+    assert abs(growth - crit.real_per_s) < 0.5
+    assert abs(growth - known) < 0.5
+    assert abs(f_sim - abs(crit.f_dq_hz)) < 0.5
+
+
+def test_discrete_model_refuses_what_the_simulator_cannot_run(kp257):
+    with pytest.raises(ParameterError, match="converter.delay_samples"):
+        discrete_model(with_overrides(kp257, {"converter.delay_samples": 1.2}))
+    with pytest.raises(ParameterError, match="reshaping.mode"):
+        discrete_model(with_overrides(kp257, {"reshaping.mode": "ideal"}))
+    with pytest.raises(ParameterError, match="pll"):
+        discrete_model(kp257, "euler")
+
+
+def test_paper_modes_table_three_methods_side_by_side():
+    table = paper_modes_table()
+    rows = {(r["kp_pu"], r["reshaping"]): r for r in table["rows"]}
+    assert len(rows) == 9
+    for (kp, mode), r in rows.items():
+        # the eigenvalue is a zero of det(I + Y Z_g) (residual relative to 10 1/s away)
+        assert r["characteristic_residual"] < 1e-6
+        # eigenvalue and GNC verdicts agree in all nine cases
+        assert r["eigen_stable"] == r["gnc_stable"], (kp, mode)
+    # the paper: only K_pPLL >= 2.57 p.u. without reshaping is unstable
+    assert [k for k, r in rows.items() if not r["eigen_stable"]] == [(2.57, "none"), (5.0, "none")]
+    r = rows[(2.57, "none")]
+    assert r["pole_real_per_s"] is not None
+    assert abs(r["pole_real_per_s"] - r["eigen_real_per_s"]) < 1e-6
+    assert min(abs(f - r["eigen_f_alphabeta_hz"]) for f in r["gnc_oscillation_hz"]) < 1.0
+    part = table["participation_kp257"]
+    assert math.isclose(sum(part["group_participation"].values()), 1.0, rel_tol=1e-12)
+    # the mode is a PLL / rotor-current-loop interaction: both take a large share
+    assert part["group_participation"]["pll"] > 0.2 and part["group_participation"]["machine"] > 0.2
