@@ -236,8 +236,10 @@ def test_paper_modes_table_three_methods_side_by_side():
     # the paper: only K_pPLL >= 2.57 p.u. without reshaping is unstable
     assert [k for k, r in rows.items() if not r["eigen_stable"]] == [(2.57, "none"), (5.0, "none")]
     r = rows[(2.57, "none")]
-    assert r["pole_real_per_s"] is not None
+    assert r["oscillatory_real_per_s"] == r["eigen_real_per_s"]
     assert abs(r["pole_real_per_s"] - r["eigen_real_per_s"]) < 1e-6
+    assert abs(r["pole_f_dq_hz"] - r["eigen_f_dq_hz"]) < 1e-6
+    assert r["pole_rhp_count"] == r["eigen_rhp_count"] == 2
     assert min(abs(f - r["eigen_f_alphabeta_hz"]) for f in r["gnc_oscillation_hz"]) < 1.0
     part = table["participation_kp257"]
     assert math.isclose(sum(part["group_participation"].values()), 1.0, rel_tol=1e-12)

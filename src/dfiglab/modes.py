@@ -269,31 +269,42 @@ def modes_summary(case: Case, discrete: bool = False, pll: str = "sampled",
 
 @dataclass(frozen=True)
 class PaperModeRow:
-    """One row of the three-way table: state-space eigenvalue, pole-search zero of
-    det(I + Y Z_g) nearest to it (None if the search did not find it), GNC crossings."""
+    """One row of the three-way table. ``eigenvalue``: the least-damped visible eigenvalue
+    (Im s >= 0); ``oscillatory``: the least-damped one with 20 Hz < f_dq <= 2 kHz and
+    Re s >= -300 1/s (the pole search's region), the mode the GNC crossings belong to (None
+    when there is none: with G_z1/G_z2 the 94 Hz mode becomes real/strongly damped); ``pole``: the pole-search zero of det(I + Y Z_g) within
+    0.5 % / 1 1/s of ``oscillatory`` (None if the search did not find one there);
+    ``characteristic_residual``: |F(s)| / |F(s + 10)| at ``eigenvalue`` (0 for a zero)."""
 
     kp_pu: float
     reshaping: str
     eigenvalue: complex
-    eigen_f_alphabeta_hz: float
+    oscillatory: complex | None
+    f1_hz: float
     characteristic_residual: float
     pole: complex | None
     gnc_oscillation_hz: tuple[float, ...]
     gnc_stable: bool
     eigen_stable: bool
     pole_rhp_count: int
+    eigen_rhp_count: int
 
     def as_dict(self) -> dict:
+        def sv(s, name):
+            if s is None:
+                return {f"{name}_real_per_s": None, f"{name}_f_dq_hz": None,
+                        f"{name}_f_alphabeta_hz": None}
+            f = s.imag / (2 * np.pi)
+            return {f"{name}_real_per_s": s.real, f"{name}_f_dq_hz": f,
+                    f"{name}_f_alphabeta_hz": f + self.f1_hz}
+
         return {"kp_pu": self.kp_pu, "reshaping": self.reshaping,
-                "eigen_real_per_s": self.eigenvalue.real,
-                "eigen_f_dq_hz": self.eigenvalue.imag / (2 * np.pi),
-                "eigen_f_alphabeta_hz": self.eigen_f_alphabeta_hz,
+                **sv(self.eigenvalue, "eigen"), **sv(self.oscillatory, "oscillatory"),
+                **sv(self.pole, "pole"),
                 "characteristic_residual": self.characteristic_residual,
-                "pole_real_per_s": None if self.pole is None else self.pole.real,
-                "pole_f_dq_hz": None if self.pole is None else self.pole.imag / (2 * np.pi),
                 "gnc_oscillation_hz": list(self.gnc_oscillation_hz),
                 "gnc_stable": self.gnc_stable, "eigen_stable": self.eigen_stable,
-                "pole_rhp_count": self.pole_rhp_count}
+                "pole_rhp_count": self.pole_rhp_count, "eigen_rhp_count": self.eigen_rhp_count}
 
 
 def paper_modes_table(base: Case | None = None, kp_values: Sequence[float] = (1.0, 2.57, 5.0),
@@ -301,9 +312,9 @@ def paper_modes_table(base: Case | None = None, kp_values: Sequence[float] = (1.
     """The three-way table for the paper's cases (issue 13), as plain data.
 
     Every method sees the same system: ``converter.delay_model = "pade"`` with the case's
-    ``pade_order``. Returns ``{"rows": [...], "participation_kp257": {...}, "options": ...}``
-    where the participation is that of the critical mode at K_pPLL = 2.57 p.u. without
-    reshaping. The eigenvalue reported is the least-damped visible one with Im s >= 0.
+    ``pade_order``. Returns ``{"rows": [PaperModeRow.as_dict(), ...],
+    "participation_kp257": {...}, "options": str}``, the participation being that of the
+    critical mode at K_pPLL = 2.57 p.u. without reshaping (when that case is in the table).
     """
     from dfiglab.params import PAPER_CASE
     from dfiglab.poles import characteristic, closed_loop_poles
@@ -317,19 +328,26 @@ def paper_modes_table(base: Case | None = None, kp_values: Sequence[float] = (1.
                                       "converter.delay_model": "pade"})
             ana = modal_analysis(closed_loop_model(c))
             crit = next(m for m in ana.visible if m.s.imag >= 0)
+            osc = next((m.s for m in ana.visible
+                        if 20.0 < m.f_dq_hz <= 2000.0 and m.real_per_s >= -300.0), None)
             res = float(abs(characteristic(c, [crit.s])[0])
                         / max(abs(characteristic(c, [crit.s + 10.0])[0]), 1e-300))
             ps = closed_loop_poles(c)
-            near = min((p.s for p in ps.poles), key=lambda q: abs(q - crit.s), default=None)
-            if near is not None and abs(near - crit.s) > max(1.0, 0.005 * abs(crit.s)):
-                near = None
+            near = None
+            if osc is not None:
+                near = min((p.s for p in ps.poles), key=lambda q: abs(q - osc), default=None)
+                if near is not None and not (abs(near.real - osc.real) < 1.0
+                                             and abs(near.imag - osc.imag) <= 0.005 * abs(osc.imag)):
+                    near = None
             g = generalized_nyquist(c)
-            rows.append(PaperModeRow(kp, mode, crit.s, crit.f_alphabeta_hz, res, near,
-                                     g.oscillation_hz, g.stable, ana.stable, ps.rhp_count))
+            rows.append(PaperModeRow(kp, mode, crit.s, osc, c.machine.f1_hz, res, near,
+                                     g.oscillation_hz, g.stable, ana.stable, ps.rhp_count,
+                                     ana.rhp_count))
             if kp == 2.57 and mode == "none":
-                part = {"mode": _mode_dict(ana, crit),
-                        "group_participation": ana.group_participation(crit),
-                        "participation": {s: float(p) for s, p in zip(ana.states, crit.participation)}}
+                part = {"mode": _mode_dict(ana, ana.critical),
+                        "group_participation": ana.group_participation(ana.critical),
+                        "participation": {s: float(p) for s, p in
+                                          zip(ana.states, ana.critical.participation)}}
     return {"rows": [r.as_dict() for r in rows], "participation_kp257": part,
             "options": model_options_text(base)}
 

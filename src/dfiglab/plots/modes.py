@@ -40,27 +40,28 @@ def plot_participation(analysis: ModalAnalysis, mode: Mode | None = None) -> Fig
 
 
 def plot_paper_modes(table: dict) -> Figure:
-    """The critical eigenvalue of each paper case (real part vs alpha-beta frequency), the
-    pole-search zero of det(I + Y Z_g) at the same place, and the GNC crossings on the axis."""
+    """The least-damped oscillatory eigenvalue (> 20 Hz dq) of each paper case (real part vs
+    alpha-beta frequency), the pole-search zero of det(I + Y Z_g) at the same place, and the
+    GNC crossings on the axis."""
     fig = Figure(figsize=(7.5, 5), constrained_layout=True)
     ax = fig.subplots()
     markers = {"none": "o", "gz1": "s", "gz2": "^"}
     colors = {1.0: "tab:blue", 2.57: "tab:red", 5.0: "tab:green"}
     for r in table["rows"]:
         c = colors.get(r["kp_pu"], "k")
-        ax.plot(r["eigen_f_alphabeta_hz"], r["eigen_real_per_s"], markers.get(r["reshaping"], "o"),
-                color=c, mfc="none", ms=9,
-                label=f"K_pPLL {r['kp_pu']:g}, {r['reshaping']}")
+        if r["oscillatory_real_per_s"] is not None:
+            ax.plot(r["oscillatory_f_alphabeta_hz"], r["oscillatory_real_per_s"],
+                    markers.get(r["reshaping"], "o"), color=c, mfc="none", ms=9,
+                    label=f"K_pPLL {r['kp_pu']:g}, {r['reshaping']}")
         if r["pole_real_per_s"] is not None:
-            ax.plot(r["pole_f_dq_hz"] + (r["eigen_f_alphabeta_hz"] - r["eigen_f_dq_hz"]),
-                    r["pole_real_per_s"], "x", color=c, ms=6)
+            ax.plot(r["pole_f_alphabeta_hz"], r["pole_real_per_s"], "x", color=c, ms=6)
         for f in r["gnc_oscillation_hz"]:
             if f > 0:
                 ax.plot(f, 0.0, "|", color=c, ms=14, mew=2)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xlabel("alpha-beta frequency [Hz]")
     ax.set_ylabel("real part [1/s]")
-    ax.set_title("critical mode: eigenvalue (open marker), det(I+YZ) zero (x), GNC crossing (|)",
+    ax.set_title("oscillatory mode: eigenvalue (open marker), det(I+YZ) zero (x), GNC crossing (|)",
                  fontsize=9)
     ax.legend(fontsize=7, ncol=3)
     ax.grid(alpha=0.3)
