@@ -272,8 +272,9 @@ class PaperModeRow:
     """One row of the three-way table. ``eigenvalue``: the least-damped visible eigenvalue
     (Im s >= 0); ``oscillatory``: the least-damped one with 20 Hz < f_dq <= 2 kHz and
     Re s >= -300 1/s (the pole search's region), the mode the GNC crossings belong to (None
-    when there is none: with G_z1/G_z2 the 94 Hz mode becomes real/strongly damped); ``pole``: the pole-search zero of det(I + Y Z_g) within
-    0.5 % / 1 1/s of ``oscillatory`` (None if the search did not find one there);
+    when there is none: with G_z1/G_z2 the 94 Hz mode becomes real/strongly damped);
+    ``pole``: the pole-search zero of det(I + Y Z_g) within 0.5 % / 1 1/s of
+    ``oscillatory`` (None if the search did not find one there);
     ``characteristic_residual``: |F(s)| / |F(s + 10)| at ``eigenvalue`` (0 for a zero)."""
 
     kp_pu: float
