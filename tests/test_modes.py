@@ -18,6 +18,7 @@ from dfiglab.params import ParameterError
 from dfiglab.poles import characteristic, closed_loop_poles
 from dfiglab.stability import generalized_nyquist
 from dfiglab.statespace import closed_loop_model, device_model
+from dfiglab.system import build_system
 
 F_TOL = 0.005        # issue 13: 0.5 % in frequency
 SIGMA_TOL = 1.0      # and 1 1/s in real part
@@ -34,7 +35,8 @@ def _zeros_in_box(case, s0: complex) -> int:
     t = np.linspace(0.0, 1.0, 400, endpoint=False)
     corners = [lo, complex(hi.real, lo.imag), hi, complex(lo.real, hi.imag), lo]
     path = np.concatenate([a + (b - a) * t for a, b in zip(corners[:-1], corners[1:])] + [[lo]])
-    f = characteristic(case, path)
+    sys_ = build_system(case)
+    f = characteristic(sys_.device, sys_.grid, path)
     step = np.angle(f[1:] / f[:-1])
     assert np.max(np.abs(step)) < 1.0, "contour too coarse for the winding count"
     open_loop = np.linalg.eigvals(device_model(case).a)
@@ -79,8 +81,9 @@ def test_random_cases_eigenvalues_are_det_zeros_and_verdicts_agree(rng):
     """>= 200 seeded random cases (K_pPLL 0.5-8, SCR 1.5-5, P, Q, X/R inf/10/5, f_r, R_s on/off,
     none/gz1/gz2; a third strongly unstable). For each: the least-damped visible eigenvalue has
     exactly one zero of det(I + Y Z_g) within 0.5 % in frequency and 1 1/s (argument
-    principle), every pole dfiglab.poles finds (Re s in [-300, 300], f <= 2 kHz) is an
-    eigenvalue, and outside |Re s| < 0.5 1/s the RHP counts of eigenvalues and GNC agree."""
+    principle), and (every 5th case) every pole dfiglab.poles finds is an eigenvalue and its
+    complete RHP count equals the eigenvalues'; outside |Re s| < 0.5 1/s the RHP counts of
+    eigenvalues and GNC agree."""
     n_cases, unstable, max_real, compared = 220, 0, -np.inf, 0
     counts = (0, 0)
     for k, (c, model, seen) in enumerate(_random_cases(rng, n_cases)):
@@ -92,13 +95,17 @@ def test_random_cases_eigenvalues_are_det_zeros_and_verdicts_agree(rng):
         max_real = max(max_real, crit.real_per_s)
         ev = np.array([m.s for m in ana.visible])
         if k % 5 == 0:      # the pole search costs 10x the rest: every 5th case
-            for p in closed_loop_poles(c).poles:
+            sys_ = build_system(c)
+            ps = closed_loop_poles(sys_.device, sys_.grid)
+            assert ps.complete and ps.rhp_count == ana.rhp_count, (c, ps.rhp_count, ana.rhp_count)
+            for p in ps.poles:
                 d = ev - p.s
                 j = np.argmin(np.abs(d))
                 assert abs(d[j].real) < SIGMA_TOL and abs(d[j].imag) <= F_TOL * abs(p.s.imag) + 1e-6, (c, p)
         if abs(crit.real_per_s) > BAND:
             compared += 1
-            g = generalized_nyquist(c)
+            sys_ = build_system(c)
+            g = generalized_nyquist(sys_.device, sys_.grid)
             assert g.closed_loop_rhp_poles == ana.rhp_count, (c, ana.rhp_count, g)
     tried, skipped = counts
     assert compared >= 200 and unstable >= 40 and max_real > 300, \

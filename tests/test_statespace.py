@@ -101,6 +101,7 @@ def test_published_kp_cases_stable_and_unstable(paper, kp257):
     # the paper (Figs. 6, 9): stable at K_pPLL = 1 p.u., unstable at 2.57 p.u.
     from dfiglab.modes import modal_analysis
     from dfiglab.stability import generalized_nyquist
+    from dfiglab.system import build_system
 
     assert modal_analysis(closed_loop_model(paper)).stable
     ana = modal_analysis(closed_loop_model(kp257))
@@ -111,7 +112,8 @@ def test_published_kp_cases_stable_and_unstable(paper, kp257):
     # frequency: the GNC crossing (independent, exact delay) at ~ +143.7 Hz, not the paper's
     # 114 Hz (docs/simulator.md: the EMT shows +143.72 Hz); 1 Hz as in test_stability
     crit = ana.critical
-    g = generalized_nyquist(kp257)
+    sys_ = build_system(kp257)
+    g = generalized_nyquist(sys_.device, sys_.grid)
     f_ab = sorted([crit.f_alphabeta_hz, 2 * kp257.machine.f1_hz - crit.f_alphabeta_hz])
     np.testing.assert_allclose(f_ab, sorted(g.oscillation_hz), atol=1.0)
 

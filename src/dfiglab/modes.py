@@ -320,6 +320,7 @@ def paper_modes_table(base: Case | None = None, kp_values: Sequence[float] = (1.
     from dfiglab.params import PAPER_CASE
     from dfiglab.poles import characteristic, closed_loop_poles
     from dfiglab.stability import generalized_nyquist
+    from dfiglab.system import build_system
 
     base = PAPER_CASE if base is None else base
     rows, part = [], None
@@ -328,19 +329,21 @@ def paper_modes_table(base: Case | None = None, kp_values: Sequence[float] = (1.
             c = with_overrides(base, {"pll.kp_pu": kp, "reshaping.mode": mode,
                                       "converter.delay_model": "pade"})
             ana = modal_analysis(closed_loop_model(c))
+            sys_ = build_system(c)
             crit = next(m for m in ana.visible if m.s.imag >= 0)
             osc = next((m.s for m in ana.visible
                         if 20.0 < m.f_dq_hz <= 2000.0 and m.real_per_s >= -300.0), None)
-            res = float(abs(characteristic(c, [crit.s])[0])
-                        / max(abs(characteristic(c, [crit.s + 10.0])[0]), 1e-300))
-            ps = closed_loop_poles(c)
+            res = float(abs(characteristic(sys_.device, sys_.grid, [crit.s])[0])
+                        / max(abs(characteristic(sys_.device, sys_.grid, [crit.s + 10.0])[0]),
+                              1e-300))
+            ps = closed_loop_poles(sys_.device, sys_.grid)
             near = None
             if osc is not None:
                 near = min((p.s for p in ps.poles), key=lambda q: abs(q - osc), default=None)
                 if near is not None and not (abs(near.real - osc.real) < 1.0
                                              and abs(near.imag - osc.imag) <= 0.005 * abs(osc.imag)):
                     near = None
-            g = generalized_nyquist(c)
+            g = generalized_nyquist(sys_.device, sys_.grid)
             rows.append(PaperModeRow(kp, mode, crit.s, osc, c.machine.f1_hz, res, near,
                                      g.oscillation_hz, g.stable, ana.stable, ps.rhp_count,
                                      ana.rhp_count))
