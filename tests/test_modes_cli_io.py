@@ -4,13 +4,18 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from matplotlib.figure import Figure
 
+from dfiglab import with_overrides
 from dfiglab.admittance import admittance_dq
 from dfiglab.cli import main
 from dfiglab.discrete import discrete_model
+from dfiglab.io.jsonable import to_jsonable
 from dfiglab.io.pycontrol import from_frd, to_frd, to_statespace
 from dfiglab.modes import modal_analysis, paper_modes_table
+from dfiglab.operating import NoOperatingPointError
 from dfiglab.plots.modes import plot_paper_modes, plot_participation
 from dfiglab.statespace import closed_loop_model, device_model
 
@@ -108,3 +113,21 @@ def test_plots_return_figures(kp257):
     table = paper_modes_table(kp_values=(2.57,), reshaping=("none", "gz1"))
     _no_nan(table)
     assert isinstance(plot_paper_modes(table), Figure)
+
+
+@settings(max_examples=20, deadline=None)
+@given(kp=st.floats(0.3, 8.0), scr=st.floats(2.05, 6.0), q=st.floats(-0.5, 0.3),
+       mode=st.sampled_from(["none", "gz1", "gz2"]), discrete=st.booleans(),
+       rs=st.booleans())
+def test_property_modes_summary_is_finite_json(kp, scr, q, mode, discrete, rs):
+    from dfiglab import PAPER_CASE
+    from dfiglab.modes import modes_summary
+
+    c = with_overrides(PAPER_CASE, {"pll.kp_pu": kp, "grid.scr": scr, "operating.q_ref_pu": q,
+                                    "reshaping.mode": mode, "model.include_stator_resistance": rs})
+    try:
+        d = modes_summary(c, discrete=discrete, n_modes=4)
+    except NoOperatingPointError:
+        return
+    _no_nan(to_jsonable(d))
+    assert abs(sum(d["critical_mode"]["group_participation"].values()) - 1) < 1e-12
