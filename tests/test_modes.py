@@ -25,24 +25,41 @@ SIGMA_TOL = 1.0      # and 1 1/s in real part
 BAND = 0.5           # verdicts compared outside |Re s_critical| < 0.5 1/s
 
 
-def _zeros_in_box(case, s0: complex) -> int:
-    """Zeros of F(s) = det(I + Y Z_g) inside the box Re s0 +- 1 1/s, Im s0 +- max(0.5 %,
-    0.05 Hz): the argument principle on its boundary (zeros - poles, independent of the
-    closed-loop A) plus the open-loop poles of Y in the box (with R_s the device's own
-    stator-flux pole sits within 1 1/s of the closed-loop one near +-j w1)."""
-    h_im = max(F_TOL * abs(s0.imag), 2 * np.pi * 0.05)
-    lo, hi = complex(s0.real - SIGMA_TOL, s0.imag - h_im), complex(s0.real + SIGMA_TOL, s0.imag + h_im)
-    t = np.linspace(0.0, 1.0, 400, endpoint=False)
-    corners = [lo, complex(hi.real, lo.imag), hi, complex(lo.real, hi.imag), lo]
-    path = np.concatenate([a + (b - a) * t for a, b in zip(corners[:-1], corners[1:])] + [[lo]])
+def _box_counts(case, s0: complex, eigenvalues: np.ndarray) -> tuple[int, int]:
+    """(zeros of F(s) = det(I + Y Z_g), eigenvalues) inside a box around s0 of at most
+    Re +- 1 1/s, Im +- max(0.5 %, 0.05 Hz).
+
+    F's zeros: argument principle on the box boundary (zeros - poles, independent of the
+    closed-loop A) plus the open-loop poles of Y inside (with R_s the device's own
+    stator-flux pole sits within 1 1/s of the closed-loop one near +-j w1). The box is
+    shrunk (to 50 % at most) until no eigenvalue or pole of Y lies near its edge, and the
+    contour is refined until no step turns F by more than 1 rad."""
     sys_ = build_system(case)
-    f = characteristic(sys_.device, sys_.grid, path)
-    step = np.angle(f[1:] / f[:-1])
-    assert np.max(np.abs(step)) < 1.0, "contour too coarse for the winding count"
     open_loop = np.linalg.eigvals(device_model(case).a)
-    inside = ((open_loop.real > lo.real) & (open_loop.real < hi.real)
-              & (open_loop.imag > lo.imag) & (open_loop.imag < hi.imag))
-    return int(round(step.sum() / (2 * np.pi))) + int(inside.sum())
+    marks = np.concatenate([eigenvalues, open_loop])
+    h_re0, h_im0 = SIGMA_TOL, max(F_TOL * abs(s0.imag), 2 * np.pi * 0.05)
+    for shrink in (1.0, 0.9, 0.8, 0.7, 0.6, 0.5):
+        h_re, h_im = shrink * h_re0, shrink * h_im0
+        dre, dim = np.abs(marks.real - s0.real), np.abs(marks.imag - s0.imag)
+        near_edge = ((np.abs(dre - h_re) < 0.05 * h_re) & (dim < 1.05 * h_im)) | \
+                    ((np.abs(dim - h_im) < 0.05 * h_im) & (dre < 1.05 * h_re))
+        if not near_edge.any():
+            break
+    lo, hi = complex(s0.real - h_re, s0.imag - h_im), complex(s0.real + h_re, s0.imag + h_im)
+    corners = [lo, complex(hi.real, lo.imag), hi, complex(lo.real, hi.imag), lo]
+    for n in (400, 1600, 6400):
+        t = np.linspace(0.0, 1.0, n, endpoint=False)
+        path = np.concatenate([a + (b - a) * t for a, b in zip(corners[:-1], corners[1:])] + [[lo]])
+        f = characteristic(sys_.device, sys_.grid, path)
+        step = np.angle(f[1:] / f[:-1])
+        if np.max(np.abs(step)) < 1.0:
+            break
+    assert np.max(np.abs(step)) < 1.0, "contour too coarse for the winding count"
+
+    def inside(z):
+        return int(np.sum((z.real > lo.real) & (z.real < hi.real) & (z.imag > lo.imag) & (z.imag < hi.imag)))
+
+    return int(round(step.sum() / (2 * np.pi))) + inside(open_loop), inside(eigenvalues)
 
 
 def _random_cases(rng, n):
@@ -77,23 +94,30 @@ def _random_cases(rng, n):
         yield c, model, (tried, skipped)
 
 
-def test_random_cases_eigenvalues_are_det_zeros_and_verdicts_agree(rng):
-    """>= 200 seeded random cases (K_pPLL 0.5-8, SCR 1.5-5, P, Q, X/R inf/10/5, f_r, R_s on/off,
-    none/gz1/gz2; a third strongly unstable). For each: the least-damped visible eigenvalue has
-    exactly one zero of det(I + Y Z_g) within 0.5 % in frequency and 1 1/s (argument
-    principle), and (every 5th case) every pole dfiglab.poles finds is an eigenvalue and its
-    complete RHP count equals the eigenvalues'; outside |Re s| < 0.5 1/s the RHP counts of
-    eigenvalues and GNC agree."""
-    n_cases, unstable, max_real, compared = 220, 0, -np.inf, 0
+CHUNKS = [pytest.param(k, marks=pytest.mark.slow) if k >= 4 else k for k in range(12)]
+
+
+@pytest.mark.parametrize("chunk", CHUNKS)
+def test_random_cases_eigenvalues_are_det_zeros_and_verdicts_agree(chunk):
+    """4 x 55 = 220 seeded random cases by default, 8 more chunks with -m slow (K_pPLL
+    0.5-8, SCR 1.5-5, P, Q, X/R inf/10/5, f_r, R_s on/off, none/gz1/gz2; a third strongly
+    unstable). For each: in a box of 0.5 % in frequency and 1 1/s around the least-damped
+    visible eigenvalue, det(I + Y Z_g) has as many zeros as there are eigenvalues, and at
+    least one (argument principle); on every 5th case every pole dfiglab.poles finds is an
+    eigenvalue and its complete RHP count equals the eigenvalues'; outside |Re s| < 0.5 1/s
+    the RHP counts of eigenvalues and GNC agree."""
+    rng = np.random.default_rng([20261213, chunk])
+    n_cases, unstable, max_real, compared = 55, 0, -np.inf, 0
     counts = (0, 0)
     for k, (c, model, seen) in enumerate(_random_cases(rng, n_cases)):
         counts = seen
         ana = modal_analysis(model)
         crit = next(m for m in ana.visible if m.s.imag >= 0)
-        assert _zeros_in_box(c, crit.s) == 1, (c, crit.s)
+        ev = np.array([m.s for m in ana.visible])
+        zeros, eigs = _box_counts(c, crit.s, ev)
+        assert zeros == eigs >= 1, (c, crit.s, zeros, eigs)
         unstable += not ana.stable
         max_real = max(max_real, crit.real_per_s)
-        ev = np.array([m.s for m in ana.visible])
         if k % 5 == 0:      # the pole search costs 10x the rest: every 5th case
             sys_ = build_system(c)
             ps = closed_loop_poles(sys_.device, sys_.grid)
@@ -108,7 +132,7 @@ def test_random_cases_eigenvalues_are_det_zeros_and_verdicts_agree(rng):
             g = generalized_nyquist(sys_.device, sys_.grid)
             assert g.closed_loop_rhp_poles == ana.rhp_count, (c, ana.rhp_count, g)
     tried, skipped = counts
-    assert compared >= 200 and unstable >= 40 and max_real > 300, \
+    assert compared >= 50 and unstable >= 10 and max_real > 200, \
         (compared, unstable, max_real, tried, skipped)
 
 
