@@ -120,9 +120,21 @@ def _matrix(model) -> np.ndarray:
 
 
 def modal_analysis(model) -> ModalAnalysis:
-    """Eigenvalues, participation factors and mode shapes of a LinearModel (A) or a
-    DiscreteModel (F, eigenvalues z mapped to s = ln(z)/T_s; z = 0 maps to
-    Re s = ln(1e-300)/T_s, a finite stand-in for a dead-beat state)."""
+    """Eigenvalues, participation factors and mode shapes of a model.
+
+    Parameters
+    ----------
+    model : LinearModel or DiscreteModel
+        Continuous (eigenvalues of A [1/s]) or discrete (eigenvalues z of F mapped to
+        s = ln(z)/T_s; z = 0 maps to Re s = ln(1e-300)/T_s, a finite stand-in for a
+        dead-beat state).
+
+    Returns
+    -------
+    ModalAnalysis
+        ``modes`` (n,) least damped first, ``participation_complex`` (n_states, n_modes),
+        ``left`` (n_modes, n_states), ``right`` (n_states, n_modes) in the same order.
+    """
     a = _matrix(model)
     lam, v = np.linalg.eig(a)
     w = np.linalg.inv(v)
@@ -198,6 +210,22 @@ def sensitivities(case: Case, parameters: Sequence[str] = SENSITIVITY_PARAMETERS
     ``h = relative_step max(|p|, 1e-3)``; where p - h has no operating point (e.g. SCR at
     the nose of the P-V curve, where dV_s/dSCR is unbounded) the forward difference is
     used and ``one_sided`` is set.
+
+    Parameters
+    ----------
+    case : Case
+    parameters : sequence of str
+        Dotted numeric case keys (default :data:`SENSITIVITY_PARAMETERS`).
+    mode : Mode, optional
+        A mode of ``modal_analysis(system_model(case, discrete, pll))``.
+    discrete, pll : as in :func:`system_model`.
+    relative_step : float
+        Relative finite-difference step of the parameter [-].
+
+    Returns
+    -------
+    (ModalAnalysis, list of Sensitivity)
+        The analysis of the nominal model and one ``d s/d p`` [1/s per unit of p] per key.
     """
     base = system_model(case, discrete, pll)
     ana = modal_analysis(base)
@@ -243,7 +271,18 @@ def _mode_dict(ana: ModalAnalysis, m: Mode, top: int = 5) -> dict:
 
 def modes_summary(case: Case, discrete: bool = False, pll: str = "sampled",
                   n_modes: int | None = None) -> dict:
-    """Everything ``dfiglab modes --json`` prints, as plain data (no NaN/inf)."""
+    """Everything ``dfiglab modes --json`` prints, as plain data (no NaN/inf).
+
+    Parameters
+    ----------
+    case : Case
+    discrete : bool
+        The z-domain model of the digital controller instead of the continuous one.
+    pll : {"sampled", "continuous"}
+        PLL of the discrete model (as the simulator's ``SimOptions.pll``).
+    n_modes : int, optional
+        How many least-damped modes to list (all when None).
+    """
     ana, sens = sensitivities(case, discrete=discrete, pll=pll)
     crit = ana.critical
     modes = ana.modes if n_modes is None else ana.modes[:n_modes]

@@ -315,8 +315,27 @@ def device_model(case: Case, op: OperatingPoint | None = None) -> LinearModel:
     """The DFIG + RSC + PLL seen from the PCC: input v_s, outputs (i_s, i_r) [p.u.].
 
     ``transfer_s`` of ``select(("i_s_d", "i_s_q"), ("v_s_d", "v_s_q"))`` is Y_dq of eq. (8)
-    with the Pade delay. Raises ParameterError for options without a realisation and
-    NoOperatingPointError beyond the nose of the P-V curve.
+    with the Pade delay.
+
+    Parameters
+    ----------
+    case : Case
+        The case (``reshaping.mode``, ``converter.pade_order``,
+        ``model.include_stator_resistance`` as in the analytical model).
+    op : OperatingPoint, optional
+        Its operating point (computed when omitted).
+
+    Returns
+    -------
+    LinearModel
+        A (n, n), B (n, 2), C (4, n), D (4, 2); n = 8 + 2 pade_order + filter states.
+
+    Raises
+    ------
+    ParameterError
+        For options without a finite realisation (sampled hold or PLL).
+    NoOperatingPointError
+        Beyond the nose of the P-V curve.
     """
     return _assemble(case, op, with_grid=False)
 
@@ -326,5 +345,18 @@ def closed_loop_model(case: Case, op: OperatingPoint | None = None) -> LinearMod
 
     Its eigenvalues are the closed-loop poles (zeros of det(I + Y Z_g), dfiglab.poles,
     with the same Pade delay), plus the stator-flux mode at +-j w1 when R_s = R_g = 0.
+
+    Parameters
+    ----------
+    case : Case
+        The case, as for :func:`device_model`; the grid from ``grid.scr``,
+        ``grid.x_over_r``.
+    op : OperatingPoint, optional
+        Its operating point (computed when omitted).
+
+    Returns
+    -------
+    LinearModel
+        A (n, n), B (n, 2), C (6, n), D (6, 2) [p.u., time in s], same n as the device.
     """
     return _assemble(case, op, with_grid=True)
