@@ -176,3 +176,17 @@ def test_property_device_model_equals_admittance(kp, scr, p, xr, mode, order, si
         return
     y = admittance_full_s(c, s)
     assert np.max(np.abs(_y_ss(c, s) - y)) <= 1e-9 * np.abs(y).max()
+
+
+def test_pade3_mode_equals_the_exact_delay_pole(kp257):
+    # the published analytical model has the exact delay: its pole (pole search on
+    # det(I + Y Z_g) with exp(-s tau)) vs the order-3 state-space eigenvalue; measured 1e-10
+    from dfiglab.modes import modal_analysis
+    from dfiglab.poles import closed_loop_poles
+    from dfiglab.system import build_system
+
+    sys_ = build_system(kp257)
+    assert kp257.converter.delay_model == "exact"
+    pole = closed_loop_poles(sys_.device, sys_.grid).poles[0].s
+    crit = modal_analysis(closed_loop_model(kp257)).critical.s
+    assert abs(complex(crit.real, abs(crit.imag)) - pole) < 1e-6
