@@ -66,7 +66,7 @@ def test_modes_out_writes_json_and_png_and_never_overwrites(tmp_path, capsys):
     assert main(["modes", "--set", "pll.kp_pu=2.57", "--out", str(out)]) == 0
     assert (out / "participation.png").stat().st_size > 1000
     d = json.loads((out / "modes.json").read_text())
-    assert d["rhp_modes"] == 2
+    assert d["rhp_modes"] == 2 and d["files"] == ["modes.json", "participation.png"]
     other = tmp_path / "user"
     other.mkdir()
     (other / "notes.txt").write_text("mine")

@@ -102,10 +102,11 @@ def run(args: argparse.Namespace) -> int:
 
         ana = modal_analysis(system_model(case, args.discrete, args.pll))
         fig = plot_participation(ana)
+        # modes.json lists what this command wrote (the record of dfiglab's files in DIR)
+        d = dict(d, files=["modes.json", "participation.png"])
         _write_atomic(out / "participation.png", lambda p: fig.savefig(p, dpi=110, format="png"))
         text = json.dumps(to_jsonable(d), indent=2, allow_nan=False)
         _write_atomic(out / "modes.json", lambda p: Path(p).write_text(text + "\n"))
-        d = dict(d, written=[str(out / "modes.json"), str(out / "participation.png")])
     if args.json:
         print_json(d)
     else:
