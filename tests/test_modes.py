@@ -103,9 +103,9 @@ def test_random_cases_eigenvalues_are_det_zeros_and_verdicts_agree(chunk):
     0.5-8, SCR 1.5-5, P, Q, X/R inf/10/5, f_r, R_s on/off, none/gz1/gz2; a third strongly
     unstable). For each: in a box of 0.5 % in frequency and 1 1/s around the least-damped
     visible eigenvalue, det(I + Y Z_g) has as many zeros as there are eigenvalues, and at
-    least one (argument principle); on every 5th case every pole dfiglab.poles finds is an
-    eigenvalue and its complete RHP count equals the eigenvalues'; outside |Re s| < 0.5 1/s
-    the RHP counts of eigenvalues and GNC agree."""
+    least one (argument principle); on every 5th case (every case in the slow chunks) every
+    pole dfiglab.poles finds is an eigenvalue and its complete RHP count equals the
+    eigenvalues'; outside |Re s| < 0.5 1/s the RHP counts of eigenvalues and GNC agree."""
     rng = np.random.default_rng([20261213, chunk])
     n_cases, unstable, max_real, compared = 55, 0, -np.inf, 0
     counts = (0, 0)
@@ -118,7 +118,7 @@ def test_random_cases_eigenvalues_are_det_zeros_and_verdicts_agree(chunk):
         assert zeros == eigs >= 1, (c, crit.s, zeros, eigs)
         unstable += not ana.stable
         max_real = max(max_real, crit.real_per_s)
-        if k % 5 == 0:      # the pole search costs 10x the rest: every 5th case
+        if k % (5 if chunk < 4 else 1) == 0:   # the pole search costs 10x the rest
             sys_ = build_system(c)
             ps = closed_loop_poles(sys_.device, sys_.grid)
             assert ps.complete and ps.rhp_count == ana.rhp_count, (c, ps.rhp_count, ana.rhp_count)
