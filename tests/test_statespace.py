@@ -190,3 +190,27 @@ def test_pade3_mode_equals_the_exact_delay_pole(kp257):
     pole = closed_loop_poles(sys_.device, sys_.grid).poles[0].s
     crit = modal_analysis(closed_loop_model(kp257)).critical.s
     assert abs(complex(crit.real, abs(crit.imag)) - pole) < 1e-6
+
+
+def test_series_capacitor_states_match_the_rlc_grid_impedance(kp257, monkeypatch):
+    """With a series capacitor (k = X_C/X_L = 0.3, 1/C = k w1^2 l_g) the closed loop from v_g
+    to i_s equals (I + Y Z_g)^-1 Y with Z_g = R + l_g (sI + w1 J) + (1/C)(sI + w1 J)^-1
+    written here independently; v_c are the two "grid" states. (The capacitor is forced
+    through capacitor_elastance: the case field grid.series_compensation is another branch's.)"""
+    import dfiglab.statespace as ss
+    from dfiglab.grid import grid_rl
+
+    c = with_overrides(kp257, dict(PADE, **{"grid.x_over_r": 10.0}))
+    r_g, l_g = grid_rl(c)
+    e = 0.3 * c.omega1**2 * l_g
+    monkeypatch.setattr(ss, "capacitor_elastance", lambda case: e)
+    m = closed_loop_model(c)
+    assert m.states[4:6] == ("v_c_d", "v_c_q") and m.groups[4:6] == ("grid", "grid")
+    s = _s_axis(c)
+    s = s[np.abs(np.abs(s) - c.omega1) > 5.0]
+    jw = s[:, None, None] * np.eye(2) + c.omega1 * np.array([[0.0, -1.0], [1.0, 0.0]])
+    z = r_g * np.eye(2) + l_g * jw + e * np.linalg.inv(jw)
+    y = admittance_full_s(c, s)
+    expected = np.linalg.solve(np.eye(2) + y @ z, y)
+    got = m.select(("i_s_d", "i_s_q"), ("v_g_d", "v_g_q")).transfer_s(s)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.abs(expected).max())

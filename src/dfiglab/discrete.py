@@ -4,7 +4,8 @@ Exact for the simulator's digital implementation (``emt.kernels.run_samples``,
 docs/simulator.md) linearised at the operating point: one row of ``x_{k+1} = F x_k`` per
 state, with the state taken at the sample instant t_k just before the controller runs:
 
-* plant (machine + series R-L grid, R_s always kept as in the simulator), psi_t, psi_r (4):
+* plant (machine + series R-L grid, R_s always kept as in the simulator), psi_t, psi_r (4)
+  and, with a series capacitor, its voltage v_c (2):
   over [t_k, t_{k+1}] with the held converter voltage, ``Phi = e^{A_p T_s}`` and
   ``Gamma = int_0^T_s e^{A_p t} dt B_p`` (one matrix exponential of the augmented matrix);
 * measurement: i_r(t_k) and the PCC voltage at the left limit v_s(t_k^-), which still sees
@@ -92,10 +93,14 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
     Returns
     -------
     DiscreteModel
-        F of shape (n, n), n = 4 + 2 + 2 + (0, 2, 1 for none, gz1, gz2) + 2 + 2 n_delay.
+        F of shape (n, n), n = 4 (+ 2 with a series capacitor) + 2 + 2 + (0, 2, 1 for
+        none, gz1, gz2) + 2 + 2 n_delay.
     """
     if pll not in PLL_OPTIONS:
         raise ParameterError(f"pll: {pll!r} is not one of {', '.join(PLL_OPTIONS)}")
+    if getattr(case.grid, "impedance_file", ""):
+        raise ParameterError("grid.impedance_file: a tabulated grid impedance has no "
+                             "discrete-time model (the simulator does not run it either)")
     case = simulation_case(case)
     op = operating_point(case)
     nd = delay_split(case)
@@ -103,7 +108,9 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
     mode = case.reshaping.mode
     b_f, a_f, g12, g22 = reshaping_filter(case, op, mode)   # raises for "ideal"
     n_filter = {"none": 0, "gz1": 2, "gz2": 1}[mode]
-    names = [(s, "machine") for s in ("psi_t_d", "psi_t_q", "psi_r_d", "psi_r_q")]
+    pb = plant_block(case, with_grid=True, r_s=case.machine.r_s_pu)
+    plant = pb.states                       # psi_t, psi_r (+ v_c with a series capacitor)
+    names = list(zip(plant, pb.groups))
     names += [("theta_pll", "pll"), ("x_pll", "pll"), ("xi_d", "current_loop"),
               ("xi_q", "current_loop")]
     names += [(f"filter_{k + 1}", "reshaping") for k in range(n_filter)]
@@ -111,10 +118,10 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
     names += [(f"buffer{k + 1}_{ax}", "delay") for k in range(nd) for ax in "dq"]
     x = _Rows(names)
     n = x.n
-    pb = plant_block(case, with_grid=True, r_s=case.machine.r_s_pu)
     a_p, b_r = pb.a, pb.b[:, 2:]             # plant driven by v_r (v_g is constant)
     c_ir, c_vs, d_vs = pb.c[2:4], pb.c[4:6], pb.d[4:6, 2:]
-    y = np.vstack([x[s] for s in ("psi_t_d", "psi_t_q", "psi_r_d", "psi_r_q")])
+    y = np.vstack([x[s] for s in plant])
+    n_p = len(plant)
     va = x.pair("v_a")
     th, xp = x["theta_pll"], x["x_pll"]
     kp_pll, ki_pll = case.pll_gains
@@ -153,21 +160,22 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
         new["x_pll"] = xp + ts * ki_pll * vq_c
         phi, gam = _zoh(a_p, b_r, ts)
         y_next = phi @ y + gam @ va_next
-        for k, s in enumerate(("psi_t_d", "psi_t_q", "psi_r_d", "psi_r_q")):
+        for k, s in enumerate(plant):
             new[s] = y_next[k]
     else:
-        # continuous PLL integrated with the plant: states (psi, theta, x), input v_a
-        a_aug = np.zeros((6, 6))
-        b_aug = np.zeros((6, 2))
-        a_aug[:4, :4], b_aug[:4] = a_p, b_r
+        # continuous PLL integrated with the plant: states (plant, theta, x), input v_a
+        a_aug = np.zeros((n_p + 2, n_p + 2))
+        b_aug = np.zeros((n_p + 2, 2))
+        a_aug[:n_p, :n_p], b_aug[:n_p] = a_p, b_r
         vq_row_y, vq_row_u = c_vs[1], d_vs[1]
-        a_aug[4, :4], a_aug[4, 4], a_aug[4, 5] = kp_pll * vq_row_y, -kp_pll * v_sd0, 1.0
-        a_aug[5, :4], a_aug[5, 4] = ki_pll * vq_row_y, -ki_pll * v_sd0
-        b_aug[4], b_aug[5] = kp_pll * vq_row_u, ki_pll * vq_row_u
+        a_aug[n_p, :n_p], a_aug[n_p, n_p], a_aug[n_p, n_p + 1] = \
+            kp_pll * vq_row_y, -kp_pll * v_sd0, 1.0
+        a_aug[n_p + 1, :n_p], a_aug[n_p + 1, n_p] = ki_pll * vq_row_y, -ki_pll * v_sd0
+        b_aug[n_p], b_aug[n_p + 1] = kp_pll * vq_row_u, ki_pll * vq_row_u
         phi, gam = _zoh(a_aug, b_aug, ts)
         z_now = np.vstack([y, th, xp])
         z_next = phi @ z_now + gam @ va_next
-        for k, s in enumerate(("psi_t_d", "psi_t_q", "psi_r_d", "psi_r_q", "theta_pll", "x_pll")):
+        for k, s in enumerate(plant + ("theta_pll", "x_pll")):
             new[s] = z_next[k]
     f = np.vstack([new[s] for s in x.names])
     options = {"model": "discrete-time (z-domain) model of the digital controller",
@@ -176,7 +184,8 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
                "pll": pll, "r_s_pu": case.machine.r_s_pu,
                "include_stator_resistance": True, "reshaping": mode,
                "reshaping_discretisation": "Tustin", "current_pi": "Tustin",
-               "grid": f"SCR {case.grid.scr:g}, X/R {case.grid.x_over_r:g}"}
+               "grid": f"SCR {case.grid.scr:g}, X/R {case.grid.x_over_r:g}, series "
+                       f"compensation {getattr(case.grid, 'series_compensation', 0.0):g}"}
     return DiscreteModel(f, ts, tuple(x.names), tuple(x.groups), options, op)
 
 

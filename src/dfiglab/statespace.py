@@ -51,11 +51,11 @@ from dfiglab.pade import pade_statespace
 from dfiglab.params import Case, ParameterError
 
 __all__ = ["STATE_GROUPS", "Block", "LinearModel", "connect", "device_model",
-           "closed_loop_model", "plant_block", "model_options"]
+           "closed_loop_model", "plant_block", "model_options", "capacitor_elastance"]
 
 STATE_GROUPS: tuple[str, ...] = ("machine", "current_loop", "pll", "delay", "reshaping", "grid")
 """Groups of states for participation sums. A series R-L grid has no state of its own (its
-flux is part of ``psi_t = psi_s + l_g i_s``), so "grid" is empty for today's grids."""
+flux is part of ``psi_t = psi_s + l_g i_s``); a series capacitor adds v_c to "grid"."""
 
 J = np.array([[0.0, -1.0], [1.0, 0.0]])
 I2 = np.eye(2)
@@ -73,6 +73,12 @@ class Block:
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
     group: str
+    state_groups: tuple[str, ...] = ()
+
+    @property
+    def groups(self) -> tuple[str, ...]:
+        """Group of each state (``state_groups`` when given, else ``group`` for all)."""
+        return self.state_groups or tuple(self.group for _ in self.states)
 
     def __post_init__(self) -> None:
         n, m, p = len(self.states), len(self.inputs), len(self.outputs)
@@ -155,7 +161,7 @@ def connect(blocks: list[Block], external: tuple[str, ...], outputs: tuple[str, 
     for row, name in enumerate(outputs):
         sel[row, ys.index(name)] = 1.0
     states = tuple(s for b in blocks for s in b.states)
-    groups = tuple(b.group for b in blocks for _ in b.states)
+    groups = tuple(g for b in blocks for g in b.groups)
     return a_cl, b_cl, sel @ m @ cc, sel @ m @ dd @ e, states, groups
 
 
@@ -174,8 +180,21 @@ def _dq(name: str) -> tuple[str, str]:
     return f"{name}_d", f"{name}_q"
 
 
+def capacitor_elastance(case: Case) -> float:
+    """1/C [p.u./s] of a series capacitor, ``k omega_1^2 l_g`` from X_C = k X_L at f_1
+    (``grid.series_compensation`` = k, when the case has that field; 0 = no capacitor)."""
+    k = float(getattr(case.grid, "series_compensation", 0.0))
+    if k == 0.0:
+        return 0.0
+    return k * case.omega1**2 * grid_rl(case)[1]
+
+
 def plant_block(case: Case, with_grid: bool, r_s: float | None = None) -> Block:
-    """Machine (+ series grid) of eqs. (1)-(2), states psi_t (or psi_s) and psi_r.
+    """Machine (+ series grid) of eqs. (1)-(2), states psi_t (or psi_s), psi_r and, with a
+    series capacitor, its voltage v_c (group "grid")::
+
+        d psi_t/dt = v_g - v_c - (R_s + R_g) i_s - j w1 psi_t
+        d v_c/dt   = i_s / C - j w1 v_c
 
     Inputs (v_g or v_s, v_r); outputs (i_s, i_r) and, with the grid, the PCC voltage v_s.
     ``r_s`` defaults to the analytical model's choice (``model.include_stator_resistance``).
@@ -186,29 +205,45 @@ def plant_block(case: Case, with_grid: bool, r_s: float | None = None) -> Block:
     if r_s is None:
         r_s = m.r_s_pu if case.model.include_stator_resistance else 0.0
     r_g, l_g = grid_rl(case) if with_grid else (0.0, 0.0)
+    e = capacitor_elastance(case) if with_grid else 0.0
+    n = 6 if e > 0 else 4
     lt = l_s + l_g
     det = lt * l_r - l_m**2
     c11, c12, c22 = l_r / det, -l_m / det, lt / det
     w1, wsl = case.omega1, 2 * np.pi * m.slip_frequency_hz
-    z = np.zeros((2, 2))
-    # i_s = c11 psi_t + c12 psi_r, i_r = c12 psi_t + c22 psi_r
-    ci_s = np.hstack([c11 * I2, c12 * I2])
-    ci_r = np.hstack([c12 * I2, c22 * I2])
-    a = np.vstack([-(r_s + r_g) * ci_s - np.hstack([w1 * J, z]),
-                   -m.r_r_pu * ci_r - np.hstack([z, wsl * J])])
-    b = np.vstack([np.hstack([I2, z]), np.hstack([z, I2])])        # inputs (v_g, v_r)
+    # i_s = c11 psi_t + c12 psi_r, i_r = c12 psi_t + c22 psi_r (v_c columns zero)
+    ci_s = np.zeros((2, n))
+    ci_r = np.zeros((2, n))
+    ci_s[:, :4] = np.hstack([c11 * I2, c12 * I2])
+    ci_r[:, :4] = np.hstack([c12 * I2, c22 * I2])
+    a = np.zeros((n, n))
+    a[0:2] = -(r_s + r_g) * ci_s
+    a[0:2, 0:2] -= w1 * J
+    a[2:4] = -m.r_r_pu * ci_r
+    a[2:4, 2:4] -= wsl * J
+    if e > 0:
+        a[0:2, 4:6] = -I2
+        a[4:6] = e * ci_s
+        a[4:6, 4:6] -= w1 * J
+    b = np.zeros((n, 4))                                    # inputs (v_g, v_r)
+    b[0:2, 0:2] = I2
+    b[2:4, 2:4] = I2
     c = np.vstack([ci_s, ci_r])
     d = np.zeros((4, 4))
     outputs = _dq("i_s") + _dq("i_r")
     if with_grid:
-        # v_s = v_g - R_g i_s - l_g (c11 dpsi_t + c12 dpsi_r) - l_g w1 J i_s
-        di = np.hstack([c11 * I2, c12 * I2])
-        c = np.vstack([c, -r_g * ci_s - l_g * di @ a - l_g * w1 * J @ ci_s])
-        d = np.vstack([d, np.hstack([I2, z]) - l_g * di @ b])
+        # v_s = v_g - v_c - R_g i_s - l_g (c11 dpsi_t + c12 dpsi_r) - l_g w1 J i_s
+        c_vc = np.zeros((2, n))
+        if e > 0:
+            c_vc[:, 4:6] = I2
+        c = np.vstack([c, -c_vc - r_g * ci_s - l_g * ci_s @ a - l_g * w1 * J @ ci_s])
+        d = np.vstack([d, np.hstack([I2, np.zeros((2, 2))]) - l_g * ci_s @ b])
         outputs = outputs + _dq("v_s")
     flux = "psi_t" if with_grid else "psi_s"
     inputs = (_dq("v_g") if with_grid else _dq("v_s")) + _dq("v_r")
-    return Block(a, b, c, d, _dq(flux) + _dq("psi_r"), inputs, outputs, "machine")
+    states = _dq(flux) + _dq("psi_r") + (_dq("v_c") if e > 0 else ())
+    groups = ("machine",) * 4 + ("grid",) * (n - 4)
+    return Block(a, b, c, d, states, inputs, outputs, "machine", groups)
 
 
 def _pll_block(case: Case, op: OperatingPoint) -> Block:
@@ -268,6 +303,10 @@ def _delay_block(case: Case) -> Block | None:
 
 
 def _check_representable(case: Case) -> None:
+    if getattr(case.grid, "impedance_file", ""):
+        raise ParameterError("grid.impedance_file: a tabulated grid impedance has no "
+                             "state-space model; use a Thevenin grid (scr, x_over_r, "
+                             "series_compensation) here")
     if case.converter.hold_model == "sampled":
         raise ParameterError("converter.hold_model: 'sampled' has no finite state-space "
                              "realisation (x/sinh x); use 'delay' here, or the discrete "
@@ -281,18 +320,21 @@ def _check_representable(case: Case) -> None:
 def model_options(case: Case, with_grid: bool = True) -> dict:
     """The model options a state-space result was computed with (for every summary).
 
-    ``lossless_stator_flux``: R_s (as modelled) + R_g = 0 with the grid, so the total stator
-    flux has the undamped mode at dq +-j w1 that no control input reaches."""
+    ``lossless_stator_flux``: R_s (as modelled) + R_g = 0 with the grid and no series
+    capacitor, so the total stator flux has the undamped mode at dq +-j w1 that no control
+    input reaches."""
     r_s = case.machine.r_s_pu if case.model.include_stator_resistance else 0.0
     r_g = grid_rl(case)[0] if with_grid else 0.0
+    e = capacitor_elastance(case) if with_grid else 0.0
     return {"model": "continuous state-space (analytical block assembly)",
             "f1_hz": case.machine.f1_hz,
-            "lossless_stator_flux": bool(with_grid and r_s + r_g == 0.0),
+            "lossless_stator_flux": bool(with_grid and r_s + r_g == 0.0 and e == 0.0),
             "delay": f"Pade order {case.converter.pade_order} of exp(-{case.converter.delay_samples:g} "
                      f"T_s s), T_s = {case.converter.sample_time_s:g} s",
             "include_stator_resistance": case.model.include_stator_resistance,
             "reshaping": case.reshaping.mode, "pll": "continuous (eq. 7)",
-            "grid": f"SCR {case.grid.scr:g}, X/R {case.grid.x_over_r:g}"}
+            "grid": f"SCR {case.grid.scr:g}, X/R {case.grid.x_over_r:g}, series "
+                    f"compensation {getattr(case.grid, 'series_compensation', 0.0):g}"}
 
 
 def _assemble(case: Case, op: OperatingPoint | None, with_grid: bool) -> LinearModel:
