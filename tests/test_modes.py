@@ -279,3 +279,28 @@ def test_paper_modes_table_three_methods_side_by_side():
     assert math.isclose(sum(part["group_participation"].values()), 1.0, rel_tol=1e-12)
     # the mode is a PLL / rotor-current-loop interaction: both take a large share
     assert part["group_participation"]["pll"] > 0.2 and part["group_participation"]["machine"] > 0.2
+
+
+@pytest.mark.parametrize("capacitor", [False, True])
+def test_discrete_model_converges_to_the_continuous_model_as_ts_shrinks(kp257, monkeypatch, capacitor):
+    """Independent of the kernel: with the continuous PLL and R_s kept, the z-domain model's
+    eigenvalues tend to the continuous state-space model's as T_s -> 0 (delay 1.5 T_s -> 0,
+    Tustin -> analog), first order in T_s: the 6 least-damped ones within 60 T_s |s|
+    (measured 37 T_s |s| with a series capacitor k = 0.3, whose sub-synchronous mode is then
+    unstable, +29.5 1/s)."""
+    import dfiglab.statespace as ss
+    from dfiglab.grid import grid_rl
+
+    errors = []
+    for ts in (1e-5, 2e-6):
+        c = with_overrides(kp257, {"model.include_stator_resistance": True, "grid.x_over_r": 10.0,
+                                   "converter.sample_time_s": ts, "reshaping.mode": "gz2"})
+        if capacitor:
+            e = 0.3 * c.omega1**2 * grid_rl(c)[1]
+            monkeypatch.setattr(ss, "capacitor_elastance", lambda case, e=e: e)
+        cont = modal_analysis(closed_loop_model(c))
+        disc = np.array([m.s for m in modal_analysis(discrete_model(c, "continuous")).modes])
+        err = max(np.min(np.abs(disc - m.s)) / abs(m.s) for m in cont.modes[:6])
+        assert err < 60 * ts, (ts, err)
+        errors.append(err)
+    assert errors[0] / errors[1] > 3.0          # first-order convergence (ratio of T_s: 5)
