@@ -192,15 +192,20 @@ def _pack(names, y, ctrl, buf):
     return out
 
 
-@pytest.mark.parametrize("pll,mode,delay", [("sampled", "none", 1.5), ("sampled", "gz1", 1.5),
-                                             ("continuous", "gz2", 1.5), ("sampled", "gz2", 0.5),
-                                             ("continuous", "none", 2.5)])
-def test_discrete_model_is_the_linearised_kernel_sample_map(kp257, pll, mode, delay):
+@pytest.mark.parametrize("pll,mode,delay,ki", [("sampled", "none", 1.5, 1.0), ("sampled", "gz1", 1.5, 1.0),
+                                                ("continuous", "gz2", 1.5, 1.0),
+                                                ("sampled", "gz2", 0.5, 1.0),
+                                                ("continuous", "none", 2.5, 1.0),
+                                                ("sampled", "gz1", 1.5, 0.0),
+                                                ("continuous", "none", 1.5, 0.0)])
+def test_discrete_model_is_the_linearised_kernel_sample_map(kp257, pll, mode, delay, ki):
     """F of the z-domain model vs a central-difference linearisation of one call of
     emt.kernels.run_samples (the simulator itself, RK4 with 2 substeps): 1e-6 relative
-    (RK4 truncation ~1e-9, differences ~1e-10); computation delays of 0, 1 and 2 samples."""
+    (RK4 truncation ~1e-9, differences ~1e-10); computation delays of 0, 1 and 2 samples;
+    K_i = 0 in both PI controllers (their integrator states are then left out)."""
     c = with_overrides(kp257, {"reshaping.mode": mode, "grid.x_over_r": 10.0,
-                               "converter.delay_samples": delay})
+                               "converter.delay_samples": delay, "pll.ki_pu": ki,
+                               "current_control.ki_printed": 1575.3 * ki})
     dm = discrete_model(c, pll)
     p, y0, c0, b0 = _kernel_state(c, pll)
     loc = _pack(dm.states, y0, c0, b0)

@@ -214,3 +214,18 @@ def test_series_capacitor_states_match_the_rlc_grid_impedance(kp257, monkeypatch
     expected = np.linalg.solve(np.eye(2) + y @ z, y)
     got = m.select(("i_s_d", "i_s_q"), ("v_g_d", "v_g_q")).transfer_s(s)
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+
+
+def test_zero_integral_gains_drop_the_integrator_states(kp257):
+    # K_i = 0 (P-only current control and PLL, allowed values): no decoupled eigenvalue at
+    # s = 0, and the device model still equals eq. (8) (whose s cancels analytically)
+    from dfiglab.modes import modal_analysis
+
+    c = with_overrides(kp257, dict(PADE, **{"current_control.ki_printed": 0.0, "pll.ki_pu": 0.0,
+                                            "reshaping.mode": "gz1"}))
+    m = closed_loop_model(c)
+    assert "x_pll" not in m.states and "xi_d" not in m.states
+    assert min(abs(mode.s) for mode in modal_analysis(m).modes) > 1e-3
+    s = _s_axis(c)
+    y = admittance_full_s(c, s)
+    assert np.max(np.abs(_y_ss(c, s) - y) / np.abs(y).max(axis=(1, 2), keepdims=True)) < 1e-9

@@ -111,8 +111,11 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
     pb = plant_block(case, with_grid=True, r_s=case.machine.r_s_pu)
     plant = pb.states                       # psi_t, psi_r (+ v_c with a series capacitor)
     names = list(zip(plant, pb.groups))
-    names += [("theta_pll", "pll"), ("x_pll", "pll"), ("xi_d", "current_loop"),
-              ("xi_q", "current_loop")]
+    kp_pll, ki_pll = case.pll_gains
+    kp_i, ki_i = case.current_pi_gains
+    # K_i = 0: no integrator state (it would be a decoupled eigenvalue at z = 1)
+    names += [("theta_pll", "pll")] + ([("x_pll", "pll")] if ki_pll else [])
+    names += [("xi_d", "current_loop"), ("xi_q", "current_loop")] if ki_i else []
     names += [(f"filter_{k + 1}", "reshaping") for k in range(n_filter)]
     names += [("v_a_d", "delay"), ("v_a_q", "delay")]
     names += [(f"buffer{k + 1}_{ax}", "delay") for k in range(nd) for ax in "dq"]
@@ -123,9 +126,8 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
     y = np.vstack([x[s] for s in plant])
     n_p = len(plant)
     va = x.pair("v_a")
-    th, xp = x["theta_pll"], x["x_pll"]
-    kp_pll, ki_pll = case.pll_gains
-    kp_i, ki_i = case.current_pi_gains
+    th = x["theta_pll"]
+    xp = x["x_pll"] if ki_pll else np.zeros(x.n)
     v_sd0 = op.v_sd0
     # measurements at t_k: i_r(t_k), v_s(t_k^-) with the voltage held before t_k
     i_r = c_ir @ y
@@ -143,9 +145,10 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
     else:
         g = np.zeros(n)
     e = -(ir_c + np.outer([g12, g22], g))
-    xi = x.pair("xi")
+    xi = x.pair("xi") if ki_i else np.zeros((2, x.n))
     u = (kp_i + 0.5 * ki_i * ts) * e + xi
-    new["xi_d"], new["xi_q"] = xi + ki_i * ts * e
+    if ki_i:
+        new["xi_d"], new["xi_q"] = xi + ki_i * ts * e
     v_new = u + np.outer([-op.v_rq0, op.v_rd0], th)   # e^{j theta_k} u
     if nd == 0:
         va_next = v_new
@@ -157,7 +160,8 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
     new["v_a_d"], new["v_a_q"] = va_next
     if pll == "sampled":
         new["theta_pll"] = th + ts * (kp_pll * vq_c + xp)
-        new["x_pll"] = xp + ts * ki_pll * vq_c
+        if ki_pll:
+            new["x_pll"] = xp + ts * ki_pll * vq_c
         phi, gam = _zoh(a_p, b_r, ts)
         y_next = phi @ y + gam @ va_next
         for k, s in enumerate(plant):
@@ -176,7 +180,8 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
         z_now = np.vstack([y, th, xp])
         z_next = phi @ z_now + gam @ va_next
         for k, s in enumerate(plant + ("theta_pll", "x_pll")):
-            new[s] = z_next[k]
+            if s in x.names:
+                new[s] = z_next[k]
     f = np.vstack([new[s] for s in x.names])
     options = {"model": "discrete-time (z-domain) model of the digital controller",
                "f1_hz": case.machine.f1_hz, "lossless_stator_flux": False,

@@ -249,10 +249,14 @@ def plant_block(case: Case, with_grid: bool, r_s: float | None = None) -> Block:
 def _pll_block(case: Case, op: OperatingPoint) -> Block:
     kp, ki = case.pll_gains
     v = op.v_sd0
-    a = np.array([[-kp * v, 1.0], [-ki * v, 0.0]])
-    b = np.array([[0.0, kp], [0.0, ki]])
     c = np.array([[1.0, 0.0], [-v, 0.0]])
     d = np.array([[0.0, 0.0], [0.0, 1.0]])
+    if ki == 0.0:
+        # P-only PLL: no integrator state (x' = 0 would be a decoupled eigenvalue at 0)
+        return Block(np.array([[-kp * v]]), np.array([[0.0, kp]]), c[:, :1], d,
+                     ("theta_pll",), _dq("v_s"), ("theta", "v_sq_c"), "pll")
+    a = np.array([[-kp * v, 1.0], [-ki * v, 0.0]])
+    b = np.array([[0.0, kp], [0.0, ki]])
     return Block(a, b, c, d, ("theta_pll", "x_pll"), _dq("v_s"), ("theta", "v_sq_c"), "pll")
 
 
@@ -286,6 +290,10 @@ def _current_block(case: Case, op: OperatingPoint, with_g: bool, out: str) -> Bl
     rot = np.zeros((2, de.shape[1]))
     rot[:, 2] = [-op.v_rq0, op.v_rd0]          # e^{j theta} u = u + j theta V_r0 (eq. (6))
     inputs = _dq("i_r") + ("theta",) + (("g",) if with_g else ())
+    if ki == 0.0:
+        # P control: no integrator states (they would be decoupled eigenvalues at 0)
+        return Block(np.zeros((0, 0)), np.zeros((0, de.shape[1])), np.zeros((2, 0)),
+                     kp * de + rot, (), inputs, _dq(out), "current_loop")
     return Block(np.zeros((2, 2)), ki * de, I2.copy(), kp * de + rot,
                  ("xi_d", "xi_q"), inputs, _dq(out), "current_loop")
 
