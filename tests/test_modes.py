@@ -230,27 +230,41 @@ def test_discrete_model_is_the_linearised_kernel_sample_map(kp257, pll, mode, de
     np.testing.assert_allclose(dm.f, jac, rtol=1e-6, atol=1e-6 * np.abs(jac).max())
 
 
-@pytest.mark.parametrize("pll,known", [("sampled", 4.6), ("continuous", 0.11)])
-def test_discrete_growth_rate_predicts_the_simulator(kp257, pll, known):
-    """Issue 13: ln|z|/T_s of the critical mode vs the envelope of a simulated run at
-    K_pPLL = 2.57 p.u. within 0.5 1/s (docs/simulator.md measured 4.6 1/s sampled, 0.11 1/s
-    continuous). Envelope: 60-120 Hz band-pass of the PLL frequency, Hilbert magnitude,
-    log-linear fit over 0.5-1.5 s; frequency from the phase slope."""
+def _simulated_growth(case, pll, f_dq_hz, growth_guess):
+    """Growth rate [1/s] and frequency [Hz] of the simulator's oscillation near f_dq_hz:
+    0.0005-0.002 deg grid phase step at 0.05 s, band-pass +-30 Hz of the PLL frequency,
+    Hilbert magnitude, log-linear fit over a window where the mode dominates and is still
+    small (about 9 e-foldings), frequency from the phase slope."""
     from dfiglab.emt import simulate_case
 
-    ana = modal_analysis(discrete_model(kp257, pll))
-    crit = ana.critical
-    r = simulate_case(kp257, 1.6, events=[SimEvent(0.05, grid_phase_step_deg=0.002)],
+    t_end = min(1.6, 0.1 + 9.0 / max(growth_guess, 1e-3))
+    r = simulate_case(case, t_end, events=[SimEvent(0.05, grid_phase_step_deg=0.002)],
                       options=SimOptions(pll=pll))
     t = r.timeseries.t_s
-    x = r.timeseries.column("f_pll") - kp257.machine.f1_hz
-    sos = butter(4, [60, 120], btype="bandpass", fs=1 / (t[1] - t[0]), output="sos")
+    x = r.timeseries.column("f_pll") - case.machine.f1_hz
+    sos = butter(4, [f_dq_hz - 30, f_dq_hz + 30], btype="bandpass", fs=1 / (t[1] - t[0]),
+                 output="sos")
     z = hilbert(sosfiltfilt(sos, x))
-    sel = (t > 0.5) & (t < 1.5)
+    sel = (t > min(0.5, 0.05 + 3.0 / max(growth_guess, 1e-3))) & (t < t_end - 0.1)
     growth = np.polyfit(t[sel], np.log(np.abs(z[sel])), 1)[0]
     f_sim = np.polyfit(t[sel], np.unwrap(np.angle(z[sel])), 1)[0] / (2 * np.pi)
+    return growth, f_sim
+
+
+@pytest.mark.parametrize("pll,kp,scr,known", [("sampled", 2.57, 2.0, 4.6), ("continuous", 2.57, 2.0, 0.11),
+                                              ("sampled", 2.6, 2.0, None), ("sampled", 2.7, 2.0, None),
+                                              ("sampled", 4.0, 2.1, None)])
+def test_discrete_growth_rate_predicts_the_simulator(pll, kp, scr, known):
+    """Issue 13: ln|z|/T_s of the critical mode vs the envelope of a simulated run within
+    0.5 1/s (docs/simulator.md measured 4.6 1/s sampled, 0.11 1/s continuous at K_pPLL 2.57;
+    measured here: 4.6395 vs 4.6406, 0.1109 vs 0.1109, 8.839 vs 8.842, 22.673 vs 22.683,
+    32.005 vs 32.055 1/s); frequency within 0.5 Hz."""
+    case = with_overrides(PAPER_CASE, {"pll.kp_pu": kp, "grid.scr": scr})
+    crit = modal_analysis(discrete_model(case, pll)).critical
+    growth, f_sim = _simulated_growth(case, pll, abs(crit.f_dq_hz), crit.real_per_s)
     assert abs(growth - crit.real_per_s) < 0.5
-    assert abs(growth - known) < 0.5
+    if known is not None:
+        assert abs(growth - known) < 0.5
     assert abs(f_sim - abs(crit.f_dq_hz)) < 0.5
 
 
