@@ -40,7 +40,7 @@ def test_modes_json_fields(capsys):
 
 
 def test_modes_discrete_and_reshaping_text(capsys):
-    assert main(["modes", "--set", "pll.kp_pu=2.57", "--discrete", "--modes", "3"]) == 0
+    assert main(["modes", "--set", "pll.kp_pu=2.57", "--discrete", "--pll", "sampled", "--modes", "3"]) == 0
     out = capsys.readouterr().out
     assert "UNSTABLE" in out and "discrete-time" in out and "+139.3" in out
     assert main(["modes", "--set", "pll.kp_pu=2.57", "--reshaping", "gz1"]) == 0

@@ -36,12 +36,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from dfiglab.emt.model import PLL_OPTIONS, delay_split, reshaping_filter, simulation_case
+from dfiglab.emt.model import PLL_OPTIONS, SimOptions, delay_split, reshaping_filter, simulation_case
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.params import Case, ParameterError
 from dfiglab.statespace import plant_block
 
-__all__ = ["DiscreteModel", "discrete_model"]
+__all__ = ["DiscreteModel", "discrete_model", "simulator_pll"]
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,17 @@ class _Rows:
         return np.vstack([self[f"{name}_d"], self[f"{name}_q"]])
 
 
-def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
+def simulator_pll(case: Case, pll: str | None = None) -> str:
+    """The PLL type the simulator runs for ``case``: ``pll`` when given, else the
+    simulator's default (``SimOptions().pll``, or the case's ``pll.discretization`` when
+    that default is None, i.e. the simulator takes it from the case)."""
+    if pll is not None:
+        return pll
+    default = SimOptions().pll
+    return case.pll.discretization if default is None else default
+
+
+def discrete_model(case: Case, pll: str | None = None) -> DiscreteModel:
     """Sample-to-sample small-signal model of the simulator at the operating point.
 
     Parameters
@@ -87,8 +97,9 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
         The case; as in the simulator, R_s = ``machine.r_s_pu`` is always kept
         (:func:`dfiglab.emt.model.simulation_case`) and ``converter.delay_samples`` must be
         n + 1/2. ``reshaping.mode`` none, gz1 or gz2.
-    pll : {"sampled", "continuous"}
-        The simulator's PLL option (``SimOptions(pll=...)``), default sampled.
+    pll : {"sampled", "continuous"}, optional
+        The simulator's PLL option (``SimOptions(pll=...)``); default: what the simulator
+        runs for this case (:func:`simulator_pll`).
 
     Returns
     -------
@@ -96,8 +107,10 @@ def discrete_model(case: Case, pll: str = "sampled") -> DiscreteModel:
         F of shape (n, n), n = 4 (+ 2 with a series capacitor) + 2 + 2 + (0, 2, 1 for
         none, gz1, gz2) + 2 + 2 n_delay.
     """
+    pll = simulator_pll(case, pll)
     if pll not in PLL_OPTIONS:
-        raise ParameterError(f"pll: {pll!r} is not one of {', '.join(PLL_OPTIONS)}")
+        raise ParameterError(f"pll: {pll!r} has no discrete model here (allowed: "
+                             f"{', '.join(PLL_OPTIONS)})")
     if getattr(case.grid, "impedance_file", ""):
         raise ParameterError("grid.impedance_file: a tabulated grid impedance has no "
                              "discrete-time model (the simulator does not run it either)")

@@ -106,9 +106,10 @@ class ModalAnalysis:
         return out
 
 
-def system_model(case: Case, discrete: bool = False, pll: str = "sampled"):
+def system_model(case: Case, discrete: bool = False, pll: str | None = None):
     """The closed-loop model of ``case``: continuous state-space, or the discrete model of
-    the digital controller (``pll`` as in the simulator's SimOptions)."""
+    the digital controller (``pll`` as in the simulator's SimOptions; default: what the
+    simulator runs for the case)."""
     if discrete:
         from dfiglab.discrete import discrete_model  # imports the simulator's numba kernels
         return discrete_model(case, pll)
@@ -202,7 +203,7 @@ def _get(case: Case, key: str) -> float:
 
 
 def sensitivities(case: Case, parameters: Sequence[str] = SENSITIVITY_PARAMETERS,
-                  mode: Mode | None = None, discrete: bool = False, pll: str = "sampled",
+                  mode: Mode | None = None, discrete: bool = False, pll: str | None = None,
                   relative_step: float = 1e-5) -> tuple[ModalAnalysis, list[Sensitivity]]:
     """Sensitivity of ``mode`` (default: the critical mode) to each parameter.
 
@@ -269,7 +270,7 @@ def _mode_dict(ana: ModalAnalysis, m: Mode, top: int = 5) -> dict:
     return d
 
 
-def modes_summary(case: Case, discrete: bool = False, pll: str = "sampled",
+def modes_summary(case: Case, discrete: bool = False, pll: str | None = None,
                   n_modes: int | None = None) -> dict:
     """Everything ``dfiglab modes --json`` prints, as plain data (no NaN/inf).
 
@@ -278,8 +279,9 @@ def modes_summary(case: Case, discrete: bool = False, pll: str = "sampled",
     case : Case
     discrete : bool
         The z-domain model of the digital controller instead of the continuous one.
-    pll : {"sampled", "continuous"}
-        PLL of the discrete model (as the simulator's ``SimOptions.pll``).
+    pll : {"sampled", "continuous"}, optional
+        PLL of the discrete model (as the simulator's ``SimOptions.pll``; default: what
+        the simulator runs for the case).
     n_modes : int, optional
         How many least-damped modes to list (all when None).
     """

@@ -319,10 +319,10 @@ def _check_representable(case: Case) -> None:
         raise ParameterError("converter.hold_model: 'sampled' has no finite state-space "
                              "realisation (x/sinh x); use 'delay' here, or the discrete "
                              "model (dfiglab modes --discrete) for the sampled controller")
-    if case.pll.discretization == "sampled":
-        raise ParameterError("pll.discretization: 'sampled' is a discrete-time PLL; the "
-                             "continuous state-space model needs 'continuous' (use the "
-                             "discrete model, dfiglab modes --discrete)")
+    if case.pll.discretization != "continuous":
+        raise ParameterError(f"pll.discretization: {case.pll.discretization!r} has no "
+                             "continuous state-space model here; it needs 'continuous' (the "
+                             "sampled PLL: the discrete model, dfiglab modes --discrete)")
 
 
 def model_options(case: Case, with_grid: bool = True) -> dict:

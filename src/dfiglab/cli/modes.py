@@ -33,8 +33,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--discrete", action="store_true",
                    help="z-domain model of the digital controller (as the simulator) "
                         "instead of the continuous state-space model")
-    p.add_argument("--pll", choices=("sampled", "continuous"), default="sampled",
-                   help="PLL of the discrete model, as the simulator's --pll (default sampled)")
+    p.add_argument("--pll", choices=("sampled", "continuous"), default=None,
+                   help="PLL of the discrete model, as the simulator's --pll (default: what "
+                        "the simulator runs for the case)")
     p.add_argument("--modes", type=int, default=12, metavar="N",
                    help="how many least-damped modes to list (default 12, 1..1000)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
