@@ -37,6 +37,7 @@ SUMMARIES: dict[str, str] = {
     "boundary": "stability boundary by bisection on the GNC verdict",
     "case": "write, show and document case files (every key, unit, range)",
     "explore": "interactive stability explorer in the browser",
+    "modes": "modal analysis: eigenvalues, participation factors, mode shapes, sensitivities",
 }
 """One-line summary per command for ``dfiglab --help`` without importing the command's module
 (a command missing here is imported to list it: correct, only slower)."""
