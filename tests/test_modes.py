@@ -11,7 +11,14 @@ from scipy.signal import butter, hilbert, sosfiltfilt
 from dfiglab import PAPER_CASE, with_overrides
 from dfiglab.discrete import discrete_model
 from dfiglab.emt import kernels as K
-from dfiglab.emt.model import SimEvent, SimOptions, fluxes_from_currents, pack_params, simulation_case
+from dfiglab.emt.model import (
+    SimEvent,
+    SimOptions,
+    fluxes_from_currents,
+    kernel_steps,
+    pack_params,
+    simulation_case,
+)
 from dfiglab.modes import modal_analysis, paper_modes_table, sensitivities
 from dfiglab.operating import NoOperatingPointError, max_transfer_scr, operating_point
 from dfiglab.params import ParameterError
@@ -165,7 +172,7 @@ def test_scr_sensitivity_at_the_nose_is_one_sided(kp257):
 
 def _kernel_state(case, pll):
     """Equilibrium (y, ctrl, buf) of the EMT kernel in the frame of the PCC voltage."""
-    case = simulation_case(case)
+    case = simulation_case(case, SimOptions(pll=pll))
     op = operating_point(case)
     p = pack_params(case, op, SimOptions(pll=pll), grid_phase_rad=op.grid_angle_rad)
     y = np.zeros(K.N_Y)
@@ -173,8 +180,8 @@ def _kernel_state(case, pll):
     ctrl = np.zeros(K.N_CTRL)
     ctrl[K.C_XI_D], ctrl[K.C_XI_Q] = op.v_rd0, op.v_rq0
     ctrl[K.C_VA_D], ctrl[K.C_VA_Q] = op.v_rd0, op.v_rq0
-    buf = np.tile([op.v_rd0, op.v_rq0], (int(p[K.P_NDELAY]), 1))
-    return p, y, ctrl, buf
+    buf = np.tile([op.v_rd0, op.v_rq0], (max(1, int(p[K.P_NDELAY])), 1))
+    return p, y, ctrl, buf, kernel_steps(case)
 
 
 def _pack(names, y, ctrl, buf):
@@ -207,7 +214,7 @@ def test_discrete_model_is_the_linearised_kernel_sample_map(kp257, pll, mode, de
                                "converter.delay_samples": delay, "pll.ki_pu": ki,
                                "current_control.ki_printed": 1575.3 * ki})
     dm = discrete_model(c, pll)
-    p, y0, c0, b0 = _kernel_state(c, pll)
+    p, y0, c0, b0, steps = _kernel_state(c, pll)
     loc = _pack(dm.states, y0, c0, b0)
     none = (np.zeros(0), np.zeros((0, 2)))
 
@@ -216,7 +223,7 @@ def test_discrete_model_is_the_linearised_kernel_sample_map(kp257, pll, mode, de
         for (kind, idx), v in zip(loc, x):
             {"y": y, "c": ctrl, "b": buf}[kind][idx] = v
         K.run_samples(y, ctrl, buf, p, *none, 0, 1, 1, np.zeros((1, K.N_REC)), 0, 0,
-                      np.zeros((0, 4)), np.zeros(3, np.int64))
+                      np.zeros((0, 4)), np.zeros(4, np.int64), *steps)
         return np.array([{"y": y, "c": ctrl, "b": buf}[kind][idx] for kind, idx in loc])
 
     x0 = np.array([{"y": y0, "c": c0, "b": b0}[kind][idx] for kind, idx in loc])

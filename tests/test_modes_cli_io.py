@@ -20,6 +20,12 @@ from dfiglab.plots.modes import plot_paper_modes, plot_participation
 from dfiglab.statespace import closed_loop_model, device_model
 
 
+def _num(lo: float, hi: float):
+    """Floats in [lo, hi], tiny magnitudes (< 1e-9, e.g. 1.4e-45) snapped to 0: the case
+    validation refuses magnitudes below 1e-30 as meaningless, by design."""
+    return st.floats(lo, hi).map(lambda v: v if abs(v) >= 1e-9 else 0.0)
+
+
 def _no_nan(obj):
     text = json.dumps(obj, allow_nan=False)      # raises on NaN/Infinity
     assert "NaN" not in text
@@ -72,8 +78,10 @@ def test_modes_out_writes_json_and_png_and_never_overwrites(tmp_path, capsys):
     (other / "notes.txt").write_text("mine")
     assert main(["modes", "--out", str(other)]) == 2
     assert (other / "notes.txt").read_text() == "mine"
-    assert main(["modes", "--out", str(out)]) == 0          # our own directory: refreshed
-    assert not list(out.glob(".*.tmp"))
+    assert main(["modes", "--out", str(out)]) == 2          # non-empty: refused without --force
+    assert main(["modes", "--out", str(out), "--force"]) == 0   # our own files: replaced
+    assert main(["modes", "--out", str(other), "--force"]) == 0  # beside a user's file
+    assert (other / "notes.txt").read_text() == "mine"
 
 
 def test_python_control_statespace_agrees(kp257):
@@ -116,7 +124,7 @@ def test_plots_return_figures(kp257):
 
 
 @settings(max_examples=20, deadline=None)
-@given(kp=st.floats(0.3, 8.0), scr=st.floats(2.05, 6.0), q=st.floats(-0.5, 0.3),
+@given(kp=_num(0.3, 8.0), scr=_num(2.05, 6.0), q=_num(-0.5, 0.3),
        mode=st.sampled_from(["none", "gz1", "gz2"]), discrete=st.booleans(),
        rs=st.booleans())
 def test_property_modes_summary_is_finite_json(kp, scr, q, mode, discrete, rs):

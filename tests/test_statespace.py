@@ -12,7 +12,13 @@ from hypothesis import strategies as st
 from dfiglab import PAPER_CASE, with_overrides
 from dfiglab.admittance import admittance_full_s
 from dfiglab.emt import kernels as K
-from dfiglab.emt.model import SimOptions, fluxes_from_currents, pack_params
+from dfiglab.emt.model import (
+    SimOptions,
+    fluxes_from_currents,
+    kernel_steps,
+    pack_params,
+    simulation_case,
+)
 from dfiglab.grid import grid_impedance_s
 from dfiglab.operating import NoOperatingPointError, operating_point
 from dfiglab.params import ParameterError
@@ -25,6 +31,12 @@ from dfiglab.statespace import (
 )
 
 PADE = {"converter.delay_model": "pade"}
+
+
+def _num(lo: float, hi: float):
+    """Floats in [lo, hi], tiny magnitudes (< 1e-9, e.g. 1.4e-45) snapped to 0: the case
+    validation refuses magnitudes below 1e-30 as meaningless, by design."""
+    return st.floats(lo, hi).map(lambda v: v if abs(v) >= 1e-9 else 0.0)
 
 
 def _y_ss(case, s):
@@ -68,7 +80,9 @@ def test_plant_and_pll_blocks_equal_numerical_linearisation_of_the_emt_rhs(kp257
     c = with_overrides(kp257, {"model.include_stator_resistance": True, "grid.x_over_r": 8.0})
     op = operating_point(c)
     # grid source at the grid angle: the PCC voltage (and theta) sit at angle 0
+    c = simulation_case(c, SimOptions(pll="continuous"))
     p = pack_params(c, op, SimOptions(pll="continuous"), grid_phase_rad=op.grid_angle_rad)
+    rhs_step, _ = kernel_steps(c)
     y0 = np.zeros(K.N_Y)
     fluxes_from_currents(p, c, complex(op.i_sd0, op.i_sq0), complex(op.i_rd0, op.i_rq0), y0)
     vr0 = np.array([op.v_rd0, op.v_rq0])
@@ -78,7 +92,7 @@ def test_plant_and_pll_blocks_equal_numerical_linearisation_of_the_emt_rhs(kp257
         y = y0.copy()
         y[:6] = x[:6]
         dy = np.zeros(K.N_Y)
-        vs = K.plant_rhs.py_func(0.0, y, x[6], x[7], p, *none, dy)
+        vs = K.plant_rhs(0.0, y, x[6], x[7], p, *none, dy, rhs_step)
         return np.concatenate([dy[:6], vs])
 
     x0 = np.concatenate([y0[:6], vr0])
@@ -164,9 +178,9 @@ def test_zero_delay_has_no_delay_states(paper):
 
 
 @settings(max_examples=25, deadline=None)
-@given(kp=st.floats(0.3, 8.0), scr=st.floats(2.05, 6.0), p=st.floats(-1.0, 0.0),
+@given(kp=_num(0.3, 8.0), scr=_num(2.05, 6.0), p=_num(-1.0, 0.0),
        xr=st.sampled_from([math.inf, 10.0, 5.0]), mode=st.sampled_from(["none", "gz1", "gz2"]),
-       order=st.integers(1, 6), sigma=st.floats(-50.0, 50.0), f=st.floats(-2000.0, 2000.0))
+       order=st.integers(1, 6), sigma=_num(-50.0, 50.0), f=_num(-2000.0, 2000.0))
 def test_property_device_model_equals_admittance(kp, scr, p, xr, mode, order, sigma, f):
     c = with_overrides(PAPER_CASE, {"pll.kp_pu": kp, "grid.scr": scr, "operating.p_ref_pu": p,
                                     "grid.x_over_r": xr, "reshaping.mode": mode,

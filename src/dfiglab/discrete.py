@@ -36,12 +36,22 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from dfiglab.emt.model import PLL_OPTIONS, SimOptions, delay_split, reshaping_filter, simulation_case
+from dfiglab.emt.model import (
+    SimOptions,
+    delay_split,
+    reshaping_filter,
+    simulation_case,
+    simulation_pll,
+)
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.params import Case, ParameterError
 from dfiglab.statespace import plant_block
 
-__all__ = ["DiscreteModel", "discrete_model", "simulator_pll"]
+__all__ = ["DiscreteModel", "discrete_model", "simulator_pll", "DISCRETE_PLLS"]
+
+DISCRETE_PLLS: tuple[str, ...] = ("sampled", "continuous")
+"""PLL types (``pll.discretization`` / ``SimOptions.pll``) the discrete model covers: the
+simulator's forward-Euler SRF-PLL and the analog SRF-PLL integrated with the plant."""
 
 
 @dataclass(frozen=True)
@@ -79,13 +89,9 @@ class _Rows:
 
 
 def simulator_pll(case: Case, pll: str | None = None) -> str:
-    """The PLL type the simulator runs for ``case``: ``pll`` when given, else the
-    simulator's default (``SimOptions().pll``, or the case's ``pll.discretization`` when
-    that default is None, i.e. the simulator takes it from the case)."""
-    if pll is not None:
-        return pll
-    default = SimOptions().pll
-    return case.pll.discretization if default is None else default
+    """The PLL type the simulator runs for ``case`` with ``SimOptions(pll=pll)``: ``pll``
+    when given, else the case's ``pll.discretization`` (:func:`dfiglab.emt.model.simulation_pll`)."""
+    return simulation_pll(case, SimOptions(pll=pll))
 
 
 def discrete_model(case: Case, pll: str | None = None) -> DiscreteModel:
@@ -107,14 +113,15 @@ def discrete_model(case: Case, pll: str | None = None) -> DiscreteModel:
         F of shape (n, n), n = 4 (+ 2 with a series capacitor) + 2 + 2 + (0, 2, 1 for
         none, gz1, gz2) + 2 + 2 n_delay.
     """
-    pll = simulator_pll(case, pll)
-    if pll not in PLL_OPTIONS:
+    options = SimOptions(pll=pll)             # validates the name (registered PLL types)
+    pll = simulation_pll(case, options)
+    if pll not in DISCRETE_PLLS:
         raise ParameterError(f"pll: {pll!r} has no discrete model here (allowed: "
-                             f"{', '.join(PLL_OPTIONS)})")
+                             f"{', '.join(DISCRETE_PLLS)})")
     if getattr(case.grid, "impedance_file", ""):
         raise ParameterError("grid.impedance_file: a tabulated grid impedance has no "
                              "discrete-time model (the simulator does not run it either)")
-    case = simulation_case(case)
+    case = simulation_case(case, options)
     op = operating_point(case)
     nd = delay_split(case)
     ts = case.converter.sample_time_s

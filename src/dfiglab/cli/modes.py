@@ -5,13 +5,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
 from pathlib import Path
 
 from dfiglab.cli.common import (
     add_case_arguments,
     case_from_args,
+    commit_out_dir,
     fail,
     prepare_out_dir,
     print_json,
@@ -21,7 +20,10 @@ from dfiglab.constants import RESHAPING_MODES
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import ParameterError, with_overrides
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "FILES"]
+
+FILES: tuple[str, ...] = ("modes.json", "participation.png")
+"""What ``--out DIR`` holds after a run."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -41,19 +43,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="also write modes.json and participation.png into DIR")
-    p.add_argument("--force", action="store_true", help="overwrite dfiglab files in DIR")
+    p.add_argument("--force", action="store_true",
+                   help="write into a non-empty DIR, replacing only files dfiglab's manifest "
+                        "lists there (unchanged since written)")
     p.set_defaults(func=run)
-
-
-def _write_atomic(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def _print_text(d: dict) -> None:
@@ -94,20 +87,24 @@ def run(args: argparse.Namespace) -> int:
             case = with_overrides(case, {"reshaping.mode": args.reshaping})
         out = None
         if args.out is not None:
-            out = prepare_out_dir(args.out, args.force, marker="modes.json")
+            out = prepare_out_dir(args.out, args.force, expected=FILES)
         d = modes_summary(case, discrete=args.discrete, pll=args.pll, n_modes=args.modes)
     except (ParameterError, NoOperatingPointError) as exc:
         return fail(str(exc), args.json)
     if out is not None:
         from dfiglab.plots.modes import plot_participation
 
+        # written into the staging directory; commit_out_dir moves them and records them in
+        # dfiglab's manifest (a user's files are never replaced)
         ana = modal_analysis(system_model(case, args.discrete, args.pll))
-        fig = plot_participation(ana)
-        # modes.json lists what this command wrote (the record of dfiglab's files in DIR)
-        d = dict(d, files=["modes.json", "participation.png"])
-        _write_atomic(out / "participation.png", lambda p: fig.savefig(p, dpi=110, format="png"))
+        plot_participation(ana).savefig(out / "participation.png", dpi=110, format="png")
+        d = dict(d, files=list(FILES))
         text = json.dumps(to_jsonable(d), indent=2, allow_nan=False)
-        _write_atomic(out / "modes.json", lambda p: Path(p).write_text(text + "\n"))
+        Path(out / "modes.json").write_text(text + "\n")
+        try:
+            out = commit_out_dir(out)
+        except ParameterError as exc:
+            return fail(str(exc), args.json)
     if args.json:
         print_json(d)
     else:
