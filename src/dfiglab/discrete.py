@@ -10,7 +10,8 @@ state, with the state taken at the sample instant t_k just before the controller
   ``Gamma = int_0^T_s e^{A_p t} dt B_p`` (one matrix exponential of the augmented matrix);
 * measurement: i_r(t_k) and the PCC voltage at the left limit v_s(t_k^-), which still sees
   the voltage held during [t_{k-1}, t_k] (its direct term ``D v_a``);
-* PLL (eq. (7)): sampled (default, the simulator's forward-Euler SRF-PLL,
+* PLL (eq. (7)), the simulator's PLL type for the case (``pll.discretization``, or an
+  override as ``SimOptions(pll=...)``): sampled (the forward-Euler SRF-PLL,
   ``theta_{k+1} = theta_k + T_s (K_p e_k + x_k)``, ``x_{k+1} = x_k + T_s K_i e_k``,
   ``e_k = v_sq,k - V_sd0 theta_k``) or continuous (integrated with the plant over the
   sample, then part of Phi);
