@@ -85,10 +85,6 @@ __all__ = [
 HOLD_MODELS: tuple[str, ...] = ("delay", "sampled")
 """Values of ``converter.hold_model`` (see :class:`ConverterParams`)."""
 
-DELAY_MODELS: tuple[str, ...] = ("exact", "pade")
-"""Values of ``converter.delay_model`` (see :class:`ConverterParams`)."""
-
-
 # --- the parameter table: one definition per key drives validation, `case init` and docs ---
 _Z = "stator base impedance Z_b = V_b / I_b (reactance at f_1: X = omega_b L)"
 PARAMETERS: dict[str, ParamSpec] = {s.key: s for s in (
@@ -122,11 +118,8 @@ PARAMETERS: dict[str, ParamSpec] = {s.key: s for s in (
               "(1.5 = one sample of computation + half a sample of PWM hold)", low=0, high=10),
     ParamSpec("converter.hold_model", "-", "analytical hold model: delay (paper) or sampled "
               "(adds the folded images of the held voltage)", choices=HOLD_MODELS),
-    ParamSpec("converter.delay_model", "-", "analytical delay model: exact exp(-n T_s s) (paper) "
-              "or its [n/n] Pade approximation of order pade_order (the state-space model's "
-              "delay)", choices=DELAY_MODELS),
-    ParamSpec("converter.pade_order", "1 (integer)", "order of the Pade delay (delay_model = "
-              "pade, and always in the state-space model)", low=1, high=10),
+    ParamSpec("converter.delay_model", "-", "exact or Pade G_d (docs/modes.md)", choices=("exact", "pade")),
+    ParamSpec("converter.pade_order", "1 (integer)", "Pade order (docs/modes.md)", low=1, high=10),
     # current control
     ParamSpec("current_control.kp_printed", "p.u.", "rotor-current PI proportional gain as printed",
               "p.u. rotor voltage per p.u. rotor current, read through gain_basis",
@@ -250,12 +243,6 @@ class ConverterParams:
     inductive machine (exact for a pure inductance: sum_k ZOH/(s + j k w_s) =
     T_s/(e^{s T_s} - 1)). It closes the 0.15 dB / 1 deg residual of the frequency scan at
     1 kHz to 0.01 dB / 0.1 deg (docs/scan.md).
-
-    ``delay_model`` (analytical model only): ``"exact"`` (default) evaluates
-    exp(-delay_samples T_s s); ``"pade"`` its [n/n] Pade approximation of order
-    ``pade_order`` (1..10), the delay the state-space model (dfiglab.statespace) realises
-    with ``2 pade_order`` states; the state-space model always uses ``pade_order``
-    (docs/modes.md).
     """
 
     sample_time_s: float = 1e-4
