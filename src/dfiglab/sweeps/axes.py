@@ -91,7 +91,9 @@ def _count(where: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         raise SweepSpecError(f"{where}: expected an integer >= 1, got {_short(value)}")
     if value > MAX_AXIS_LENGTH:
-        raise SweepSpecError(f"{where}: {value:.3g} values on one axis; at most "
+        # an int beyond the float range cannot be formatted with .3g (OverflowError)
+        n = f"{value:.3g}" if value < 10**308 else _short(value)
+        raise SweepSpecError(f"{where}: {n} values on one axis; at most "
                              f"{MAX_AXIS_LENGTH:.0e} are allowed")
     return value
 
