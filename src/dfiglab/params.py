@@ -232,18 +232,15 @@ class MachineParams:
 
 @dataclass(frozen=True)
 class ConverterParams:
-    """Rotor-side converter sampling and delay. The delay model is
-    ``G_d = exp(-delay_samples * T_s * s)``: one sample of computation plus half a sample
-    of PWM hold gives the default 1.5 (see docs/conventions.md).
+    """Rotor-side converter sampling and delay. The delay model is ``G_d = exp(-delay_samples *
+    T_s * s)``: one sample of computation plus half a sample of PWM hold, default 1.5 (docs/conventions.md).
 
-    ``hold_model`` (analytical model only; the simulator is always sampled):
-    ``"delay"`` (default, the paper's continuous model) uses G_d as above;
-    ``"sampled"`` multiplies it by ``(s T_s/2) / sinh(s T_s/2)``, the images at
-    ``f + k/T_s`` of the held voltage folded back by the synchronous samplers through an
-    inductive machine (exact for a pure inductance: sum_k ZOH/(s + j k w_s) =
-    T_s/(e^{s T_s} - 1)). It closes the 0.15 dB / 1 deg residual of the frequency scan at
-    1 kHz to 0.01 dB / 0.1 deg (docs/scan.md).
-    """
+    ``hold_model`` (analytical model only; the simulator is always sampled): ``"delay"``
+    (default, the paper's continuous model) uses G_d as above; ``"sampled"`` multiplies it by
+    ``(s T_s/2) / sinh(s T_s/2)``, the images at ``f + k/T_s`` of the held voltage folded back
+    by the synchronous samplers through an inductive machine (exact for a pure inductance:
+    sum_k ZOH/(s + j k w_s) = T_s/(e^{s T_s} - 1)). It closes the 0.15 dB / 1 deg residual of
+    the frequency scan at 1 kHz to 0.01 dB / 0.1 deg (docs/scan.md)."""
 
     sample_time_s: float = 1e-4
     delay_samples: float = 1.5
