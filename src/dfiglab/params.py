@@ -85,7 +85,6 @@ __all__ = [
 HOLD_MODELS: tuple[str, ...] = ("delay", "sampled")
 """Values of ``converter.hold_model`` (see :class:`ConverterParams`)."""
 
-
 # --- the parameter table: one definition per key drives validation, `case init` and docs ---
 _Z = "stator base impedance Z_b = V_b / I_b (reactance at f_1: X = omega_b L)"
 PARAMETERS: dict[str, ParamSpec] = {s.key: s for s in (
@@ -119,6 +118,8 @@ PARAMETERS: dict[str, ParamSpec] = {s.key: s for s in (
               "(1.5 = one sample of computation + half a sample of PWM hold)", low=0, high=10),
     ParamSpec("converter.hold_model", "-", "analytical hold model: delay (paper) or sampled "
               "(adds the folded images of the held voltage)", choices=HOLD_MODELS),
+    ParamSpec("converter.delay_model", "-", "exact or Pade G_d (docs/modes.md)", choices=("exact", "pade")),
+    ParamSpec("converter.pade_order", "1 (integer)", "Pade order (docs/modes.md)", low=1, high=10),
     # current control
     ParamSpec("current_control.kp_printed", "p.u.", "rotor-current PI proportional gain as printed",
               "p.u. rotor voltage per p.u. rotor current, read through gain_basis",
@@ -231,22 +232,21 @@ class MachineParams:
 
 @dataclass(frozen=True)
 class ConverterParams:
-    """Rotor-side converter sampling and delay. The delay model is
-    ``G_d = exp(-delay_samples * T_s * s)``: one sample of computation plus half a sample
-    of PWM hold gives the default 1.5 (see docs/conventions.md).
+    """Rotor-side converter sampling and delay. The delay model is ``G_d = exp(-delay_samples *
+    T_s * s)``: one sample of computation plus half a sample of PWM hold, default 1.5 (docs/conventions.md).
 
-    ``hold_model`` (analytical model only; the simulator is always sampled):
-    ``"delay"`` (default, the paper's continuous model) uses G_d as above;
-    ``"sampled"`` multiplies it by ``(s T_s/2) / sinh(s T_s/2)``, the images at
-    ``f + k/T_s`` of the held voltage folded back by the synchronous samplers through an
-    inductive machine (exact for a pure inductance: sum_k ZOH/(s + j k w_s) =
-    T_s/(e^{s T_s} - 1)). It closes the 0.15 dB / 1 deg residual of the frequency scan at
-    1 kHz to 0.01 dB / 0.1 deg (docs/scan.md).
-    """
+    ``hold_model`` (analytical model only; the simulator is always sampled): ``"delay"``
+    (default, the paper's continuous model) uses G_d as above; ``"sampled"`` multiplies it by
+    ``(s T_s/2) / sinh(s T_s/2)``, the images at ``f + k/T_s`` of the held voltage folded back
+    by the synchronous samplers through an inductive machine (exact for a pure inductance:
+    sum_k ZOH/(s + j k w_s) = T_s/(e^{s T_s} - 1)). It closes the 0.15 dB / 1 deg residual of
+    the frequency scan at 1 kHz to 0.01 dB / 0.1 deg (docs/scan.md)."""
 
     sample_time_s: float = 1e-4
     delay_samples: float = 1.5
     hold_model: str = "delay"
+    delay_model: str = "exact"
+    pade_order: int = 3
 
     def validate(self, p: str = "converter") -> None:
         _validate_fields(self, p)

@@ -23,7 +23,7 @@ from dfiglab import __version__
 __all__ = ["main", "build_parser", "COMMANDS", "SUMMARIES"]
 
 COMMANDS: tuple[str, ...] = ("analyze", "figure", "reproduce", "simulate", "scan",
-                             "sweep", "map", "boundary", "case", "explore")
+                             "sweep", "map", "boundary", "case", "explore", "modes")
 """Command modules, in the order ``dfiglab --help`` lists them."""
 
 SUMMARIES: dict[str, str] = {
@@ -37,6 +37,7 @@ SUMMARIES: dict[str, str] = {
     "boundary": "stability boundary by bisection on the GNC verdict",
     "case": "write, show and document case files (every key, unit, range)",
     "explore": "interactive stability explorer in the browser",
+    "modes": "modal analysis: eigenvalues, participation factors, mode shapes, sensitivities",
 }
 """One-line summary per command for ``dfiglab --help`` without importing the command's module
 (a command missing here is imported to list it: correct, only slower)."""
