@@ -229,3 +229,18 @@ def test_prose_says_what_a_different_case_computed(summary):
     assert "outside the searched bracket" in e["phase-180"] and "both say" not in e["phase-180"]
     assert "carries it" in e["pq-plus"] and "no steady state" not in e["pq-plus"]
     assert "no crossing found" in verdict_text(s)
+
+
+def test_three_way_modes_table_in_the_report(reproduced, summary):
+    """reproduce shows the state-space eigenvalue, the det(I + Y Z_g) zero and the GNC side by
+    side (issue 13): at K_pPLL 2.57 p.u. they name the same mode, and the figure files exist."""
+    rows = {(r["kp_pu"], r["reshaping"]): r for r in summary["modes"]["rows"]}
+    r = rows[(2.57, "none")]
+    assert r["oscillatory_real_per_s"] == pytest.approx(r["pole_real_per_s"], abs=1e-6)
+    assert r["oscillatory_f_alphabeta_hz"] == pytest.approx(r["pole_f_alphabeta_hz"], abs=1e-6)
+    assert max(r["gnc_oscillation_hz"]) == pytest.approx(r["pole_f_alphabeta_hz"], abs=0.5)
+    assert all(x["eigen_stable"] == x["gnc_stable"] for x in rows.values())
+    groups = summary["modes"]["participation_kp257"]["group_participation"]
+    assert sum(groups.values()) == pytest.approx(1.0, abs=1e-9)
+    html_text = (reproduced / "index.html").read_text()
+    assert "Three methods, one mode" in html_text and "modes.png" in html_text

@@ -125,6 +125,9 @@ class DFIGDevice:
                 "pll_discretization": c.pll.discretization,
                 "hold_model": c.converter.hold_model,
                 "delay_samples": c.converter.delay_samples,
+                "delay_model": c.converter.delay_model,
+                **({"pade_order": c.converter.pade_order}
+                   if c.converter.delay_model == "pade" else {}),
                 "include_stator_resistance": c.model.include_stator_resistance}
 
 

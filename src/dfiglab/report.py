@@ -21,6 +21,7 @@ from dfiglab.io.frequency_response import write_frequency_response_csv
 from dfiglab.io.jsonable import to_jsonable
 from dfiglab.params import PAPER_CASE, Case, case_to_dict
 from dfiglab.plots.bode import plot_equivalent_siso, plot_fig3
+from dfiglab.plots.modes import plot_group_participation, plot_paper_modes
 from dfiglab.plots.nyquist import plot_nyquist, plot_nyquist_3d
 from dfiglab.plots.timeseries import plot_timeseries
 from dfiglab.reproduction import (
@@ -286,6 +287,12 @@ def _write_figures(out: Path, rep: Reproduction) -> dict[str, str]:
     if rep.fig9_waveform:
         ts, events = rep.fig9_waveform
         files["fig9a"] = _save(plot_timeseries(ts, events), out / "fig9a.png")
+    modes = rep.data.get("modes")
+    if modes:
+        files["modes"] = _save(plot_paper_modes(modes), out / "modes.png")
+        if modes.get("participation_kp257"):
+            files["participation"] = _save(plot_group_participation(modes["participation_kp257"]),
+                                           out / "participation_kp257.png")
     return files
 
 
@@ -402,7 +409,40 @@ def _figure_captions(summary: Mapping[str, Any]) -> list[tuple[str, str]]:
             ("fig8_gz1", f"Fig. 8: SCR {scrs} with G<sub>z1</sub>"),
             ("fig8_gz2", f"Fig. 8: SCR {scrs} with G<sub>z2</sub>"),
             ("fig9a", "Fig. 9(a): time domain, scenario fig9 (K<sub>pPLL</sub> step, then "
-                      "G<sub>z1</sub>, then G<sub>z2</sub>; sampled PLL)")]
+                      "G<sub>z1</sub>, then G<sub>z2</sub>; sampled PLL)"),
+            ("modes", "Three methods, one mode: state-space eigenvalue, zero of det(I + Y Z<sub>g</sub>) "
+                      "and GNC crossing for each paper case"),
+            ("participation", f"Participation of the K<sub>pPLL</sub> = {kp2:g} p.u. mode (why it "
+                              "is unstable)")]
+
+
+def _modes_table(modes: Mapping[str, Any] | None) -> str:
+    """The three-way table (issue 13): every number from summary["modes"]."""
+    if not modes:
+        return ""
+
+    def cell(re_, f):
+        return "&ndash;" if re_ is None else f"{re_:+.2f} 1/s, {f:+.2f} Hz"
+
+    body = "".join(
+        f"<tr><td>{r['kp_pu']:g}</td><td>{r['reshaping']}</td>"
+        f"<td>{cell(r['oscillatory_real_per_s'], r['oscillatory_f_alphabeta_hz'])}</td>"
+        f"<td>{cell(r['pole_real_per_s'], r['pole_f_alphabeta_hz'])}</td>"
+        f"<td>{', '.join(f'{f:+.2f}' for f in r['gnc_oscillation_hz']) or '&ndash;'}</td>"
+        f"<td>{'stable' if r['eigen_stable'] else 'unstable'} / "
+        f"{'stable' if r['gnc_stable'] else 'unstable'}</td></tr>" for r in modes["rows"])
+    part = modes.get("participation_kp257") or {}
+    groups = part.get("group_participation") or {}
+    top = ", ".join(f"{g} {v:.2f}" for g, v in sorted(groups.items(), key=lambda kv: -kv[1])
+                    if v >= 0.01)
+    why = (f"<p>Participation of that mode by controller: {html.escape(top)} "
+           f"(sums to 1).</p>" if top else "")
+    return ("<h2>Three methods, one mode</h2><p>Least-damped oscillatory eigenvalue of the "
+            "linearised state-space model, the zero of det(I + Y Z<sub>g</sub>) next to it, and the "
+            f"GNC's oscillation frequencies (alpha-beta); {html.escape(modes['options'])}.</p>"
+            "<table><tr><th>K<sub>pPLL</sub> [p.u.]</th><th>reshaping</th><th>eigenvalue</th>"
+            "<th>det(I + Y Z<sub>g</sub>) zero</th><th>GNC [Hz]</th><th>verdict eig / GNC</th></tr>"
+            f"{body}</table>{why}")
 
 
 def render_html(summary: Mapping[str, Any], files: Mapping[str, str]) -> str:
@@ -446,6 +486,7 @@ reshaping of a DFIG</h1>
 {_fig9_table(summary["fig9b_time_domain"])}
 {_table(summary["table2"], f"Table II (robustness, K<sub>pPLL</sub> = {kp:g} p.u. assumed, SCR "
                              f"{float(summary['case']['grid']['scr']):g})", expl)}
+{_modes_table(summary.get("modes"))}
 <h2>Figures</h2>{fig_html}
 <h2>Why numbers differ</h2><dl>{expl_html}</dl>
 <p>Computed in {_fmt(summary['wall_s'])} s. Data: table2.csv, table2.json, summary.json, fig3.csv.</p>

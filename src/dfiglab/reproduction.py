@@ -21,6 +21,7 @@ from dfiglab import __version__
 from dfiglab.admittance import admittance_parts_alphabeta
 from dfiglab.emt import SimOptions, simulate_scenario
 from dfiglab.io.jsonable import to_jsonable
+from dfiglab.modes import paper_modes_table
 from dfiglab.operating import NoOperatingPointError, max_transfer_scr, operating_point
 from dfiglab.params import PAPER_CASE, Case, case_to_dict, with_overrides
 from dfiglab.published import (
@@ -391,6 +392,7 @@ def reproduce(case: Case = PAPER_CASE, progress: Callable[[str], None] | None = 
     data["critical_kp_pll_pu"] = {"none": critical_kp(case, "none")}
     done(next(steps))
 
+    data["modes"] = paper_modes_table(case)   # eigenvalue | det(I + Y Z_g) zero | GNC, side by side
     data.update(hypotheses=_hypotheses(case), boundary_mode=_boundary_mode(case),
                 scr5_variants=_scr5_variants(case), coupling=_coupling(case, f),
                 pq_plus=_pq_plus(case), pll_corner=_pll_corner(case))

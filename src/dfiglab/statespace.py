@@ -45,13 +45,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dfiglab.grid import grid_rl
+from dfiglab.grid import capacitor_elastance, grid_rl
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.pade import pade_statespace
 from dfiglab.params import Case, ParameterError
 
 __all__ = ["STATE_GROUPS", "Block", "LinearModel", "connect", "device_model",
-           "closed_loop_model", "plant_block", "model_options", "capacitor_elastance"]
+           "closed_loop_model", "plant_block", "model_options"]
 
 STATE_GROUPS: tuple[str, ...] = ("machine", "current_loop", "pll", "delay", "reshaping", "grid")
 """Groups of states for participation sums. A series R-L grid has no state of its own (its
@@ -178,15 +178,6 @@ def _blockdiag(mats: list[np.ndarray]) -> np.ndarray:
 
 def _dq(name: str) -> tuple[str, str]:
     return f"{name}_d", f"{name}_q"
-
-
-def capacitor_elastance(case: Case) -> float:
-    """1/C [p.u./s] of a series capacitor, ``k omega_1^2 l_g`` from X_C = k X_L at f_1
-    (``grid.series_compensation`` = k, when the case has that field; 0 = no capacitor)."""
-    k = float(getattr(case.grid, "series_compensation", 0.0))
-    if k == 0.0:
-        return 0.0
-    return k * case.omega1**2 * grid_rl(case)[1]
 
 
 def plant_block(case: Case, with_grid: bool, r_s: float | None = None) -> Block:

@@ -9,7 +9,7 @@ from matplotlib.figure import Figure
 from dfiglab.modes import ModalAnalysis, Mode
 from dfiglab.statespace import STATE_GROUPS
 
-__all__ = ["plot_participation", "plot_paper_modes"]
+__all__ = ["plot_participation", "plot_paper_modes", "plot_group_participation"]
 
 GROUP_COLORS = {"machine": "tab:blue", "current_loop": "tab:orange", "pll": "tab:red",
                 "delay": "tab:gray", "reshaping": "tab:green", "grid": "tab:purple"}
@@ -65,4 +65,27 @@ def plot_paper_modes(table: dict) -> Figure:
                  fontsize=9)
     ax.legend(fontsize=7, ncol=3)
     ax.grid(alpha=0.3)
+    return fig
+
+
+def plot_group_participation(part: dict) -> Figure:
+    """Participation of one mode from plain data (``paper_modes_table()["participation_kp257"]``,
+    as summary.json holds it): per state (left) and per controller group (right)."""
+    fig = Figure(figsize=(10, 4.2), constrained_layout=True)
+    ax, axg = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 1]})
+    states = list(part["participation"])
+    ax.bar(range(len(states)), [part["participation"][s] for s in states], color="0.45")
+    ax.set_xticks(range(len(states)), states, rotation=70, fontsize=8)
+    ax.set_ylabel("participation |p_ki| / sum_k |p_ki|")
+    m = part["mode"]
+    ax.set_title(f"mode {m['real_per_s']:+.3f} 1/s, alpha-beta {m['f_alphabeta_hz']:+.2f} Hz",
+                 fontsize=9)
+    ax.grid(axis="y", alpha=0.3)
+    groups = [g for g in STATE_GROUPS if g in part["group_participation"]]
+    axg.bar(range(len(groups)), [part["group_participation"][g] for g in groups],
+            color=[GROUP_COLORS[g] for g in groups])
+    axg.set_xticks(range(len(groups)), groups, rotation=70, fontsize=8)
+    axg.set_title("per controller", fontsize=9)
+    axg.set_ylim(0, 1)
+    axg.grid(axis="y", alpha=0.3)
     return fig
