@@ -269,8 +269,66 @@ assert again["n_computed"] == 0 and again["n_already_done"] == spec.n_points
 """),
 ]
 
+MODES = [
+    md("""
+# Why is this mode unstable? Modal analysis
+The linearised state-space model of the same system (machine, current PI, PLL, Pade delay,
+reshaping filters, grid): eigenvalues, participation factors grouped per controller,
+sensitivities, and the same mode found by the two impedance methods. Details:
+`docs/modes.md`.
+"""),
+    code("""
+%matplotlib inline
+from dfiglab import PAPER_CASE, with_overrides
+from dfiglab.modes import modal_analysis, sensitivities, system_model
+
+case = with_overrides(PAPER_CASE, {"pll.kp_pu": 2.57, "converter.delay_model": "pade"})
+ana = modal_analysis(system_model(case))
+m = ana.critical
+print(f"critical mode: {m.real_per_s:+.3f} 1/s at alpha-beta {m.f_alphabeta_hz:+.2f} Hz, "
+      f"zeta {m.damping_ratio:+.4f}; {len(ana.states)} states, stable={ana.stable}")
+groups = ana.group_participation(m)
+print({g: round(v, 3) for g, v in groups.items()})
+assert not ana.stable and abs(sum(groups.values()) - 1) < 1e-9
+"""),
+    md("The machine's rotor flux and the PLL angle carry the mode; the PLL is what to retune."),
+    code("""
+from dfiglab.plots.modes import plot_participation
+
+plot_participation(ana)
+"""),
+    md("## The same mode by the impedance methods: det(I + Y Z_g) zero and the GNC"),
+    code("""
+from dfiglab.stability import assess
+
+a = assess(case, poles=True)
+pole = max(a.poles.poles, key=lambda p: p.real_per_s)
+print(f"det(I + Y Z_g) zero: {pole.real_per_s:+.3f} 1/s at {pole.alphabeta_hz:+.2f} Hz; "
+      f"GNC: {[round(f, 2) for f in a.gnc.oscillation_hz]} Hz")
+assert abs(pole.real_per_s - m.real_per_s) < 1e-6 and abs(pole.alphabeta_hz - m.f_alphabeta_hz) < 1e-6
+"""),
+    md("## What to retune: sensitivity of the critical mode"),
+    code("""
+_, sens = sensitivities(case)
+for x in sens:
+    d = x.as_dict()
+    print(f"{x.parameter:32s} d(Re s)/dp = {x.ds_dp.real:+10.3g} 1/s per unit, "
+          f"d f/dp = {x.df_dq_hz_dp:+10.3g} Hz per unit")
+"""),
+    md("## Into python-control"),
+    code("""
+import control
+
+from dfiglab.io.pycontrol import to_statespace
+
+ss = to_statespace(system_model(case))
+print(ss.nstates, "states; the rightmost poles:", sorted(control.poles(ss), key=lambda p: -p.real)[:2])
+"""),
+]
+
 NOTEBOOKS = {"01_paper_in_ten_minutes": PAPER, "02_your_own_dfig": OWN,
-             "03_scan_and_measured_data": SCAN, "04_sweep_on_dask": SWEEP}
+             "03_scan_and_measured_data": SCAN, "04_sweep_on_dask": SWEEP,
+             "05_modal_analysis": MODES}
 
 
 def build() -> dict[str, nbformat.NotebookNode]:
