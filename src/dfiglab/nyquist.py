@@ -32,7 +32,7 @@ from dfiglab.errors import AnalysisError
 from dfiglab.frames import dq_to_sequence
 from dfiglab.response import FrequencyResponse
 from dfiglab.roots import bracketed_roots
-from dfiglab.winding import turns_to_count, winding_angle
+from dfiglab.winding import insert_points, split_steps, turns_to_count, winding_angle
 
 __all__ = ["GNCResult", "Crossing", "loop_gain_alphabeta", "generalized_nyquist",
            "default_axis_hz", "track_eigenvalues", "F_MAX_HZ", "INDENT_HZ", "check_same_f1",
@@ -209,15 +209,8 @@ def _refine(f: np.ndarray, seg: np.ndarray, values_fn, tol_rad: float, max_passe
             break
         k = np.nonzero(bad)[0]
         # twice the points the turn asks for: most intervals then settle in one pass
-        n_new = np.minimum(np.ceil(2.0 * turn[k] / tol_rad).astype(int), 32)
-        reps = n_new - 1
-        owner = np.repeat(np.arange(k.size), reps)
-        rank = np.arange(owner.size) - np.repeat(np.cumsum(reps) - reps, reps) + 1
-        mid = f[k][owner] + (f[k + 1] - f[k])[owner] * rank / n_new[owner]
-        order = np.argsort(np.concatenate([f, mid]), kind="stable")
-        f = np.concatenate([f, mid])[order]
-        seg = np.concatenate([seg, seg[k][owner]])[order]
-        loop = np.concatenate([loop, values_fn(mid)])[order]
+        mid, owner = split_steps(f, k, np.ceil(2.0 * turn[k] / tol_rad).astype(int))
+        f, seg, loop = insert_points(f, seg, loop, mid, seg[k][owner], values_fn(mid))
     return f, seg, loop
 
 

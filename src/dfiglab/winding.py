@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["refine_path", "winding_angle", "turns_to_count"]
+__all__ = ["refine_path", "winding_angle", "turns_to_count", "split_steps", "insert_points"]
 
 
 def refine_path(t: np.ndarray, values: np.ndarray, fn: Callable[[np.ndarray], np.ndarray],
@@ -54,16 +54,28 @@ def refine_path(t: np.ndarray, values: np.ndarray, fn: Callable[[np.ndarray], np
         if not np.any(bad):
             break
         k = np.nonzero(bad)[0]
-        n_new = np.minimum(np.ceil(2.0 * turn[k] / tol_rad).astype(int), 32)
-        reps = n_new - 1
-        owner = np.repeat(np.arange(k.size), reps)
-        rank = np.arange(owner.size) - np.repeat(np.cumsum(reps) - reps, reps) + 1
-        mid = t[k][owner] + (t[k + 1] - t[k])[owner] * rank / n_new[owner]
-        order = np.argsort(np.concatenate([t, mid]), kind="stable")
-        t = np.concatenate([t, mid])[order]
-        seg = np.concatenate([seg, seg[k][owner]])[order]
-        values = np.concatenate([values, fn(mid)])[order]
+        mid, owner = split_steps(t, k, np.ceil(2.0 * turn[k] / tol_rad).astype(int))
+        t, seg, values = insert_points(t, seg, values, mid, seg[k][owner], fn(mid))
     return t, values, seg
+
+
+def split_steps(t: np.ndarray, k: np.ndarray, n_new: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Points splitting each step ``t[k] .. t[k + 1]`` into ``n_new`` (capped at 32) equal
+    parts, built without a loop: (points, index into ``k`` of the step each belongs to)."""
+    n_new = np.minimum(n_new, 32)
+    reps = n_new - 1
+    owner = np.repeat(np.arange(k.size), reps)
+    rank = np.arange(owner.size) - np.repeat(np.cumsum(reps) - reps, reps) + 1
+    return t[k][owner] + (t[k + 1] - t[k])[owner] * rank / n_new[owner], owner
+
+
+def insert_points(t: np.ndarray, seg: np.ndarray, values: np.ndarray, t_new: np.ndarray,
+                  seg_new: np.ndarray, values_new: np.ndarray):
+    """Merge new samples into a sorted path (stable: ties keep the old point first)."""
+    order = np.argsort(np.concatenate([t, t_new]), kind="stable")
+    return (np.concatenate([t, t_new])[order], np.concatenate([seg, seg_new])[order],
+            np.concatenate([values, values_new])[order])
 
 
 def winding_angle(values: np.ndarray, segment: np.ndarray | None = None) -> float:

@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 
 from dfiglab.cli.common import fail, print_json
+from dfiglab.io.atomic import atomic_write_text
 
 __all__ = ["register", "run", "default_axes"]
 
@@ -61,16 +62,6 @@ def _check_output(flag: str, value: str, suffixes: tuple[str, ...], force: bool)
     if path.exists() and not force:
         return f"{flag}: {value!r} exists; pass --force to replace it"
     return None
-
-
-def _write_text_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    try:
-        tmp.write_text(text)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -127,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
         path = Path(args.table)
         text = table_view_csv(rows) if path.suffix.lower() == ".csv" else table_view_markdown(rows)
         try:
-            _write_text_atomic(path, text)
+            atomic_write_text(path, text)
         except OSError as exc:
             return fail(f"--table: {args.table}: {exc.strerror or exc}", args.json)
         result.update(table=str(path), table_rows_matched=len(matched),
