@@ -118,3 +118,16 @@ def test_rotor_current_abc_is_at_slip_frequency():
     assert peak.f_hz == pytest.approx(PAPER_CASE.machine.slip_frequency_hz, abs=0.05)
     op = simulation_operating_point(PAPER_CASE)
     assert peak.magnitude == pytest.approx(abs(complex(op.i_rd0, op.i_rq0)), rel=1e-3)
+
+
+def test_tustin_transform_equals_scipys():
+    # the reshaping filters' Tustin coefficients without importing scipy.signal at start-up
+    from scipy.signal import cont2discrete
+
+    from dfiglab.emt.model import bilinear
+    for num, den in (([1.0], [1.0, 6.28]), ([2.0, 3.0], [1.0, 4.4, 39.5]),
+                     ([0.7, 0.0, 0.0], [1.0, 6.3, 39.5])):
+        b, a = bilinear(num, den, 1e-4)
+        bd, ad, _ = cont2discrete((num, den), 1e-4, method="bilinear")
+        np.testing.assert_allclose(b, np.squeeze(bd), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(a, np.squeeze(ad), rtol=1e-12, atol=1e-15)

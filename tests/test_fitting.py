@@ -4,14 +4,13 @@ on a stable and an unstable case, and from the scan itself."""
 
 import numpy as np
 import pytest
+import skrf  # noqa: F401,E402  (dev dependency: missing must fail, not skip)
 
 from dfiglab.device import admittance
 from dfiglab.fitting import fit_device
 from dfiglab.params import PAPER_CASE, with_overrides
 from dfiglab.poles import closed_loop_poles
 from dfiglab.system import build_system
-
-pytest.importorskip("skrf")
 
 
 def _least_damped(ps):

@@ -285,7 +285,6 @@ def test_admittance_coverage_and_frame_errors(scan_kp2, tmp_path, capsys):
 def test_fitted_scan_yields_the_models_closed_loop_poles(scan_kp2, capsys):
     # --fit: a rational model of the scan, whose closed-loop poles the model's pole search
     # checks (least-damped pair within 1 Hz and 10 % of its real part)
-    pytest.importorskip("skrf")
     case, _, path = scan_kp2
     c = with_overrides(case, {"model.include_stator_resistance": True})
     sy = build_system(c)

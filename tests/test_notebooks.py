@@ -11,11 +11,11 @@ import os
 import time
 from pathlib import Path
 
+# dev dependencies: a missing one must fail the run, not skip it
+import ipykernel  # noqa: F401  (the kernel nbclient starts)
+import nbclient
+import nbformat
 import pytest
-
-nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
-pytest.importorskip("ipykernel")
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))

@@ -65,3 +65,13 @@ def test_peaks_sorted_and_limited():
     x = sum(a * np.cos(2 * np.pi * f * t) for f, a in [(100, 0.1), (300, 0.5), (700, 0.3)])
     peaks = find_peaks(spectrum(t, x, window="flattop"), 2)
     assert [round(p.f_hz) for p in peaks] == [300, 700]
+
+
+def test_windows_equal_scipys():
+    from scipy.signal import get_window
+
+    from dfiglab.spectrum import WINDOWS, periodic_window
+    for name in WINDOWS:
+        for n in (8, 101, 4096):
+            np.testing.assert_allclose(periodic_window(name, n), get_window(name, n, fftbins=True),
+                                       atol=1e-14)

@@ -286,7 +286,6 @@ def test_evaluate_case_error_status():
 
 
 def test_emt_confirmation_of_a_sample():
-    pytest.importorskip("dfiglab.emt.simulate")
     spec = make_spec([{"key": "pll.kp_pu", "values": [1.0, 2.0, 3.0]}],
                      emt={"sample": 2, "duration_s": 1.0})
     assert spec.emt.stride(3) == 2

@@ -22,13 +22,26 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.signal import get_window
 
 __all__ = ["WindowName", "WINDOWS", "Spectrum", "Peak", "space_vector", "spectrum",
            "find_peaks", "amplitude_at", "ModeFit", "fit_mode"]
 
 WindowName = Literal["hann", "flattop"]
 WINDOWS: tuple[str, ...] = ("hann", "flattop")
+
+
+def periodic_window(name: str, n: int) -> np.ndarray:
+    """The periodic (DFT-even) window of ``scipy.signal.get_window(name, n, fftbins=True)``.
+
+    Hann, the default, is written out (0.5 - 0.5 cos(2 pi k / n)) so that a simulation's
+    spectrum does not import scipy.signal (~0.7 s of start-up); other windows come from
+    scipy. tests/test_spectrum.py checks both against scipy.
+    """
+    if name == "hann":
+        return 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(n) / n)
+    from scipy.signal import get_window
+
+    return get_window(name, n, fftbins=True)
 
 
 @dataclass(frozen=True)
@@ -90,7 +103,7 @@ def spectrum(t_s: np.ndarray, x: np.ndarray, t_start_s: float | None = None,
     if np.ptp(dt) > 1e-6 * dt.mean():
         raise ValueError("t_s: the samples are not uniformly spaced")
     step = float(dt.mean())
-    w = get_window(window, t.size, fftbins=True)
+    w = periodic_window(window, t.size)
     scale = 1.0 / w.sum()
     if np.iscomplexobj(x):
         amp = np.abs(np.fft.fftshift(np.fft.fft(x * w))) * scale

@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.signal import cont2discrete
 
 from dfiglab.emt import kernels as K
 from dfiglab.grid import capacitor_elastance, grid_rl
@@ -261,6 +260,30 @@ def delay_split(case: Case) -> int:
     return int(round(n))
 
 
+def bilinear(num, den, sample_time_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Tustin transform s = (2/T) (z - 1)/(z + 1) of num(s)/den(s) (coefficients highest power
+    first) -> (b, a) in z, highest power first, a[0] = 1.
+
+    Written out with numpy polynomials because importing scipy.signal costs ~0.7 s of the
+    simulator's start-up; tests/test_emt_kernel.py checks it against
+    ``scipy.signal.cont2discrete(..., method="bilinear")``.
+    """
+    num, den = np.atleast_1d(np.asarray(num, float)), np.atleast_1d(np.asarray(den, float))
+    n = max(num.size, den.size) - 1
+    k = 2.0 / sample_time_s
+
+    def z_poly(c):
+        c = np.pad(c, (n + 1 - c.size, 0))
+        out = np.zeros(n + 1)
+        for i, ci in enumerate(c):            # ci s^(n-i) -> ci k^(n-i) (z-1)^(n-i) (z+1)^i
+            term = np.polymul(np.poly(np.ones(n - i)) * k ** (n - i), np.poly(-np.ones(i)))
+            out += ci * term
+        return out
+
+    b, a = z_poly(num), z_poly(den)
+    return b / a[0], a / a[0]
+
+
 def reshaping_filter(case: Case, op: OperatingPoint, mode: str | None = None
                      ) -> tuple[np.ndarray, np.ndarray, float, float]:
     """Tustin discretisation of the reshaping kernel k(s) (eqs. (12)-(14)), from the one
@@ -281,10 +304,7 @@ def reshaping_filter(case: Case, op: OperatingPoint, mode: str | None = None
                              f"gz2; the ideal G_z of eq. (11) has an undamped double "
                              f"integrator)")
     num, den = kernel_coefficients(case, mode)
-    bd, ad, _ = cont2discrete((list(num), list(den)), case.converter.sample_time_s,
-                              method="bilinear")
-    bd = np.atleast_1d(np.squeeze(bd))
-    ad = np.atleast_1d(np.squeeze(ad))
+    bd, ad = bilinear(num, den, case.converter.sample_time_s)
     bd = np.pad(bd, (ad.size - bd.size, 0))      # same order: b0 z^n + ... over a0 z^n + ...
     b = np.zeros(3)
     a = np.zeros(3)
