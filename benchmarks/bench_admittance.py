@@ -5,21 +5,12 @@ with a Python loop over frequencies (the way many research codes do it), same ru
 Run: python benchmarks/bench_admittance.py  (prints absolute times and the ratio)
 """
 
-import time
 
 import numpy as np
+from timing import best_of
 
 from dfiglab.admittance import admittance_parts_alphabeta
 from dfiglab.params import PAPER_CASE
-
-
-def best_of(fn, repeat=5):
-    t = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        t.append(time.perf_counter() - t0)
-    return min(t)
 
 
 def main() -> None:

@@ -9,24 +9,17 @@ import sys
 import tempfile
 import time
 
+from timing import best_and_median
+
 from dfiglab.params import PAPER_CASE, with_overrides
 from dfiglab.stability import assess
-
-
-def best_of(fn, repeat=20):
-    t = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        t.append(time.perf_counter() - t0)
-    return min(t), sorted(t)[len(t) // 2]
 
 
 def main() -> None:
     for kp, mode in ((1.0, "none"), (2.57, "none"), (2.57, "gz1"), (2.57, "gz2")):
         c = with_overrides(PAPER_CASE, {"pll.kp_pu": kp})
         assess(c, mode)                                   # warm the open-loop cache
-        best, med = best_of(lambda c=c, mode=mode: assess(c, mode))
+        best, med = best_and_median(lambda c=c, mode=mode: assess(c, mode))
         print(f"assess K_pPLL={kp:<4} {mode:<4}: best {best * 1e3:6.2f} ms, "
               f"median {med * 1e3:6.2f} ms (goal < 5 ms)")
     with tempfile.TemporaryDirectory() as d:

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from timing import best_of
 
 from dfiglab.boundary import critical_value
 from dfiglab.grid import series_impedance_ab
@@ -19,15 +20,6 @@ from dfiglab.nyquist import generalized_nyquist
 from dfiglab.params import PAPER_CASE, with_overrides
 from dfiglab.subsync import critical_compensation_emt
 from dfiglab.system import build_system
-
-
-def best_of(fn, repeat=5):
-    t = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        t.append(time.perf_counter() - t0)
-    return min(t)
 
 
 def main() -> None:

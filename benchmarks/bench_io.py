@@ -11,24 +11,19 @@ Run: python benchmarks/bench_io.py  (prints absolute times and ratios)
 """
 
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+from timing import best_of
 
 from dfiglab.io.comtrade import write_comtrade
 from dfiglab.io.matlab import write_timeseries_mat
 from dfiglab.io.timeseries import write_timeseries_csv
 from dfiglab.timeseries import TimeSeries
 
+REPEAT = 7
 
-def best_of(fn, repeat=7):
-    t = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        t.append(time.perf_counter() - t0)
-    return min(t)
+
 
 
 def main() -> None:
@@ -40,7 +35,7 @@ def main() -> None:
     ts = TimeSeries(t, values, tuple(f"ch{j}" for j in range(k)), ("p.u.",) * k)
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
-        base = best_of(lambda: np.save(d / "raw.npy", values))
+        base = best_of(lambda: np.save(d / "raw.npy", values), repeat=REPEAT)
         rows = {
             "COMTRADE BINARY (int16)": lambda: write_comtrade(ts, d / "b.cfg", data_type="BINARY"),
             "COMTRADE BINARY32": lambda: write_comtrade(ts, d / "b32.cfg", data_type="BINARY32"),
@@ -50,12 +45,12 @@ def main() -> None:
         }
         print(f"np.save baseline, {n} x {k} float64: {base * 1e3:8.2f} ms")
         for name, fn in rows.items():
-            dt = best_of(fn)
+            dt = best_of(fn, repeat=REPEAT)
             goal = " (goal <= 30x)" if name.startswith("COMTRADE BINARY") else ""
             print(f"{name:26s} {dt * 1e3:8.2f} ms  {dt / base:7.1f}x np.save{goal}")
         import comtrade
         rd = best_of(lambda: comtrade.load(str(d / "b.cfg"), str(d / "b.dat"),
-                                           use_double_precision=True))
+                                           use_double_precision=True), repeat=REPEAT)
         print(f"{'comtrade.load (BINARY)':26s} {rd * 1e3:8.2f} ms  {rd / base:7.1f}x np.save")
 
 

@@ -6,22 +6,17 @@ five parameters = 11 model builds) under 50 ms, reported as a ratio against a de
 Run: python benchmarks/bench_modes.py
 """
 
-import time
 
 import numpy as np
+from timing import best_and_median
 
 from dfiglab.modes import modal_analysis, modes_summary
 from dfiglab.params import PAPER_CASE, with_overrides
 from dfiglab.statespace import closed_loop_model
 
+REPEAT = 30
 
-def best_of(fn, repeat=30):
-    t = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        t.append(time.perf_counter() - t0)
-    return min(t), float(np.median(t))
+
 
 
 def main() -> None:
@@ -29,7 +24,7 @@ def main() -> None:
     n = closed_loop_model(case).n_states
     rng = np.random.default_rng(13)
     a = rng.standard_normal((n, n))
-    base, _ = best_of(lambda: np.linalg.eig(a), 200)
+    base, _ = best_and_median(lambda: np.linalg.eig(a), 200)
     print(f"baseline numpy.linalg.eig ({n}x{n}): {base * 1e6:.1f} us")
     goal = 0.050 / base
     print(f"goal: whole computation < 50 ms = {goal:.0f} x the dense eig on this machine")
@@ -39,7 +34,7 @@ def main() -> None:
             ("modes_summary (whole `modes`)", lambda: modes_summary(case)),
             ("modes_summary --discrete", lambda: modes_summary(case, discrete=True))):
         fn()
-        best, med = best_of(fn)
+        best, med = best_and_median(fn, repeat=REPEAT)
         print(f"{label:<32}: best {best * 1e3:7.2f} ms, median {med * 1e3:7.2f} ms, "
               f"{best / base:8.0f} x the dense eig")
 
