@@ -304,13 +304,19 @@ class DaskExecutor:
         timeout = f"{self.lost_timeout_s}s"
 
         def scatter():
-            # data (e.g. the spec) goes to every worker once; functions travel by reference
-            try:
-                return [s if callable(s) else client.scatter(s, broadcast=True, hash=False,
-                                                             timeout=timeout) for s in shared]
-            except Exception as exc:  # noqa: BLE001 - no workers / scheduler gone
-                raise ExecutorError(f"cannot send the shared data to {self.description} "
-                                    f"({_one_line(exc)})") from None
+            # data (e.g. the spec) goes to every worker once; functions travel by reference.
+            # A worker that dies during the broadcast is an infrastructure failure like any
+            # other: retried (bounded, with a short back-off) before the run stops.
+            last: Exception | None = None
+            for attempt in range(1 + self.retries):
+                try:
+                    return [s if callable(s) else client.scatter(s, broadcast=True, hash=False,
+                                                                 timeout=timeout) for s in shared]
+                except Exception as exc:  # noqa: BLE001 - no workers / scheduler gone
+                    last = exc
+                    time.sleep(0.5 * (attempt + 1))
+            raise ExecutorError(f"cannot send the shared data to {self.description} "
+                                f"({_one_line(last)})") from None
 
         shared_f = scatter()
         it = iter(tasks)
