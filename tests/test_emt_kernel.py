@@ -55,20 +55,28 @@ def _stationary_rhs(case, v_r_sync, phase_rad):
     return rhs, v_s
 
 
-@pytest.mark.parametrize("updates", [{}, {"grid.x_over_r": 4.0, "pll.kp_pu": 2.57}])
-def test_kernel_matches_independent_solve_ivp(updates):
-    """20 ms after a 2 deg grid phase step: currents and PCC voltage agree to 1e-7 p.u."""
-    case = simulation_case(with_overrides(PAPER_CASE, updates))
+def run_kernel_after_phase_step(case, n: int = 200, phase_deg: float = 2.0):
+    """The kernel from the operating point of a simulation case with a grid phase step of
+    ``phase_deg`` at t = 0, for ``n`` samples: (params, initial state, records, phase [rad]).
+    Shared by the independent solve_ivp checks (here and with a series capacitor)."""
     op = simulation_operating_point(case)
-    phase = math.radians(2.0)
+    phase = math.radians(phase_deg)
     p = pack_params(case, op, SimOptions(substeps=4), grid_phase_rad=phase)
     st = initial_state(case, p, op)
     y, ctrl, buf = st.y.copy(), st.ctrl.copy(), st.buf.copy()
-    n = 200
     out = np.zeros((n, K.N_REC))
     info = np.zeros(4, np.int64)
     assert K.run_samples(y, ctrl, buf, p, np.zeros(0), np.zeros((0, 2)), 0, n, 1, out,
                          0, 0, np.zeros((0, 4)), info, *kernel_steps(case)) == K.ST_OK
+    return p, st, out, phase
+
+
+@pytest.mark.parametrize("updates", [{}, {"grid.x_over_r": 4.0, "pll.kp_pu": 2.57}])
+def test_kernel_matches_independent_solve_ivp(updates):
+    """20 ms after a 2 deg grid phase step: currents and PCC voltage agree to 1e-7 p.u."""
+    case = simulation_case(with_overrides(PAPER_CASE, updates))
+    n = 200
+    p, st, out, phase = run_kernel_after_phase_step(case, n)
     ts = case.converter.sample_time_s
     w1 = case.omega1
     i_s0, i_r0 = currents(p, st.y)

@@ -241,27 +241,12 @@ def test_emt_kernel_with_capacitor_matches_independent_solve_ivp():
     from scipy.integrate import solve_ivp
 
     from dfiglab.emt import kernels as K
-    from dfiglab.emt.model import (
-        SimOptions,
-        currents,
-        initial_state,
-        kernel_steps,
-        pack_params,
-        simulation_case,
-        simulation_operating_point,
-    )
+    from dfiglab.emt.model import currents, simulation_case
+    from tests.test_emt_kernel import run_kernel_after_phase_step
 
     case = simulation_case(_case(0.3, **{"grid.x_over_r": 4.0}))
-    op = simulation_operating_point(case)
-    phase = math.radians(2.0)
-    p = pack_params(case, op, SimOptions(substeps=4), grid_phase_rad=phase)
-    st = initial_state(case, p, op)
-    y, ctrl, buf = st.y.copy(), st.ctrl.copy(), st.buf.copy()
     n = 200
-    out = np.zeros((n, K.N_REC))
-    info = np.zeros(4, np.int64)
-    assert K.run_samples(y, ctrl, buf, p, np.zeros(0), np.zeros((0, 2)), 0, n, 1, out,
-                         0, 0, np.zeros((0, 4)), info, *kernel_steps(case)) == K.ST_OK
+    p, st, out, phase = run_kernel_after_phase_step(case, n)
     m = case.machine
     wb, w1 = case.bases.omega_rad_s, case.omega1
     l_s, l_r, l_m = m.l_s_pu / wb, m.l_r_pu / wb, m.l_m_pu / wb
