@@ -101,3 +101,15 @@ def test_assessment_states_its_model_options(kp257):
     a = assess(kp257, "gz2")
     assert a.options["reshaping"] == "gz2" and a.options["pll_discretization"] == "continuous"
     assert a.options["grid"] == "thevenin_rl"
+
+
+def test_every_side_of_the_pcc_meets_its_protocol(paper):
+    from dfiglab.device import Device
+    from dfiglab.grid import Grid
+    from dfiglab.pcc import PCCSide
+
+    sy = build_system(paper)
+    table = _table(build_system(with_overrides(paper, WITH_RS)), F_TABLE)
+    for dev in (sy.device, ScaledDevice(sy.device, 2), ParallelDevice((sy.device,)), table):
+        assert isinstance(dev, Device) and isinstance(dev, PCCSide)
+    assert isinstance(sy.grid, Grid) and not isinstance(sy.grid, Device)

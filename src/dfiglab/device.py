@@ -32,6 +32,7 @@ from dfiglab.admittance import admittance_full_s, open_loop_rhp_poles
 from dfiglab.frames import dq_to_sequence, sequence_to_dq
 from dfiglab.operating import OperatingPoint
 from dfiglab.params import Case
+from dfiglab.pcc import PCCSide
 from dfiglab.response import FrequencyResponse
 from dfiglab.tabulated import mirrored_axis_values, mirrored_range_ab_hz
 
@@ -40,32 +41,12 @@ __all__ = ["Device", "DFIGDevice", "ParallelDevice", "ScaledDevice", "ResponseDe
 
 
 @runtime_checkable
-class Device(Protocol):
-    """What the stability functions need of a device at the PCC."""
-
-    @property
-    def f1_hz(self) -> float:
-        """Fundamental frequency of the dq frame [Hz]."""
-
-    @property
-    def analytic(self) -> bool:
-        """True when :meth:`admittance_s` accepts any complex s (needed by the pole search)."""
-
-    @property
-    def frequency_range_ab_hz(self) -> tuple[float, float] | None:
-        """Alpha-beta frequency range [Hz] where the admittance is known (None: unbounded)."""
+class Device(PCCSide, Protocol):
+    """What the stability functions need of a device at the PCC: a :class:`~dfiglab.pcc.PCCSide`
+    with an admittance."""
 
     def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
         """(n, 2, 2) dq admittance [p.u.] at complex dq frequencies ``s_dq`` (n,) [rad/s]."""
-
-    def axis_poles_ab_hz(self) -> tuple[float, ...]:
-        """Alpha-beta frequencies [Hz] of poles on the imaginary axis (to be indented)."""
-
-    def open_loop_rhp_poles(self) -> int | None:
-        """Right-half-plane poles of the admittance, or None when unknown (measured data)."""
-
-    def describe(self) -> dict:
-        """Model options that a summary must state."""
 
 
 @dataclass(frozen=True, eq=False)

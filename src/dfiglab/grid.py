@@ -30,6 +30,7 @@ import numpy as np
 
 from dfiglab.frames import dq_to_sequence
 from dfiglab.params import Case
+from dfiglab.pcc import PCCSide
 from dfiglab.response import FrequencyResponse
 
 __all__ = ["Grid", "TheveninGrid", "thevenin_grid", "grid_rl", "grid_impedance_s",
@@ -39,32 +40,12 @@ __all__ = ["Grid", "TheveninGrid", "thevenin_grid", "grid_rl", "grid_impedance_s
 
 
 @runtime_checkable
-class Grid(Protocol):
-    """What the stability functions need of a grid at the PCC."""
-
-    @property
-    def f1_hz(self) -> float:
-        """Fundamental frequency of the dq frame [Hz]."""
-
-    @property
-    def analytic(self) -> bool:
-        """True when :meth:`impedance_s` accepts any complex s."""
-
-    @property
-    def frequency_range_ab_hz(self) -> tuple[float, float] | None:
-        """Alpha-beta range [Hz] where the impedance is known (None: unbounded)."""
+class Grid(PCCSide, Protocol):
+    """What the stability functions need of a grid at the PCC: a :class:`~dfiglab.pcc.PCCSide`
+    with an impedance."""
 
     def impedance_s(self, s_dq: np.ndarray) -> np.ndarray:
         """(n, 2, 2) dq impedance [p.u.] at complex dq frequencies (n,) [rad/s]."""
-
-    def axis_poles_ab_hz(self) -> tuple[float, ...]:
-        """Alpha-beta frequencies [Hz] of poles on the imaginary axis."""
-
-    def open_loop_rhp_poles(self) -> int | None:
-        """RHP poles of the impedance (0 for a passive grid)."""
-
-    def describe(self) -> dict:
-        """Grid options that a summary must state."""
 
 
 @dataclass(frozen=True)
