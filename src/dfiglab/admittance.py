@@ -47,6 +47,7 @@ __all__ = [
     "pll_input_feedthrough", "hold_gain",
     "machine_blocks", "admittance_parts_s", "admittance_full_s", "admittance_dq", "admittance_alphabeta",
     "admittance_parts_alphabeta", "SingularFrequencyError", "open_loop_rhp_poles",
+    "rotor_response_s", "rhp_zeros_by_winding", "symmetric_axis_hz",
 ]
 
 J = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -269,8 +270,9 @@ def _check_singular(case: Case, s: np.ndarray) -> None:
             "neglected; do not evaluate exactly there")
 
 
-def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint | None):
-    """Shared pieces of eq. (8): Y_ss, Y_rs, G_d Y_sr W, G_i^-1, G_PLL^i_eff, G_PLL^m."""
+def _rotor_terms(case: Case, s: np.ndarray, op: OperatingPoint | None):
+    """s, Y_ss, Y_sr, Y_rs, Y_rr, G_d, G_i^-1, W = (G_i^-1 I + G_d Y_rr)^-1, G_PLL^i_eff,
+    G_PLL^m and the PLL's measurement feedthrough F (None for a PLL that reads v_s)."""
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     _check_singular(case, s)
     op = operating_point(case) if op is None else op
@@ -284,6 +286,12 @@ def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint | None):
     if mode != "none":
         gpi = gpi - compensation_dq(case, op, s, mode)
     feed = pll_model(case).measurement_feedthrough(case, s, gd_s, _grid_inductance(case))
+    return s, y_ss, y_sr, y_rs, y_rr, gd, gi_inv, w, gpi, gm, feed
+
+
+def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint | None):
+    """Shared pieces of eq. (8): Y_ss, Y_rs, G_d Y_sr W, G_i^-1, G_PLL^i_eff, G_PLL^m."""
+    s, y_ss, y_sr, y_rs, y_rr, gd, gi_inv, w, gpi, gm, feed = _rotor_terms(case, s, op)
     if feed is None:
         return y_ss, y_rs, gd * mat2.mul(y_sr, w), gi_inv, gpi, gm
     # PLL fed through the measurement (sampled): the PLL (and reshaping) input is
@@ -296,6 +304,25 @@ def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint | None):
     w_meas = mat2.inv(gi_inv * I2 + gd * y_rr - f * p)
     m = I2 + f * mat2.mul(w_meas, p - y_rs)
     return y_ss, y_rs, gd * mat2.mul(y_sr, w), gi_inv, mat2.mul(gpi, m), mat2.mul(gm, m)
+
+
+def rotor_response_s(case: Case, s: np.ndarray, op: OperatingPoint | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """(T_vr, T_ir): rotor voltage and rotor current per PCC voltage, ``v_r = T_vr v_s``,
+    ``i_r = T_ir v_s``, each (n, 2, 2) dq at complex dq frequencies ``s`` [rad/s].
+
+    From eq. (5) with the machine of eqs. (1)-(4): ``T_vr = G_d W (G_PLL^i_eff +
+    G_i^-1 G_PLL^m - Y_rs)``, ``T_ir = Y_rs + Y_rr T_vr`` (the rotor power they carry drives
+    the DC link of the grid-side converter, docs/gsc.md). Not defined for a PLL type with a
+    measurement feedthrough (``"sampled"``): raises ValueError.
+    """
+    s, _, _, y_rs, y_rr, gd, gi_inv, w, gpi, gm, feed = _rotor_terms(case, s, op)
+    if feed is not None:
+        raise ValueError(f"pll.discretization: {case.pll.discretization!r} reads the PCC "
+                         "voltage through the converter's sampling; the rotor response is "
+                         "defined for a PLL that reads v_s itself (e.g. continuous)")
+    t_vr = gd * mat2.mul(w, gpi + gi_inv * gm - y_rs)
+    return t_vr, y_rs + mat2.mul(y_rr, t_vr)
 
 
 def admittance_full_s(case: Case, s: np.ndarray, op: OperatingPoint | None = None
@@ -431,7 +458,7 @@ def admittance_parts_alphabeta(case: Case, f_hz, op: OperatingPoint | None = Non
 
 
 # --- open-loop stability of the device (the P of the GNC) -----------------------------------
-def _rhp_zeros_by_winding(fn, f: np.ndarray) -> int:
+def rhp_zeros_by_winding(fn, f: np.ndarray) -> int:
     """RHP zeros of the scalar ``fn(f)`` (f [Hz] on the dq axis, s = j 2 pi f; no RHP poles,
     its terms are stable by construction) from its phase change going up the axis, refined
     where a step turns by more than 0.3 rad and closed from the top end back to the bottom
@@ -441,7 +468,7 @@ def _rhp_zeros_by_winding(fn, f: np.ndarray) -> int:
     return max(0, -count)
 
 
-def _axis_hz(f_max_hz: float, f1_hz: float, exclude_f1: bool) -> np.ndarray:
+def symmetric_axis_hz(f_max_hz: float, f1_hz: float, exclude_f1: bool) -> np.ndarray:
     """Symmetric dq axis: 40 points per decade from 0.05 Hz to ``f_max_hz`` and 0; without
     R_s the machine's +-f_1 poles are left out."""
     pos = np.geomspace(0.05, f_max_hz, int(40 * np.log10(f_max_hz / 0.05)) + 1)
@@ -462,7 +489,7 @@ def _current_loop_rhp_zeros(machine, converter, current_control, model) -> int:
         _, _, _, y_rr = machine_blocks(case, s)
         return mat2.det(_scalar(_current_pi_inverse(case, s)) * I2 + _scalar(delay(case, s)) * y_rr)
 
-    return _rhp_zeros_by_winding(fn, _axis_hz(20e3, machine.f1_hz,
+    return rhp_zeros_by_winding(fn, symmetric_axis_hz(20e3, machine.f1_hz,
                                               not model.include_stator_resistance))
 
 
@@ -487,10 +514,10 @@ def _measurement_loop_rhp_zeros(case: Case) -> int:
 
     f_half = 0.5 / case.converter.sample_time_s
     f = np.unique(np.concatenate([np.linspace(-0.9999 * f_half, 0.9999 * f_half, 4001),
-                                  _axis_hz(0.9999 * f_half, case.machine.f1_hz,
+                                  symmetric_axis_hz(0.9999 * f_half, case.machine.f1_hz,
                                            not case.model.include_stator_resistance)]))
     f = f[np.abs(f) < f_half]
-    return _rhp_zeros_by_winding(fn, f)
+    return rhp_zeros_by_winding(fn, f)
 
 
 def open_loop_rhp_poles(case: Case) -> int:

@@ -5,6 +5,9 @@ Signs: motor convention, stator current positive into the machine, so P_ref = -1
 is rated generation. Per unit with S = v i^* (amplitude-invariant bases, S_b = 3/2 V_b I_b).
 
 Grid equation (motor convention): ``v_g = v_s + Z_g i_s``, |v_g| = ``grid.voltage_pu``.
+With the grid-side converter (``gsc.enabled``, docs/gsc.md) the grid carries
+``i_s + i_f``, the GSC current ``i_f`` carries the rotor power through the DC link, and the
+PCC voltage, the stator quantities and ``i_f`` are solved together (:func:`_with_gsc`).
 
 References
 ----------
@@ -32,6 +35,8 @@ class OperatingPoint:
     """Steady-state dq values [p.u.] in the stator-voltage-oriented frame (V_sq0 = 0).
 
     ``grid_angle_rad`` is the angle of the grid source relative to the stator voltage.
+    ``i_f*0`` is the grid-side converter's current (into the GSC, motor sign) and ``e_f*0``
+    its AC voltage, both 0 without the GSC (``gsc.enabled = false``).
     """
 
     v_sd0: float
@@ -45,6 +50,10 @@ class OperatingPoint:
     psi_sd0: float
     psi_sq0: float
     grid_angle_rad: float
+    i_fd0: float = 0.0
+    i_fq0: float = 0.0
+    e_fd0: float = 0.0
+    e_fq0: float = 0.0
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -53,6 +62,16 @@ class OperatingPoint:
     def stator_power_pu(self) -> complex:
         """P + jQ = v_s i_s^* [p.u.], motor convention."""
         return complex(self.v_sd0, self.v_sq0) * complex(self.i_sd0, self.i_sq0).conjugate()
+
+    @property
+    def rotor_power_pu(self) -> float:
+        """Re(v_r i_r^*) [p.u.]: power into the rotor from the DC link (motor sign)."""
+        return (complex(self.v_rd0, self.v_rq0) * complex(self.i_rd0, self.i_rq0).conjugate()).real
+
+    @property
+    def gsc_dc_power_pu(self) -> float:
+        """Re(e_f i_f^*) [p.u.]: power the GSC takes from its AC side into the DC link."""
+        return (complex(self.e_fd0, self.e_fq0) * complex(self.i_fd0, self.i_fq0).conjugate()).real
 
 
 def _stator_voltage_magnitude(p: float, q: float, z_g: complex, v_g: float,
@@ -101,6 +120,99 @@ def max_transfer_scr(p: float, q: float, z_g: complex, v_g: float) -> float:
     return 1.0 / k_max if k_max > 0 else math.inf
 
 
+def _stator_state(case: Case, v: float) -> dict:
+    """The machine's steady state at a real PCC voltage ``v`` for the stator references."""
+    m = case.machine
+    p, q = case.operating.p_ref_pu, case.operating.q_ref_pu
+    i_s = complex(p, -q) / v          # S = v i* with v real
+    r_s = m.r_s_pu if case.model.include_stator_resistance else 0.0
+    # stator: v = R_s i_s + j psi_s (flux in p.u. of the base flux V_b/omega_b)
+    psi_s = (v - r_s * i_s) / 1j
+    i_r = (psi_s - m.l_s_pu * i_s) / m.l_m_pu
+    psi_r = m.l_m_pu * i_s + m.l_r_pu * i_r
+    slip = m.slip_frequency_hz / m.f1_hz
+    v_r = m.r_r_pu * i_r + 1j * slip * psi_r
+    return {"i_s": i_s, "i_r": i_r, "v_r": v_r, "psi_s": psi_s}
+
+
+def _gsc_current(case: Case, v: float, p_rotor: float, i_q: float) -> complex:
+    """i_f = i_d + j i_q with Re(e_f i_f^*) = ``p_rotor``, e_f = v - (R_f + j X_f) i_f:
+    ``v i_d - R_f (i_d^2 + i_q^2) = p_rotor``, the root that tends to p_rotor / v as R_f -> 0."""
+    r = case.gsc.r_f_pu
+    c = r * i_q * i_q + p_rotor
+    disc = v * v - 4.0 * r * c
+    if disc < 0:
+        raise NoOperatingPointError(
+            f"no steady state: the grid-side converter cannot carry the rotor power "
+            f"{p_rotor:.4g} p.u. through R_f = {r:g} p.u. at |v_PCC| = {v:.4g} p.u.")
+    return complex(2.0 * c / (v + math.sqrt(disc)), i_q)
+
+
+_GSC_ITERATIONS = 200
+"""Most fixed-point steps of the PCC voltage with the GSC (typically 5-10 to 1e-15)."""
+
+
+def _with_gsc(case: Case, z_g: complex) -> tuple[float, dict, complex]:
+    """(V, stator state, i_f) with the GSC: fixed point on the PCC voltage V, each step the
+    high-voltage root of ``|V + Z_g (i_s + i_f)| = V_g`` for the total power at the PCC
+    (reactive_power mode), or a root in i_fq at V = ``gsc.ac_voltage_ref_pu`` (ac_voltage)."""
+    g = case.gsc
+    v_g = case.grid.voltage_pu
+    if g.q_control == "ac_voltage":
+        v = g.ac_voltage_ref_pu
+        st = _stator_state(case, v)
+        p_r = (st["v_r"] * st["i_r"].conjugate()).real
+
+        def mismatch(i_q: float) -> float:
+            i_f = _gsc_current(case, v, p_r, i_q)
+            return abs(v + z_g * (st["i_s"] + i_f)) - v_g
+
+        return v, st, _gsc_current(case, v, p_r, _root_nearest_zero(mismatch, case))
+    v = _stator_voltage_magnitude(case.operating.p_ref_pu, case.operating.q_ref_pu, z_g, v_g,
+                                  case.grid.scr)
+    for _ in range(_GSC_ITERATIONS):
+        st = _stator_state(case, v)
+        p_r = (st["v_r"] * st["i_r"].conjugate()).real
+        i_f = _gsc_current(case, v, p_r, -g.q_ref_pu / v)
+        s_tot = v * (st["i_s"] + i_f).conjugate()
+        v_new = _stator_voltage_magnitude(s_tot.real, s_tot.imag, z_g, v_g, case.grid.scr)
+        if abs(v_new - v) <= 1e-15 * v:
+            v = v_new
+            break
+        v = v_new
+    else:
+        raise NoOperatingPointError(f"no steady state found: the PCC voltage with the "
+                                    f"grid-side converter did not settle in {_GSC_ITERATIONS} "
+                                    f"steps (SCR {case.grid.scr:g}, close to the nose)")
+    st = _stator_state(case, v)
+    p_r = (st["v_r"] * st["i_r"].conjugate()).real
+    return v, st, _gsc_current(case, v, p_r, -g.q_ref_pu / v)
+
+
+_Q_RANGE_PU = 3.0
+"""Largest |i_fq| [p.u.] the ac_voltage operating point searches (3x a 1 p.u. converter)."""
+
+
+def _root_nearest_zero(fn, case: Case) -> float:
+    """The root of ``fn`` in [-3, 3] p.u. closest to 0 (a 601-point scan, then Brent)."""
+    from scipy.optimize import brentq
+
+    x = [(-_Q_RANGE_PU + 2 * _Q_RANGE_PU * k / 600) for k in range(601)]
+    try:
+        y = [fn(xi) for xi in x]
+    except NoOperatingPointError:
+        y = None
+    brackets = [] if y is None else [(x[k], x[k + 1]) for k in range(600)
+                                     if y[k] == 0 or y[k] * y[k + 1] < 0]
+    if not brackets:
+        raise NoOperatingPointError(
+            f"no steady state: no GSC reactive current within +-{_Q_RANGE_PU:g} p.u. holds "
+            f"|v_PCC| = gsc.ac_voltage_ref_pu = {case.gsc.ac_voltage_ref_pu:g} p.u. from "
+            f"|V_g| = {case.grid.voltage_pu:g} p.u. at SCR {case.grid.scr:g}")
+    a, b = min(brackets, key=lambda ab: abs(ab[0] + ab[1]))
+    return a if fn(a) == 0 else brentq(fn, a, b, xtol=1e-15, rtol=1e-15, maxiter=200)
+
+
 def operating_point(case: Case, z_grid_pu: complex | None = None) -> OperatingPoint:
     """Steady state for ``case.operating`` (P_ref, Q_ref) behind the grid.
 
@@ -111,6 +223,10 @@ def operating_point(case: Case, z_grid_pu: complex | None = None) -> OperatingPo
     Stator: ``v_s = R_s i_s + j psi_s`` (p.u. reactances at f_1, R_s only when
     ``case.model.include_stator_resistance``); rotor: ``v_r = R_r i_r + j s_l psi_r``
     with slip ``s_l = omega_sl/omega_1``; fluxes from eq. (2). Steady state of eq. (1).
+    With ``gsc.enabled`` the GSC current ``i_f`` (into the GSC) carries the rotor power
+    through the DC link, ``Re(e_f i_f^*) = Re(v_r i_r^*)`` with ``e_f = v_s - (R_f + j X_f)
+    i_f``, its q part set by ``gsc.q_control``, and the grid carries ``i_s + i_f``
+    (docs/gsc.md).
 
     Raises
     ------
@@ -118,20 +234,18 @@ def operating_point(case: Case, z_grid_pu: complex | None = None) -> OperatingPo
         When the grid cannot carry the power; the message gives the SCR limit
         (rated power, pure-L grid, |V_g| = 1: SCR >= 2).
     """
-    m = case.machine
-    p, q = case.operating.p_ref_pu, case.operating.q_ref_pu
     z_g = case.grid.impedance_pu if z_grid_pu is None else complex(z_grid_pu)
-    v = _stator_voltage_magnitude(p, q, z_g, case.grid.voltage_pu, case.grid.scr)
-    i_s = complex(p, -q) / v          # S = v i* with v real
-    v_g = v + z_g * i_s
-    r_s = m.r_s_pu if case.model.include_stator_resistance else 0.0
-    # stator: v = R_s i_s + j psi_s (flux in p.u. of the base flux V_b/omega_b)
-    psi_s = (v - r_s * i_s) / 1j
-    i_r = (psi_s - m.l_s_pu * i_s) / m.l_m_pu
-    psi_r = m.l_m_pu * i_s + m.l_r_pu * i_r
-    slip = m.slip_frequency_hz / m.f1_hz
-    v_r = m.r_r_pu * i_r + 1j * slip * psi_r
+    if case.gsc.enabled:
+        v, st, i_f = _with_gsc(case, z_g)
+    else:
+        p, q = case.operating.p_ref_pu, case.operating.q_ref_pu
+        v = _stator_voltage_magnitude(p, q, z_g, case.grid.voltage_pu, case.grid.scr)
+        st, i_f = _stator_state(case, v), 0j
+    i_s, i_r, v_r, psi_s = st["i_s"], st["i_r"], st["v_r"], st["psi_s"]
+    v_g = v + z_g * (i_s + i_f)
+    e_f = v - complex(case.gsc.r_f_pu, case.gsc.l_f_pu) * i_f if case.gsc.enabled else 0j
     return OperatingPoint(
         v_sd0=v, v_sq0=0.0, i_sd0=i_s.real, i_sq0=i_s.imag, i_rd0=i_r.real, i_rq0=i_r.imag,
         v_rd0=v_r.real, v_rq0=v_r.imag, psi_sd0=psi_s.real, psi_sq0=psi_s.imag,
-        grid_angle_rad=math.atan2(v_g.imag, v_g.real))
+        grid_angle_rad=math.atan2(v_g.imag, v_g.real), i_fd0=i_f.real, i_fq0=i_f.imag,
+        e_fd0=e_f.real, e_fq0=e_f.imag)

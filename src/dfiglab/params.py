@@ -2,7 +2,7 @@
 
 A :class:`Case` is a frozen tree of small dataclasses, one per section of a case file:
 ``machine``, ``converter``, ``current_control``, ``pll``, ``reshaping``, ``grid``,
-``operating`` and ``model``. Every field is addressable by a dotted key
+``operating``, ``model`` and ``gsc`` (:mod:`dfiglab.gsc_params`). Every field is addressable by a dotted key
 (``pll.kp_pu``, ``grid.scr`` ...), which is how TOML files, ``--set key=value`` and
 sweeps change a case. Every value is validated when the case is built; a bad value
 raises :class:`ParameterError` naming the key and the allowed range.
@@ -37,6 +37,7 @@ from dfiglab.constants import (
     RESHAPING_MODES,
     pll_type_names,
 )
+from dfiglab.gsc_params import GSC_PARAMETERS, GscParams
 from dfiglab.paramspec import (
     _INTEGER,
     MAX_CASE_FILE_BYTES,
@@ -52,32 +53,11 @@ from dfiglab.paramspec import (
 )
 
 __all__ = [
-    "ParameterError",
-    "MachineParams",
-    "ConverterParams",
-    "CurrentControlParams",
-    "PllParams",
-    "ReshapingParams",
-    "GridParams",
-    "OperatingParams",
-    "ModelOptions",
-    "Case",
-    "Bases",
-    "PAPER_CASE",
-    "GENERIC_2MW_CASE",
-    "BUILTIN_CASES",
-    "PARAMETERS",
-    "ParamSpec",
-    "read_toml",
-    "parse_value",
-    "parse_number",
-    "TINY",
-    "MAX_VALUE_CHARS",
-    "MAX_CASE_FILE_BYTES",
-    "load_case",
-    "case_from_dict",
-    "with_overrides",
-    "parse_override",
+    "ParameterError", "MachineParams", "ConverterParams", "CurrentControlParams", "PllParams",
+    "ReshapingParams", "GridParams", "OperatingParams", "ModelOptions", "GscParams", "Case",
+    "Bases", "PAPER_CASE", "GENERIC_2MW_CASE", "BUILTIN_CASES", "PARAMETERS", "ParamSpec",
+    "read_toml", "parse_value", "parse_number", "TINY", "MAX_VALUE_CHARS",
+    "MAX_CASE_FILE_BYTES", "load_case", "case_from_dict", "with_overrides", "parse_override",
     "case_to_dict",
 ]
 
@@ -170,6 +150,7 @@ PARAMETERS: dict[str, ParamSpec] = {s.key: s for s in (
     ParamSpec("model.include_stator_resistance", "bool", "keep R_s in the analytical model "
               "(the paper neglects it; the simulator always keeps it); with r_s_pu = 0 it "
               "reads false: the lossless stator of eq. (3)"),
+    *GSC_PARAMETERS,
 )}
 """Every case key with unit, meaning, what "p.u." means for it and its allowed range.
 The ranges bound what is physically meaningful for a DFIG from a lab machine to a large
@@ -388,6 +369,7 @@ class Case:
     grid: GridParams = field(default_factory=GridParams)
     operating: OperatingParams = field(default_factory=OperatingParams)
     model: ModelOptions = field(default_factory=ModelOptions)
+    gsc: GscParams = field(default_factory=GscParams)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
@@ -426,12 +408,20 @@ class Case:
         scale = self.bases.voltage_v if p.gain_basis == "per_volt" else 1.0
         return p.kp_pu * p.kp_table * scale, p.ki_pu * p.ki_table * scale
 
+    @functools.cached_property
+    def gsc_dc_time_constant_s(self) -> float:
+        """H_c = C V_dc^2 / (2 S_b) [s] of the DC link (``gsc.dc_time_constant_s`` if > 0)."""
+        g = self.gsc
+        if g.dc_time_constant_s > 0:
+            return g.dc_time_constant_s
+        return g.dc_capacitance_f * self.machine.dc_voltage_v**2 / (2 * self.machine.rated_power_w)
+
     def with_updates(self, updates: Mapping[str, Any]) -> Case:
         return with_overrides(self, updates)
 
 
 _SECTIONS = ("machine", "converter", "current_control", "pll", "reshaping", "grid",
-             "operating", "model")
+             "operating", "model", "gsc")
 _SECTION_TYPES = {f.name: f.type for f in fields(Case) if f.name in _SECTIONS}
 
 PAPER_CASE = Case()

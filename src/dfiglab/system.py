@@ -8,6 +8,9 @@ builds the device and is not threaded through call sites.
 The grid is the case's Thevenin grid (:func:`dfiglab.grid.thevenin_grid`, with the series
 capacitor of ``grid.series_compensation``) or, when ``grid.impedance_file`` names a table,
 a :class:`dfiglab.grid_table.TabulatedGrid`, whose Z_g(f_1) then sets the operating point.
+With ``gsc.enabled`` the device is the whole turbine: the stator path and the grid-side
+converter (:class:`dfiglab.gsc.GscDevice`, coupled through the DC link) in a
+:class:`dfiglab.device.ParallelDevice` (docs/gsc.md).
 
 Series capacitor and R_s: with R_s neglected the stator flux has an undamped mode at
 alpha-beta 0 Hz that an inductive grid cancels in Y Z_g; a series capacitor (a pole of Z_g
@@ -23,7 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from dfiglab.device import DFIGDevice
+from dfiglab.device import DFIGDevice, ParallelDevice
 from dfiglab.grid import impedance_at_f1, thevenin_grid
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.params import Case, ParameterError, with_overrides
@@ -90,4 +93,9 @@ def build_system(case: Case, reshaping: str | None = None, device=None) -> Syste
         case = with_overrides(case, updates)
     grid = grid_of(case)
     op = operating_point(case, None if not case.grid.impedance_file else impedance_at_f1(grid))
-    return System(case, op, DFIGDevice(case, op) if device is None else device, grid)
+    if device is None:
+        device = DFIGDevice(case, op)
+        if case.gsc.enabled:
+            from dfiglab.gsc import GscDevice
+            device = ParallelDevice((device, GscDevice(case, op)))
+    return System(case, op, device, grid)

@@ -24,6 +24,7 @@ _SECTION_TITLES = {
     "grid": "Thevenin grid: ideal source behind R_g + j X_g",
     "operating": "operating point (stator power references, motor sign)",
     "model": "analytical-model options",
+    "gsc": "grid-side converter in parallel with the stator (docs/gsc.md); off by default",
 }
 
 

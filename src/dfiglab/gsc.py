@@ -1,0 +1,272 @@
+"""The grid-side converter (GSC) at the PCC, coupled to the stator path through the DC link.
+
+Small-signal model in the stator-voltage-oriented dq frame (V_sq0 = 0), motor convention
+(currents into the device), p.u. with time in seconds, vectorised over complex dq
+frequencies ``s`` [rad/s]; the derivation and the choices are in docs/gsc.md::
+
+    filter      (R_f I + l_f (s I + w_1 J)) di_f = dv - de            l_f = L_f / omega_b
+    converter   de = G_dg (du^c + G^e dv)                            G_dg: the GSC delay
+    current PI  du^c = G_ci (di_f^c - di_ref),  di_f^c = di_f - G^f dv   (i_f flows into
+                the GSC: a higher e lowers i_f, so the PI acts on i_f - i_ref)
+    DC voltage  di_ref,d = -G_dc dv_dc
+    q axis      di_ref,q = 0 (reactive_power) | -G_ac [(I - G^v) dv]_d (ac_voltage)
+    DC link     2 H_c s dv_dc = dp_g - dp_r,  dp_g = e_0^T di_f + i_f0^T de,
+                dp_r = (v_r0^T T_ir + i_r0^T T_vr) dv                 (the coupling)
+
+G^x are the PLL's frame matrices of eq. (6) for the GSC's PLL (the RSC's or its own, of the
+same type) at the GSC's steady state x_0 (i_f0, e_0, v_0); T_vr, T_ir are the stator path's
+rotor voltage and current per PCC voltage (:func:`dfiglab.admittance.rotor_response_s`).
+The coupling enters only the right-hand side: the GSC's own poles are the zeros of the
+determinant of its loop matrix, independent of the stator path, and the rotor power adds a
+term ``Y_c = A^{-1} b_c`` proportional to dp_r. The unknowns are
+``(di_f, du^c, di_ref,d, di_ref,q)`` with the PIs written through their inverses
+``s/(K_p s + K_i)``, so s = 0 (where the integrators sit) is regular.
+
+References
+----------
+.. [1] X. Xiong et al., "Impedance Reshaping Method of DFIG System Based on Compensating
+   Rotor Current Dynamic to Eliminate PLL Influence."
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from dfiglab.admittance import (
+    delay,
+    rhp_zeros_by_winding,
+    rotor_response_s,
+    symmetric_axis_hz,
+)
+from dfiglab.operating import OperatingPoint
+from dfiglab.params import Case, ParameterError, with_overrides
+from dfiglab.pll import pll_model, pll_q_column
+
+__all__ = ["GscDevice", "GscResponse", "gsc_response_s", "gsc_pll_case", "check_gsc_case"]
+
+_N = 6
+"""Unknowns of the GSC loop: di_f (2), du^c (2), di_ref,d, di_ref,q."""
+
+
+def gsc_pll_case(case: Case) -> Case:
+    """The case whose ``pll`` section is the GSC's PLL: the case itself (``gsc.pll =
+    shared``) or its PLL type with the gains ``gsc.pll_kp_pu``, ``gsc.pll_ki_pu``."""
+    g = case.gsc
+    if g.pll == "shared":
+        return case
+    return with_overrides(case, {"pll.kp_pu": g.pll_kp_pu, "pll.ki_pu": g.pll_ki_pu})
+
+
+def check_gsc_case(case: Case) -> None:
+    """Refuse what the GSC model does not cover (ParameterError naming the keys)."""
+    probe = np.array([1j])
+    if pll_model(case).measurement_feedthrough(case, probe, delay(case, probe), 0.1) is not None:
+        raise ParameterError(
+            f"pll.discretization: {case.pll.discretization!r} cannot be combined with "
+            "gsc.enabled = true (its measurement model is the stator path's alone); allowed "
+            "with the GSC: a PLL type that reads the PCC voltage, e.g. continuous")
+
+
+def _frame(pll, x_d0: float, x_q0: float, h: np.ndarray) -> np.ndarray:
+    """G^x of eq. (6) for the PLL type ``pll`` (its ``frame_matrix`` if it has one)."""
+    fm = getattr(pll, "frame_matrix", None)
+    if fm is not None:
+        return fm(x_d0, x_q0, h)
+    return pll_q_column(x_q0, x_d0, h)
+
+
+def _pi_inverse(kp: float, ki: float, s: np.ndarray) -> np.ndarray:
+    """1/(K_p + K_i/s) = s/(K_p s + K_i), finite at s = 0."""
+    if ki == 0.0:
+        return np.full(s.shape, 1.0 / kp, dtype=complex)
+    return s / (kp * s + ki)
+
+
+@dataclass(frozen=True)
+class GscResponse:
+    """The GSC's small-signal response to the PCC voltage at the same s.
+
+    admittance : (n, 2, 2) di_f/dv [p.u.], coupling through the DC link included.
+    dc_voltage : (n, 1, 2) dv_dc/dv [p.u. DC per p.u. AC].
+    coupling : (n, 2, 2) the part of ``admittance`` due to the rotor power (0 if
+        ``coupled`` was false).
+    """
+
+    admittance: np.ndarray
+    dc_voltage: np.ndarray
+    coupling: np.ndarray
+
+
+def _loop_matrix(case: Case, op: OperatingPoint, s: np.ndarray):
+    """(A, B_0, b_p, G_dc^-1): ``A z = B_0 dv - b_p dp_r`` for z = (di_f, du^c, di_ref)."""
+    g = case.gsc
+    n = s.shape[0]
+    l_f = g.l_f_pu / case.bases.omega_rad_s
+    w1 = case.omega1
+    pll_case = gsc_pll_case(case)
+    pll = pll_model(pll_case)
+    h = pll.h(pll_case, op, s)
+    g_v = _frame(pll, op.v_sd0, op.v_sq0, h)
+    g_f = _frame(pll, op.i_fd0, op.i_fq0, h)
+    g_e = _frame(pll, op.e_fd0, op.e_fq0, h)
+    gdg = delay(with_overrides(case, {"converter.delay_samples": g.delay_samples}), s)
+    ci_inv = _pi_inverse(g.kp_i, g.ki_i, s)
+    dc_inv = _pi_inverse(g.dc_kp, g.dc_ki, s)
+    h_c = case.gsc_dc_time_constant_s
+    a = np.zeros((n, _N, _N), dtype=complex)
+    b = np.zeros((n, _N, 2), dtype=complex)
+    eye = np.eye(2)
+    # rows 0-1, filter: Z_f di_f + G_dg du^c = (I - G_dg G^e) dv
+    a[:, 0, 0] = a[:, 1, 1] = g.r_f_pu + s * l_f
+    a[:, 0, 1], a[:, 1, 0] = -w1 * l_f, w1 * l_f
+    a[:, 0, 2] = a[:, 1, 3] = gdg
+    b[:, 0:2, :] = eye - gdg[:, None, None] * g_e
+    # rows 2-3, current PI: G_ci^-1 du^c - di_f + di_ref = -G^f dv
+    a[:, 2, 0] = a[:, 3, 1] = -1.0
+    a[:, 2, 2] = a[:, 3, 3] = ci_inv
+    a[:, 2, 4] = a[:, 3, 5] = 1.0
+    b[:, 2:4, :] = -g_f
+    # row 4, DC link with dv_dc = -G_dc^-1 di_ref,d:
+    # -2 H_c s G_dc^-1 di_ref,d - e_0^T di_f - G_dg i_f0^T du^c = G_dg i_f0^T G^e dv - dp_r
+    i_f0 = np.array([op.i_fd0, op.i_fq0])
+    a[:, 4, 4] = -2.0 * h_c * s * dc_inv
+    a[:, 4, 0], a[:, 4, 1] = -op.e_fd0, -op.e_fq0
+    a[:, 4, 2], a[:, 4, 3] = -gdg * op.i_fd0, -gdg * op.i_fq0
+    b[:, 4, :] = gdg[:, None] * np.einsum("k,nkj->nj", i_f0, g_e)
+    b_p = np.zeros((n, _N, 1), dtype=complex)
+    b_p[:, 4, 0] = 1.0
+    # row 5, q axis
+    if g.q_control == "ac_voltage":
+        # G_ac^-1 di_ref,q = -[(I - G^v) dv]_d
+        a[:, 5, 5] = _pi_inverse(g.ac_kp, g.ac_ki, s)
+        b[:, 5, :] = -(eye - g_v)[:, 0, :]
+    else:
+        a[:, 5, 5] = 1.0
+    return a, b, b_p, dc_inv
+
+
+def gsc_response_s(case: Case, op: OperatingPoint, s: np.ndarray, coupled: bool = True
+                   ) -> GscResponse:
+    """The GSC's admittance (and DC-voltage response) at complex dq frequencies ``s``.
+
+    Parameters
+    ----------
+    case : Case
+        With the ``[gsc]`` section (its ``enabled`` flag is not read here).
+    op : OperatingPoint
+        The turbine's steady state (with the GSC: :func:`dfiglab.operating.operating_point`).
+    s : ndarray, shape (n,)
+        Complex dq frequencies [rad/s].
+    coupled : bool
+        Include the rotor power's drive of the DC link (default); false gives the GSC on a
+        DC link that the stator path does not load (the coupling term is then 0).
+
+    Returns
+    -------
+    GscResponse
+    """
+    s = np.atleast_1d(np.asarray(s, dtype=complex))
+    a, b, b_p, dc_inv = _loop_matrix(case, op, s)
+    rhs = b.copy()
+    if coupled:
+        t_vr, t_ir = rotor_response_s(case, s, op)
+        v_r0 = np.array([op.v_rd0, op.v_rq0])
+        i_r0 = np.array([op.i_rd0, op.i_rq0])
+        dp_r = np.einsum("k,nkj->nj", v_r0, t_ir) + np.einsum("k,nkj->nj", i_r0, t_vr)
+        rhs = rhs - b_p * dp_r[:, None, :]
+    z = np.linalg.solve(a, rhs)
+    y = z[:, 0:2, :]
+    if coupled:
+        z0 = np.linalg.solve(a, b)
+        coupling = y - z0[:, 0:2, :]
+    else:
+        coupling = np.zeros_like(y)
+    v_dc = -dc_inv[:, None, None] * z[:, 4:5, :]
+    return GscResponse(y, v_dc, coupling)
+
+
+@functools.lru_cache(maxsize=256)
+def _loop_rhp_zeros(case: Case, op: OperatingPoint) -> int:
+    """RHP zeros of det A (the GSC's own poles) by the winding along the dq axis, each row
+    divided by a stable scalar of its growth so that det -> a constant at +-j inf."""
+    l_f = case.gsc.l_f_pu / case.bases.omega_rad_s
+
+    def fn(f):
+        s = 2j * np.pi * f
+        a = _loop_matrix(case, op, s)[0]
+        scale = np.ones((s.shape[0], _N), dtype=complex)
+        scale[:, 0:2] = (l_f * (s + 1e3))[:, None]
+        scale[:, 4] = (s + 1e3) / 1e3
+        return np.linalg.det(a / scale[:, :, None])
+
+    return rhp_zeros_by_winding(fn, symmetric_axis_hz(20e3, case.machine.f1_hz, False))
+
+
+@dataclass(frozen=True, eq=False)
+class GscDevice:
+    """The grid-side converter as a device at the PCC (it adds to the stator path's
+    admittance in a :class:`dfiglab.device.ParallelDevice`; docs/gsc.md).
+
+    Parameters
+    ----------
+    case : Case
+        With ``[gsc]``.
+    op : OperatingPoint
+        The turbine's steady state with the GSC.
+    coupled : bool
+        Include the DC-link coupling to the rotor power (default).
+    """
+
+    case: Case
+    op: OperatingPoint
+    coupled: bool = True
+
+    def __post_init__(self) -> None:
+        check_gsc_case(self.case)
+
+    @property
+    def f1_hz(self) -> float:
+        return self.case.machine.f1_hz
+
+    @property
+    def analytic(self) -> bool:
+        return True
+
+    @property
+    def frequency_range_ab_hz(self) -> tuple[float, float] | None:
+        """As the stator path's: None, or |f_dq| < f_s/2 with ``converter.hold_model =
+        "sampled"``."""
+        if self.case.converter.hold_model != "sampled":
+            return None
+        half = 0.5 / self.case.converter.sample_time_s
+        return self.f1_hz - half, self.f1_hz + half
+
+    def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
+        """di_f/dv (n, 2, 2) [p.u.] at complex dq frequencies (coupling per ``coupled``)."""
+        return gsc_response_s(self.case, self.op, s_dq, self.coupled).admittance
+
+    def axis_poles_ab_hz(self) -> tuple[float, ...]:
+        """The rotor power carries the stator path's undamped stator-flux mode (alpha-beta 0
+        and 2 f_1) when R_s is neglected and the coupling is on."""
+        if self.case.model.include_stator_resistance or not self.coupled:
+            return ()
+        return (0.0, 2.0 * self.f1_hz)
+
+    def open_loop_rhp_poles(self) -> int:
+        """RHP zeros of the GSC loop's determinant (its current, DC-voltage, AC-voltage and
+        PLL loops), counted at run time. The rotor-power term has the stator path's poles,
+        which its own device counts."""
+        return _loop_rhp_zeros(self.case, self.op)
+
+    def describe(self) -> dict:
+        g = self.case.gsc
+        d = {"device": "grid_side_converter", "dc_link_coupling": self.coupled,
+             "gsc_q_control": g.q_control, "gsc_pll": g.pll,
+             "gsc_dc_time_constant_s": self.case.gsc_dc_time_constant_s,
+             "gsc_delay_samples": g.delay_samples}
+        if g.pll == "own":
+            d.update(gsc_pll_kp_pu=g.pll_kp_pu, gsc_pll_ki_pu=g.pll_ki_pu)
+        return d
