@@ -119,6 +119,10 @@ def discrete_model(case: Case, pll: str | None = None) -> DiscreteModel:
     if pll not in DISCRETE_PLLS:
         raise ParameterError(f"pll: {pll!r} has no discrete model here (allowed: "
                              f"{', '.join(DISCRETE_PLLS)})")
+    if case.gsc.enabled:
+        raise ParameterError("gsc.enabled: the discrete model covers the stator path only; "
+                             "allowed false here (the grid-side converter is in the "
+                             "analytical admittance, the simulator and the scan)")
     if getattr(case.grid, "impedance_file", ""):
         raise ParameterError("grid.impedance_file: a tabulated grid impedance has no "
                              "discrete-time model (the simulator does not run it either)")

@@ -175,7 +175,11 @@ def _with_gsc(case: Case, z_g: complex) -> tuple[float, dict, complex]:
         p_r = (st["v_r"] * st["i_r"].conjugate()).real
         i_f = _gsc_current(case, v, p_r, -g.q_ref_pu / v)
         s_tot = v * (st["i_s"] + i_f).conjugate()
-        v_new = _stator_voltage_magnitude(s_tot.real, s_tot.imag, z_g, v_g, case.grid.scr)
+        try:
+            v_new = _stator_voltage_magnitude(s_tot.real, s_tot.imag, z_g, v_g, case.grid.scr)
+        except NoOperatingPointError as e:
+            raise NoOperatingPointError(f"with the grid-side converter (gsc.enabled) the PCC "
+                                        f"carries the stator and the rotor power: {e}") from None
         if abs(v_new - v) <= 1e-15 * v:
             v = v_new
             break

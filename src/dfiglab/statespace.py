@@ -306,6 +306,10 @@ def _check_representable(case: Case) -> None:
         raise ParameterError("grid.impedance_file: a tabulated grid impedance has no "
                              "state-space model; use a Thevenin grid (scr, x_over_r, "
                              "series_compensation) here")
+    if case.gsc.enabled:
+        raise ParameterError("gsc.enabled: the state-space model covers the stator path "
+                             "only; allowed false here (the grid-side converter is in the "
+                             "analytical admittance, the simulator and the scan)")
     if case.converter.hold_model == "sampled":
         raise ParameterError("converter.hold_model: 'sampled' has no finite state-space "
                              "realisation (x/sinh x); use 'delay' here, or the discrete "
