@@ -117,8 +117,9 @@ def test_operating_point_of_the_paper_turbine():
 
 
 def test_fast_current_loop_and_stiff_dc_link_tend_to_a_current_source_in_the_pll_frame():
-    """Limit: C -> inf with a slow DC loop (no reference change), current loop -> ideal (no delay, K_p -> inf):
-    the GSC holds its current in its PLL frame, so its admittance tends to the PLL term
+    """Limit: C -> inf with a slow DC loop (no reference change), current loop -> ideal
+    (no delay, K_p -> inf): the GSC holds its current in its PLL frame, so its admittance
+    tends to the PLL term
     G^f = [[0, -i_fq0 H], [0, i_fd0 H]] (H of eq. (7)): the turbine tends to the stator path
     plus that term. Errors fall like 1/K_p."""
     errs = []

@@ -24,6 +24,7 @@ from dfiglab.plots.bode import plot_equivalent_siso, plot_fig3
 from dfiglab.plots.modes import plot_group_participation, plot_paper_modes
 from dfiglab.plots.nyquist import plot_nyquist, plot_nyquist_3d
 from dfiglab.plots.timeseries import plot_timeseries
+from dfiglab.report_gsc import gsc_html
 from dfiglab.reproduction import (
     REPRODUCTION_STEPS,
     Fig3Data,
@@ -487,6 +488,7 @@ reshaping of a DFIG</h1>
 {_table(summary["table2"], f"Table II (robustness, K<sub>pPLL</sub> = {kp:g} p.u. assumed, SCR "
                              f"{float(summary['case']['grid']['scr']):g})", expl)}
 {_modes_table(summary.get("modes"))}
+{gsc_html(summary.get("gsc"))}
 <h2>Figures</h2>{fig_html}
 <h2>Why numbers differ</h2><dl>{expl_html}</dl>
 <p>Computed in {_fmt(summary['wall_s'])} s. Data: table2.csv, table2.json, summary.json, fig3.csv.</p>

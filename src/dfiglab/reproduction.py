@@ -20,6 +20,7 @@ import numpy as np
 from dfiglab import __version__
 from dfiglab.admittance import admittance_parts_alphabeta
 from dfiglab.emt import SimOptions, simulate_scenario
+from dfiglab.gsc_study import gsc_section
 from dfiglab.io.jsonable import to_jsonable
 from dfiglab.modes import paper_modes_table
 from dfiglab.operating import NoOperatingPointError, max_transfer_scr, operating_point
@@ -81,7 +82,8 @@ DELAY_VARIANT_SAMPLES = 1.0
 
 REPRODUCTION_STEPS: tuple[str, ...] = ("Fig. 3 and the injection scan", "Fig. 6 (generalized Nyquist)",
                                        "Figs. 7-8 (equivalent SISO)", "Fig. 9 (time domain)",
-                                       "Table II and headline numbers", "conventions and variants")
+                                       "Table II and headline numbers", "conventions and variants",
+                                       "with the grid-side converter")
 """What :func:`reproduce` reports to its ``progress`` callback, once each, as it finishes."""
 
 
@@ -396,6 +398,8 @@ def reproduce(case: Case = PAPER_CASE, progress: Callable[[str], None] | None = 
     data.update(hypotheses=_hypotheses(case), boundary_mode=_boundary_mode(case),
                 scr5_variants=_scr5_variants(case), coupling=_coupling(case, f),
                 pq_plus=_pq_plus(case), pll_corner=_pll_corner(case))
+    done(next(steps))
+    data["gsc"] = gsc_section(case)
     done(next(steps))
     data["wall_s"] = time.perf_counter() - t0
     return Reproduction(case, fig3, {"kp_1": g1, "kp_2_57": g257}, fig7_curves, fig8_curves,

@@ -1,0 +1,130 @@
+"""The reproduction's section "with the grid-side converter": does the paper survive the GSC?
+
+Computes (no prose; :mod:`dfiglab.report_gsc` renders it, every sentence from these numbers):
+
+* where the comparison can be made: the weakest grid (smallest SCR, same X/R) on which the
+  turbine with its GSC still has a steady state at the paper's stator power;
+* the critical K_pPLL (the GNC verdict of eq. (15) changing, :func:`dfiglab.boundary.critical_value`)
+  without and with the GSC, without reshaping and with G_z1 / G_z2, on grids where both
+  exist; the upper boundary (PLL too fast, the paper's) in [1, 20] p.u. and a lower one
+  (PLL too slow) in [0.05, 1] p.u.;
+* the phase margin at the principal intersection of eq. (16) at K_pPLL = 1 p.u.;
+* the DC-voltage loop bandwidth: the same numbers over ``gsc.dc_kp`` (with ``gsc.dc_ki``
+  scaled to keep its zero), the crossover ``f_c = K_p V_s0 / (4 pi H_c)`` of docs/gsc.md.
+
+Every search is bounded (fixed ranges, tolerance, at most 20 + 14 GNC evaluations each).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from dfiglab.boundary import critical_value
+from dfiglab.operating import NoOperatingPointError, operating_point
+from dfiglab.params import Case, with_overrides
+from dfiglab.stability import assess
+from dfiglab.system import build_system
+
+__all__ = ["UPPER_SEARCH", "LOWER_SEARCH", "GSC_SCRS", "DC_KP_VALUES", "nose_scr",
+           "critical_kp_pair", "gsc_section"]
+
+UPPER_SEARCH = (1.0, 20.0)
+"""K_pPLL range [p.u.] of the upper boundary (the paper's: a PLL too fast)."""
+LOWER_SEARCH = (0.05, 1.0)
+"""K_pPLL range [p.u.] of a lower boundary (a PLL too slow)."""
+GSC_SCRS = (2.5, 3.0)
+"""Grids of the comparison (the paper's SCR 2 has no steady state with the GSC)."""
+DC_KP_VALUES = (0.1, 0.25, 0.5, 1.0, 2.0, 4.0)
+"""``gsc.dc_kp`` values of the DC-voltage bandwidth study (default 0.5)."""
+_MODES = ("none", "gz1", "gz2")
+
+
+def nose_scr(case: Case, low: float = 1.0, high: float = 10.0, rtol: float = 1e-4) -> float | None:
+    """Smallest SCR (case's X/R) in [low, high] with a steady state, by bisection (at most
+    40 operating points); None if there is none up to ``high``."""
+    def exists(scr: float) -> bool:
+        try:
+            operating_point(with_overrides(case, {"grid.scr": scr}))
+            return True
+        except NoOperatingPointError:
+            return False
+
+    if exists(low):
+        return low
+    if not exists(high):
+        return None
+    for _ in range(40):
+        if high - low <= rtol * high:
+            break
+        mid = 0.5 * (low + high)
+        low, high = (low, mid) if exists(mid) else (mid, high)
+    return high
+
+
+def _critical(case: Case, low: float, high: float) -> dict:
+    r = critical_value(case, "pll.kp_pu", low, high, tol=2e-3 * low if low < 1 else 5e-3,
+                       n_scan=12, scale="log")
+    return {"status": r.status, "kp_pll_pu": r.critical if r.status == "found" else None,
+            "stable_side": r.stable_side if r.status == "found" else None,
+            "range": [low, high]}
+
+
+def _margin(case: Case) -> dict:
+    a = assess(with_overrides(case, {"pll.kp_pu": 1.0}))
+    pos = a.principal("positive")
+    return {"stable": a.stable,
+            "principal_hz": None if pos is None else pos.f_hz,
+            "phase_margin_deg": None if pos is None else 180.0 - abs(pos.phase_difference_deg)}
+
+
+def critical_kp_pair(case: Case, mode: str) -> dict:
+    """Upper and lower critical K_pPLL and the margin at K_pPLL = 1 of ``case`` with the
+    reshaping ``mode`` (``case`` says whether the GSC is on)."""
+    c = with_overrides(case, {"reshaping.mode": mode})
+    return {"mode": mode, "upper": _critical(c, *UPPER_SEARCH),
+            "lower": _critical(c, *LOWER_SEARCH), "at_kp_1": _margin(c)}
+
+
+def _dc_bandwidth(case: Case, dc_kp_values: Sequence[float]) -> list[dict]:
+    g = case.gsc
+    ratio = g.dc_ki / g.dc_kp
+    rows = []
+    for kp in dc_kp_values:
+        c = with_overrides(case, {"gsc.dc_kp": kp, "gsc.dc_ki": ratio * kp})
+        op = operating_point(c)
+        f_c = kp * op.v_sd0 / (4 * math.pi * c.gsc_dc_time_constant_s)
+        pair = critical_kp_pair(c, "none")
+        rows.append({"dc_kp": kp, "dc_ki": ratio * kp, "crossover_hz": f_c,
+                     "upper": pair["upper"], "lower": pair["lower"], "at_kp_1": pair["at_kp_1"]})
+    return rows
+
+
+def gsc_section(case: Case, scrs: Sequence[float] = GSC_SCRS,
+                dc_kp_values: Sequence[float] = DC_KP_VALUES) -> dict:
+    """The JSON-ready data of the section "with the grid-side converter" for ``case`` (the
+    paper case; its ``[gsc]`` values are the turbine's GSC, ``gsc.enabled`` is set here).
+
+    Returns
+    -------
+    dict
+        ``nose_scr`` (without / with the GSC), ``grids``: per SCR and per GSC off/on the
+        :func:`critical_kp_pair` of none, gz1, gz2; ``dc_bandwidth`` at the first SCR;
+        ``model_options`` of the turbine.
+    """
+    off = with_overrides(case, {"gsc.enabled": False})
+    on = with_overrides(case, {"gsc.enabled": True})
+    out: dict = {"paper_scr": case.grid.scr,
+                 "nose_scr": {"without_gsc": nose_scr(off), "with_gsc": nose_scr(on)},
+                 "grids": [], "dc_kp_default": on.gsc.dc_kp,
+                 "dc_time_constant_s": on.gsc_dc_time_constant_s}
+    for scr in scrs:
+        entry = {"scr": scr}
+        for tag, c in (("without_gsc", off), ("with_gsc", on)):
+            cs = with_overrides(c, {"grid.scr": scr})
+            entry[tag] = {m: critical_kp_pair(cs, m) for m in _MODES}
+        out["grids"].append(entry)
+    first = with_overrides(on, {"grid.scr": scrs[0]})
+    out["model_options"] = build_system(first).describe()
+    out["dc_bandwidth"] = {"scr": scrs[0], "rows": _dc_bandwidth(first, dc_kp_values)}
+    return out

@@ -1,0 +1,61 @@
+"""The reproduction's section with the grid-side converter: numbers against direct verdicts,
+prose generated from them."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from dfiglab.boundary import gnc_verdict
+from dfiglab.gsc_study import gsc_section, nose_scr
+from dfiglab.operating import NoOperatingPointError, operating_point
+from dfiglab.params import PAPER_CASE, with_overrides
+from dfiglab.report_gsc import gsc_conclusions, gsc_html
+
+
+@pytest.fixture(scope="module")
+def section():
+    return gsc_section(PAPER_CASE, scrs=(2.5,), dc_kp_values=(0.25, 2.0))
+
+
+def test_nose_is_where_the_steady_state_ends():
+    on = with_overrides(PAPER_CASE, {"gsc.enabled": True})
+    scr = nose_scr(on)
+    operating_point(with_overrides(on, {"grid.scr": scr}))
+    with pytest.raises(NoOperatingPointError):
+        operating_point(with_overrides(on, {"grid.scr": scr * (1 - 1e-3)}))
+    # the stator alone sits on the nose at the paper's SCR 2 (rated power, pure L)
+    assert abs(nose_scr(with_overrides(PAPER_CASE, {"gsc.enabled": False})) - 2.0) < 1e-3
+
+
+def test_critical_gains_separate_the_verdicts(section):
+    g = section["grids"][0]
+    for tag, enabled in (("without_gsc", False), ("with_gsc", True)):
+        case = with_overrides(PAPER_CASE, {"gsc.enabled": enabled, "grid.scr": 2.5})
+        for bound in ("upper", "lower"):
+            r = g[tag]["none"][bound]
+            assert r["status"] == "found"
+            kp = r["kp_pll_pu"]
+            below = gnc_verdict(with_overrides(case, {"pll.kp_pu": kp * 0.98}))
+            above = gnc_verdict(with_overrides(case, {"pll.kp_pu": kp * 1.02}))
+            assert below != above
+            assert (r["stable_side"] == "below") == below
+    # G_z1 removes the upper boundary with and without the GSC (the paper's claim)
+    assert g["with_gsc"]["gz1"]["upper"]["status"] == "stable_throughout"
+    assert g["without_gsc"]["gz1"]["upper"]["status"] == "stable_throughout"
+
+
+def test_prose_is_built_from_the_numbers(section):
+    text = " ".join(gsc_conclusions(section))
+    kp_on = section["grids"][0]["with_gsc"]["none"]["upper"]["kp_pll_pu"]
+    assert f"{kp_on:.3g}" in text
+    changed = copy.deepcopy(section)
+    changed["grids"][0]["with_gsc"]["none"]["upper"]["kp_pll_pu"] = 1.234
+    assert "1.23" in " ".join(gsc_conclusions(changed))
+    changed["grids"][0]["with_gsc"]["gz1"]["upper"] = {"status": "found", "kp_pll_pu": 7.5,
+                                                      "range": [1.0, 20.0]}
+    assert "does not hold" in " ".join(gsc_conclusions(changed))
+    html = gsc_html(section)
+    assert "With the grid-side converter" in html and "DC-voltage loop" in html
+    assert gsc_html(None) == ""
