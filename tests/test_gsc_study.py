@@ -59,3 +59,26 @@ def test_prose_is_built_from_the_numbers(section):
     html = gsc_html(section)
     assert "With the grid-side converter" in html and "DC-voltage loop" in html
     assert gsc_html(None) == ""
+
+
+def test_dc_bandwidth_sweep_example_runs_and_agrees_with_the_gnc(tmp_path, monkeypatch):
+    """examples/gsc_dc_bandwidth_sweep.toml: every point computed, verdicts as analyze's."""
+    from pathlib import Path
+
+    import pyarrow.parquet as pq
+
+    from dfiglab.cli import main
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "gsc_dc_bandwidth_sweep.toml"
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep", str(example), "--out", "dc.parquet", "--serial"]) == 0
+    t = pq.read_table(tmp_path / "dc.parquet").to_pylist()
+    assert len(t) == 144 and all(r["status"] == "ok" for r in t)
+    for r in t[::29]:
+        case = with_overrides(PAPER_CASE, {
+            "gsc.enabled": True, "grid.scr": 2.5, "reshaping.mode": r["reshaping.mode"],
+            "gsc.dc_kp": r["gsc.dc_kp"], "gsc.dc_ki": r["gsc.dc_ki"],
+            "pll.kp_pu": r["pll.kp_pu"]})
+        assert r["gnc_stable"] == gnc_verdict(case)
+    # the zipped DC-loop axes keep the PI zero at 20 rad/s
+    assert {round(r["gsc.dc_ki"] / r["gsc.dc_kp"], 9) for r in t} == {20.0}
