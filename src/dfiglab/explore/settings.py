@@ -76,8 +76,9 @@ SLIDERS: dict[str, tuple[str, float, float, float]] = {
 }
 """Slider fields: key -> (label, display low, display high, step)."""
 
-MAIN_CHOICES = ("reshaping.mode",)
-"""Choice fields shown with the sliders (the rest under "All case fields")."""
+MAIN_CHOICES = ("reshaping.mode", "gsc.enabled")
+"""Choice and switch fields shown with the sliders (the rest under "All case fields"):
+the reshaping branch and the grid-side converter (docs/gsc.md)."""
 
 
 def flat_settings(case: Case) -> dict[str, Any]:
@@ -116,7 +117,7 @@ def field_specs(case: Case) -> list[FieldSpec]:
             specs.append(FieldSpec(key, label, "slider", section, lo, hi, step, main=True,
                                    **info))
         elif isinstance(value, bool):
-            specs.append(FieldSpec(key, key, "bool", section, **info))
+            specs.append(FieldSpec(key, key, "bool", section, main=key in MAIN_CHOICES, **info))
         elif isinstance(value, (int, float)) or value == "inf":
             label = key if spec is None or spec.unit in ("-", "1", "") else f"{key} [{spec.unit}]"
             specs.append(FieldSpec(key, label, "number", section, **info))
