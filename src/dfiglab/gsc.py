@@ -170,22 +170,20 @@ def gsc_response_s(case: Case, op: OperatingPoint, s: np.ndarray, coupled: bool 
     """
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     a, b, b_p, dc_inv = _loop_matrix(case, op, s)
-    rhs = b.copy()
+    # one factorisation for both right-hand sides: z = z_0 - z_p dp_r
+    z_all = np.linalg.solve(a, np.concatenate([b, b_p], axis=2))
+    z0, z_p = z_all[:, :, 0:2], z_all[:, :, 2:3]
     if coupled:
         t_vr, t_ir = rotor_response_s(case, s, op)
         v_r0 = np.array([op.v_rd0, op.v_rq0])
         i_r0 = np.array([op.i_rd0, op.i_rq0])
         dp_r = np.einsum("k,nkj->nj", v_r0, t_ir) + np.einsum("k,nkj->nj", i_r0, t_vr)
-        rhs = rhs - b_p * dp_r[:, None, :]
-    z = np.linalg.solve(a, rhs)
-    y = z[:, 0:2, :]
-    if coupled:
-        z0 = np.linalg.solve(a, b)
-        coupling = y - z0[:, 0:2, :]
+        zc = -z_p * dp_r[:, None, :]
     else:
-        coupling = np.zeros_like(y)
+        zc = np.zeros_like(z0)
+    z = z0 + zc
     v_dc = -dc_inv[:, None, None] * z[:, 4:5, :]
-    return GscResponse(y, v_dc, coupling)
+    return GscResponse(z[:, 0:2, :], v_dc, zc[:, 0:2, :])
 
 
 @functools.lru_cache(maxsize=256)

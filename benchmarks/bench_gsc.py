@@ -1,0 +1,38 @@
+"""Cost of the whole turbine (stator path + grid-side converter, docs/gsc.md) against the
+stator path alone, same run: the turbine's admittance on 10,000 frequencies (one 6x6 solve
+per frequency, vectorised, plus the rotor response for the DC-link coupling) and one GNC
+verdict, each as a ratio to the stator-only model.
+
+Run: python benchmarks/bench_gsc.py  (prints absolute times and the ratios)
+"""
+
+import numpy as np
+from timing import best_of
+
+from dfiglab.params import PAPER_CASE, with_overrides
+from dfiglab.stability import generalized_nyquist
+from dfiglab.system import build_system
+
+
+def main() -> None:
+    off = with_overrides(PAPER_CASE, {"grid.scr": 2.5})
+    on = with_overrides(off, {"gsc.enabled": True})
+    s = 2j * np.pi * (np.linspace(-1000.0, 1000.0, 10_000) + 0.0137 - 50.0)
+    d_off, d_on = build_system(off).device, build_system(on).device
+    t_off = best_of(lambda: d_off.admittance_s(s))
+    t_on = best_of(lambda: d_on.admittance_s(s))
+    g_off = best_of(lambda: generalized_nyquist(*_pair(off)), 3)
+    g_on = best_of(lambda: generalized_nyquist(*_pair(on)), 3)
+    print(f"admittance, 10,000 frequencies: stator path {t_off * 1e3:7.2f} ms, "
+          f"turbine {t_on * 1e3:7.2f} ms, ratio {t_on / t_off:5.2f}x (goal <= 8x: a 6x6 solve per point)")
+    print(f"GNC verdict incl. operating point: stator path {g_off * 1e3:7.2f} ms, "
+          f"turbine {g_on * 1e3:7.2f} ms, ratio {g_on / g_off:5.2f}x (goal <= 5x)")
+
+
+def _pair(case):
+    sy = build_system(case)
+    return sy.device, sy.grid
+
+
+if __name__ == "__main__":
+    main()
