@@ -85,3 +85,27 @@ def test_reproduction_md_hypotheses_match_the_computation():
             m = PAIR.search(cell.replace("**", ""))
             assert (float(m[1]), float(m[2])) == tuple(round(x, 1) for x in r["dfiglab"]), \
                 (h["variant"], r["method"])
+
+
+def test_reproduction_md_gsc_tables_match_the_computation():
+    from dfiglab.gsc_study import gsc_section
+    from dfiglab.params import PAPER_CASE
+    from dfiglab.report_gsc import _kp
+
+    d = gsc_section(PAPER_CASE)
+    text = (ROOT / "docs" / "reproduction.md").read_text()
+    rows = _table(text, "## With the grid-side converter")
+    expected = []
+    for g in d["grids"]:
+        for tag, label in (("without_gsc", "off"), ("with_gsc", "on")):
+            for m, r in g[tag].items():
+                a = r["at_kp_1"]
+                expected.append([f"{g['scr']:g}", label, m, _kp(r["upper"]), _kp(r["lower"]),
+                                 f"{a['phase_margin_deg']:.1f} deg at {a['principal_hz']:.1f} Hz"])
+    expected += [[f"{r['dc_kp']:g}", f"{r['dc_ki']:g}", f"{r['crossover_hz']:.1f}",
+                  _kp(r["upper"]), _kp(r["lower"]), f"{r['at_kp_1']['phase_margin_deg']:.1f}"]
+                 for r in d["dc_bandwidth"]["rows"]]
+    # the second table's header row is read as a data row by _table: drop it
+    rows = [r for r in rows if r[0] != "dc_kp"]
+    assert rows == expected
+    assert f"SCR >= {d['nose_scr']['with_gsc']:.3f}" in text
