@@ -90,7 +90,19 @@ def _print_text(d: dict) -> None:
     op = d["operating_point"]
     print(f"case {d['case']}, reshaping {d['reshaping']}")
     if d.get("model_options"):
-        print("model options: " + ", ".join(f"{k} {v}" for k, v in d["model_options"].items()))
+        opts = dict(d["model_options"])
+        parts = opts.pop("parts", None) if opts.get("device") == "parallel" else None
+        if parts is None:
+            print("model options: " + ", ".join(f"{k} {v}" for k, v in opts.items()))
+        else:                           # the turbine: one line per device at the PCC
+            print("model options: " + ", ".join(f"{k} {v}" for k, v in opts.items()
+                                                 if k != "device"))
+            for part in parts:
+                print("  device " + ", ".join(f"{k} {v}" for k, v in part.items()
+                                             if k != "device") + f" ({part['device']})")
+    gsc_keys = ("i_fd0", "i_fq0", "e_fd0", "e_fq0")
+    if all(op.get(k) == 0.0 for k in gsc_keys):          # no grid-side converter
+        op = {k: v for k, v in op.items() if k not in gsc_keys}
     print("operating point [p.u.]: " + ", ".join(f"{k} {v:+.4f}" for k, v in op.items()))
     g = d["gnc"]
     verdict = "STABLE" if d["stable"] else "UNSTABLE"
