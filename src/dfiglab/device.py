@@ -32,7 +32,7 @@ from dfiglab.admittance import admittance_full_s, open_loop_rhp_poles
 from dfiglab.frames import dq_to_sequence, sequence_to_dq
 from dfiglab.operating import OperatingPoint
 from dfiglab.params import Case
-from dfiglab.pcc import PCCSide
+from dfiglab.pcc import CaseModel, PCCSide
 from dfiglab.response import FrequencyResponse
 from dfiglab.tabulated import mirrored_axis_values, mirrored_range_ab_hz
 
@@ -50,7 +50,7 @@ class Device(PCCSide, Protocol):
 
 
 @dataclass(frozen=True, eq=False)
-class DFIGDevice:
+class DFIGDevice(CaseModel):
     """The paper's device: DFIG stator path with RSC current control, PLL, delay and the
     optional reshaping branch (eq. (8); the mode is ``case.reshaping.mode``).
 
@@ -62,25 +62,6 @@ class DFIGDevice:
 
     case: Case
     op: OperatingPoint
-
-    @property
-    def f1_hz(self) -> float:
-        return self.case.machine.f1_hz
-
-    @property
-    def analytic(self) -> bool:
-        return True
-
-    @property
-    def frequency_range_ab_hz(self) -> tuple[float, float] | None:
-        """None (the model holds at every frequency), except with the opt-in
-        ``converter.hold_model = "sampled"``: its image folding x/sinh(x) is a model of the
-        sampled currents below the Nyquist rate only (with poles on the axis at multiples of
-        f_s), so the device is valid for |f_dq| < f_s/2 (docs/scan.md)."""
-        if self.case.converter.hold_model != "sampled":
-            return None
-        half = 0.5 / self.case.converter.sample_time_s
-        return self.f1_hz - half, self.f1_hz + half
 
     def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
         """Y_dq^dfrc of eq. (8) at complex dq frequencies (reshaping per the case)."""

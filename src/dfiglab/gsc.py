@@ -43,6 +43,7 @@ from dfiglab.admittance import (
 )
 from dfiglab.operating import OperatingPoint
 from dfiglab.params import Case, ParameterError, with_overrides
+from dfiglab.pcc import CaseModel
 from dfiglab.pll import pll_model, pll_q_column
 
 __all__ = ["GscDevice", "GscResponse", "gsc_response_s", "gsc_pll_case", "check_gsc_case"]
@@ -204,7 +205,7 @@ def _loop_rhp_zeros(case: Case, op: OperatingPoint) -> int:
 
 
 @dataclass(frozen=True, eq=False)
-class GscDevice:
+class GscDevice(CaseModel):
     """The grid-side converter as a device at the PCC (it adds to the stator path's
     admittance in a :class:`dfiglab.device.ParallelDevice`; docs/gsc.md).
 
@@ -224,23 +225,6 @@ class GscDevice:
 
     def __post_init__(self) -> None:
         check_gsc_case(self.case)
-
-    @property
-    def f1_hz(self) -> float:
-        return self.case.machine.f1_hz
-
-    @property
-    def analytic(self) -> bool:
-        return True
-
-    @property
-    def frequency_range_ab_hz(self) -> tuple[float, float] | None:
-        """As the stator path's: None, or |f_dq| < f_s/2 with ``converter.hold_model =
-        "sampled"``."""
-        if self.case.converter.hold_model != "sampled":
-            return None
-        half = 0.5 / self.case.converter.sample_time_s
-        return self.f1_hz - half, self.f1_hz + half
 
     def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
         """di_f/dv (n, 2, 2) [p.u.] at complex dq frequencies (coupling per ``coupled``)."""

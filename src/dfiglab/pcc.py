@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-__all__ = ["PCCSide"]
+__all__ = ["PCCSide", "CaseModel"]
 
 
 @runtime_checkable
@@ -37,3 +37,27 @@ class PCCSide(Protocol):
 
     def describe(self) -> dict:
         """Model options that a summary must state."""
+
+
+class CaseModel:
+    """What every device modelled from a case (``self.case``: machine, converter) shares:
+    its fundamental, analytic everywhere, and the frequency range of the converter's hold
+    model. With the opt-in ``converter.hold_model = "sampled"`` the image folding x/sinh(x)
+    models the sampled currents below the Nyquist rate only (with poles on the axis at
+    multiples of f_s), so such a device is valid for |f_dq| < f_s/2 (docs/scan.md); with
+    the default it holds at every frequency (None)."""
+
+    @property
+    def f1_hz(self) -> float:
+        return self.case.machine.f1_hz
+
+    @property
+    def analytic(self) -> bool:
+        return True
+
+    @property
+    def frequency_range_ab_hz(self) -> tuple[float, float] | None:
+        if self.case.converter.hold_model != "sampled":
+            return None
+        half = 0.5 / self.case.converter.sample_time_s
+        return self.f1_hz - half, self.f1_hz + half
