@@ -47,7 +47,7 @@ def _eq7(case, op, s):
 
 # --- the option ---------------------------------------------------------------------------
 def test_option_values_default_and_validation():
-    assert PLL_DISCRETIZATIONS == ("continuous", "sampled")
+    assert PLL_DISCRETIZATIONS == ("continuous", "sampled", "symmetrical")
     assert PAPER_CASE.pll.discretization == "continuous"
     assert with_overrides(PAPER_CASE, SAMPLED).pll.discretization == "sampled"
     with pytest.raises(ParameterError, match=r"pll\.discretization.*continuous, sampled"):

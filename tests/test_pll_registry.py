@@ -80,7 +80,7 @@ def toy():
 
 
 def test_registry_holds_the_builtins_and_one_default():
-    assert tuple(PLL_REGISTRY)[:2] == PLL_DISCRETIZATIONS == ("continuous", "sampled")
+    assert tuple(PLL_REGISTRY)[:3] == PLL_DISCRETIZATIONS == ("continuous", "sampled", "symmetrical")
     assert DEFAULT_PLL == PAPER_CASE.pll.discretization == "continuous"
     assert SimOptions().pll is None                 # the simulator takes the case's
     with pytest.raises(ParameterError, match="pll.discretization"):

@@ -36,7 +36,7 @@ from dfiglab.frames import dq_to_sequence
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.pade import pade_delay
 from dfiglab.params import Case
-from dfiglab.pll import hold_gain, pll_model, pll_q_column
+from dfiglab.pll import hold_gain, pll_model
 from dfiglab.reshaping import compensation_dq
 from dfiglab.response import FrequencyResponse
 from dfiglab.winding import refine_path, turns_to_count, winding_angle
@@ -214,7 +214,9 @@ def _grid_inductance(case: Case) -> float:
 
 def pll_matrices(case: Case, op: OperatingPoint, s: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(G_PLL^v, G_PLL^i, G_PLL^m) of eq. (6): non-zero only in the q column.
+    """(G_PLL^v, G_PLL^i, G_PLL^m) of eq. (6), each (n, 2, 2): the PLL type's
+    :meth:`~dfiglab.pll.PllModel.frame_matrix` of (V_s0, I_r0, V_r0); non-zero only in the q
+    column for an SRF-PLL, a complex scalar ``H x_0`` for ``"symmetrical"``.
 
     Timing: in the simulator's controller the angle that rotates the PLL's own input, the
     measured rotor current and the new converter voltage is the same theta_k of the sample
@@ -233,8 +235,9 @@ def pll_matrices(case: Case, op: OperatingPoint, s: np.ndarray
     pll = pll_model(case)
     h = pll.h(case, op, s)
     h_plant = h * pll.plant_angle_gain(case, s)
-    return (pll_q_column(op.v_sq0, op.v_sd0, h), pll_q_column(op.i_rq0, op.i_rd0, h_plant),
-            pll_q_column(op.v_rq0, op.v_rd0, h_plant))
+    return (pll.frame_matrix(op.v_sd0, op.v_sq0, h),
+            pll.frame_matrix(op.i_rd0, op.i_rq0, h_plant),
+            pll.frame_matrix(op.v_rd0, op.v_rq0, h_plant))
 
 
 @dataclass(frozen=True)

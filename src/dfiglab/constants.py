@@ -23,8 +23,8 @@ ADMITTANCE_PARTS: tuple[str, ...] = ("full", "siso_i", "siso_m", "siso")
 
 ELEMENTS: tuple[str, ...] = ("11", "12", "21", "22")
 
-PllDiscretization = Literal["continuous", "sampled"]
-PLL_DISCRETIZATIONS: tuple[str, ...] = ("continuous", "sampled")
+PllDiscretization = Literal["continuous", "sampled", "symmetrical"]
+PLL_DISCRETIZATIONS: tuple[str, ...] = ("continuous", "sampled", "symmetrical")
 
 _EXTRA_PLL_TYPES: list[str] = []
 """Names added by :func:`dfiglab.pll.register_pll` beyond the built-ins (kept here, at the

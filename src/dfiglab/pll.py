@@ -11,14 +11,15 @@ check read one option with one default (``"continuous"``, eq. (7) of [1]_)::
     ideal G_z (I - G_PLL^v)        ``ideal_compensation``   eq. (11), regular at s = 0
     hold factor on G^i, G^m        ``plant_angle_gain``     1, or the hold's sinh(x)/x
     measurement feedthrough F(s)   ``measurement_feedthrough``  None when the PLL reads v_s
+    G_PLL^x (x = v_s, i_r, v_r)    ``frame_matrix``  eq. (6): the q column for an SRF-PLL
     EMT step functions             ``kernel_steps``  (numba; imported only when simulating)
 
 Adding a PLL type means one class here (or in user code) decorated with
 :func:`register_pll` plus its kernel step functions (see :mod:`dfiglab.emt.pll_steps` for
-the signatures): nothing else. ``pll.discretization`` is the one key: a separate
-``pll.type`` key is not needed while every type is an SRF-PLL that differs in loop filter or
-implementation; a later type (a symmetrical PLL, say) registers under its own name in the
-same vocabulary, and :data:`dfiglab.constants.PLL_DISCRETIZATIONS` lists the built-ins.
+the signatures): nothing else. ``pll.discretization`` is the one key (no separate
+``pll.type``): the SRF-PLLs (``"continuous"``, ``"sampled"``) and the symmetrical PLL of
+[2]_ (``"symmetrical"``, :class:`SymmetricalPll`, docs/symmetrical_pll.md) are names in one
+vocabulary, and :data:`dfiglab.constants.PLL_DISCRETIZATIONS` lists the built-ins.
 
 Importing this module does not import numba (the CLI's ``analyze`` never pays for it).
 
@@ -26,6 +27,9 @@ References
 ----------
 .. [1] X. Xiong et al., "Impedance Reshaping Method of DFIG System Based on Compensating
    Rotor Current Dynamic to Eliminate PLL Influence."
+.. [2] D. Yang, X. Wang et al., "Symmetrical PLL for SISO Impedance Modeling and Enhanced
+   Stability in Weak Grids," IEEE Trans. Power Electron., vol. 35, no. 2, 2020 (ref. [17]
+   of [1]_).
 """
 
 from __future__ import annotations
@@ -37,10 +41,11 @@ from typing import Any, ClassVar
 import numpy as np
 
 from dfiglab import constants as _constants
+from dfiglab.paramspec import ParameterError
 
-__all__ = ["PllModel", "ContinuousSrfPll", "SampledSrfPll", "KernelSteps", "register_pll",
-           "unregister_pll", "pll_model", "pll_names", "PLL_REGISTRY", "DEFAULT_PLL",
-           "hold_gain"]
+__all__ = ["PllModel", "ContinuousSrfPll", "SampledSrfPll", "SymmetricalPll", "KernelSteps",
+           "register_pll", "unregister_pll", "pll_model", "pll_names", "PLL_REGISTRY",
+           "DEFAULT_PLL", "hold_gain", "pll_q_column", "complex_scalar_matrix"]
 
 DEFAULT_PLL = "continuous"
 """The one default of ``pll.discretization`` (analysis, simulation, scan, sweeps)."""
@@ -95,10 +100,18 @@ class PllModel:
     :meth:`measurement_feedthrough` and :meth:`kernel_params` have defaults (a PLL that sees
     the continuous PCC voltage, gains K_p, K_i in the kernel's PLL parameter slots).
     Instances are stateless: every method takes the case.
+
+    Class attributes: ``supports_reshaping`` (False: :func:`pll_model` refuses a case with
+    ``reshaping.mode`` other than none, the branches G_z of eqs. (11)-(14) being designed
+    for the SRF-PLL's q column) and ``log_amplitude`` (True: the kernel's PLL frame is
+    scaled by e^{-x2} forward and e^{+x2} back, x2 the PLL's log-amplitude estimate, as in
+    :class:`SymmetricalPll`; False, the default, keeps the factor exactly 1.0).
     """
 
     name: ClassVar[str] = ""
     description: ClassVar[str] = ""
+    supports_reshaping: ClassVar[bool] = True
+    log_amplitude: ClassVar[bool] = False
 
     def h(self, case, op, s: np.ndarray) -> np.ndarray:
         """H_pll at complex dq frequencies ``s`` (n,) [rad/s] -> (n,) [rad per p.u. V]."""
@@ -126,9 +139,30 @@ class PllModel:
         when the PLL sees the PCC voltage itself (no measurement loop)."""
         return None
 
-    def kernel_params(self, case) -> tuple[float, ...]:
+    def frame_matrix(self, x_d0: float, x_q0: float, g: np.ndarray) -> np.ndarray:
+        """G_PLL^x of eq. (6) for a quantity x with steady state (x_d0, x_q0) [p.u.]:
+        ``Delta x^ctrl = Delta x - G^x Delta v_s`` (the frame error acting on x).
+
+        Parameters
+        ----------
+        x_d0, x_q0 : float
+            Steady state of x in the system dq frame [p.u.].
+        g : ndarray, shape (n,)
+            The angle gain, H_pll (times :meth:`plant_angle_gain` for G^i, G^m).
+
+        Returns
+        -------
+        ndarray, shape (n, 2, 2)
+            Default (an SRF-PLL, which estimates only the angle from v_sq):
+            ``[[0, -x_q0 g], [0, x_d0 g]]``, the q column of eq. (6).
+        """
+        return pll_q_column(x_q0, x_d0, g)
+
+    def kernel_params(self, case, op=None) -> tuple[float, ...]:
         """Values of the kernel's PLL parameter slots ``P_PLL0 ...`` (at most
-        :data:`dfiglab.emt.kernels.N_PLL_P`); default (K_p, K_i) of eq. (7)."""
+        :data:`dfiglab.emt.kernels.N_PLL_P`); default (K_p, K_i) of eq. (7). ``op`` is the
+        simulation's operating point (:func:`dfiglab.emt.model.pack_params` passes it when
+        the override takes it; an override with ``(self, case)`` only still works)."""
         return case.pll_gains
 
     def kernel_steps(self) -> KernelSteps:
@@ -192,13 +226,27 @@ def pll_model(case_or_name) -> PllModel:
     ------
     ValueError
         The name is not registered (naming ``pll.discretization`` and the allowed names).
+    ParameterError
+        A case whose PLL type does not support reshaping (``supports_reshaping = False``)
+        with ``reshaping.mode`` other than none: every analytical and simulated use of a
+        case's PLL comes through here, so this is the one place that refuses it.
     """
     name = case_or_name if isinstance(case_or_name, str) else case_or_name.pll.discretization
     try:
-        return PLL_REGISTRY[name]()
+        cls = PLL_REGISTRY[name]
     except KeyError:
         raise ValueError(f"pll.discretization: {name!r} is not one of "
                          f"{', '.join(PLL_REGISTRY)}") from None
+    if not isinstance(case_or_name, str) and not cls.supports_reshaping:
+        mode = case_or_name.reshaping.mode
+        if mode != "none":
+            with_reshaping = ", ".join(n for n, c in PLL_REGISTRY.items()
+                                       if c.supports_reshaping)
+            raise ParameterError(
+                f"reshaping.mode: {mode!r} cannot be combined with pll.discretization = "
+                f"{name!r} (the branches G_z are designed for the SRF-PLL's q column); "
+                f"allowed: reshaping.mode = none, or pll.discretization in {with_reshaping}")
+    return cls()
 
 
 @register_pll
@@ -306,6 +354,53 @@ class SampledSrfPll(PllModel):
         return KernelSteps(pll_steps.no_rhs, pll_steps.srf_forward_euler_sample)
 
 
+@register_pll
+class SymmetricalPll(PllModel):
+    """The symmetrical PLL of [2]_ (our reading, docs/symmetrical_pll.md): a complex "angle"
+    phi = rho + j theta, theta from the usual q-axis loop and rho (log of |v_s| relative to
+    the operating point) from an identical PI loop on the d axis; every Park transformation
+    uses e^{-phi} forward (x^c = e^{-rho} e^{-j theta} x) and e^{+phi} back. Large signal::
+
+        d theta/dt = K_p v_q^c + x1,           dx1/dt = K_i v_q^c
+        d rho/dt   = K_p (v_d^c - V_ref) + x3,  dx3/dt = K_i (v_d^c - V_ref),  V_ref = V_sd0
+
+    Small signal both loops are H_pll of eq. (7), ``Delta phi = H_pll (Delta v_d + j Delta
+    v_q)`` and ``Delta x^c = Delta x - x_0 Delta phi``, so
+    ``G^x = H_pll [[x_d0, -x_q0], [x_q0, x_d0]]``: a complex scalar (symmetric; no
+    frequency coupling from the PLL). Reshaping (G_z) is refused (``supports_reshaping``).
+    """
+
+    name = "symmetrical"
+    description = "symmetrical PLL (angle and log-amplitude loops, ref. [17]), analog"
+    supports_reshaping = False
+    log_amplitude = True
+
+    def h(self, case, op, s):
+        return ContinuousSrfPll().h(case, op, s)
+
+    def sensitivity(self, case, op, s):
+        return ContinuousSrfPll().sensitivity(case, op, s)
+
+    def ideal_compensation(self, case, op, s):
+        return ContinuousSrfPll().ideal_compensation(case, op, s)
+
+    def frame_matrix(self, x_d0, x_q0, g):
+        """``g [[x_d0, -x_q0], [x_q0, x_d0]]`` (x_0 Delta phi as a real 2x2 stack)."""
+        return complex_scalar_matrix(complex(x_d0, x_q0), g)
+
+    def kernel_params(self, case, op=None):
+        """(K_p, K_i, V_ref) with V_ref = V_sd0 of the simulation's operating point."""
+        if op is None:
+            raise ValueError("SymmetricalPll.kernel_params: needs the operating point op "
+                             "(V_ref = V_sd0)")
+        kp, ki = case.pll_gains
+        return kp, ki, float(op.v_sd0)
+
+    def kernel_steps(self):
+        from dfiglab.emt import pll_steps
+        return KernelSteps(pll_steps.symmetrical_rhs, pll_steps.no_sample_update)
+
+
 _BUILTIN = frozenset(PLL_REGISTRY)
 _constants._EXTRA_PLL_TYPES[:] = [n for n in _constants._EXTRA_PLL_TYPES if n not in _BUILTIN]
 
@@ -316,4 +411,17 @@ def pll_q_column(x0: float, y0: float, g: np.ndarray) -> np.ndarray:
     out = np.zeros(g.shape + (2, 2), dtype=complex)
     out[..., 0, 1] = -x0 * g
     out[..., 1, 1] = y0 * g
+    return out
+
+
+def complex_scalar_matrix(x0: complex, g: np.ndarray) -> np.ndarray:
+    """The real 2x2 form of multiplication by the complex number ``x0 g``:
+    ``g [[Re x0, -Im x0], [Im x0, Re x0]]`` as an (n, 2, 2) stack (a symmetric matrix, SISO
+    in complex-vector form)."""
+    g = np.asarray(g)
+    out = np.empty(g.shape + (2, 2), dtype=complex)
+    out[..., 0, 0] = x0.real * g
+    out[..., 0, 1] = -x0.imag * g
+    out[..., 1, 0] = x0.imag * g
+    out[..., 1, 1] = x0.real * g
     return out

@@ -62,6 +62,7 @@ from dfiglab.emt.layout import (
     P_NDELAY,
     P_NSUB,
     P_PLL0,
+    P_PLL_LOGAMP,
     P_RG,
     P_RR,
     P_RS,
@@ -116,7 +117,20 @@ from dfiglab.emt.layout import (
 from dfiglab.emt.pll_steps import wrap_angle
 
 __all__ = ["JIT_FLAGS", "grid_source", "plant_rhs", "run_samples",
-           "Kernels", "kernels_for"]
+           "Kernels", "kernels_for", "pll_frame_gains"]
+
+
+@jit()
+def pll_frame_gains(p, y):
+    """Amplitude factors of the PLL (control) frame: (forward, back) = (e^{-rho}, e^{+rho})
+    with rho = y[Y_XPLL2] for a PLL type with a log-amplitude estimate (``P_PLL_LOGAMP`` =
+    1, the symmetrical PLL), exactly (1.0, 1.0) otherwise. A quantity enters the control
+    frame as ``forward * e^{-j theta} x`` and a controller output returns as
+    ``back * e^{j theta} u`` (reuse it for any converter transformed by the PLL)."""
+    if p[P_PLL_LOGAMP] == 0.0:
+        return 1.0, 1.0
+    rho = y[Y_XPLL2]
+    return math.exp(-rho), math.exp(rho)
 
 
 @jit()
@@ -198,7 +212,8 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
     """Advance the plant and the digital rotor-side controller by ``n_samples`` samples.
 
     At each sample t_k = k T_s: measure i_r(t_k) and the PCC voltage v_s(t_k^-) (left
-    limit, with the converter voltage of the previous interval); PLL angle theta_k;
+    limit, with the converter voltage of the previous interval); PLL angle theta_k (and
+    frame amplitude, :func:`pll_frame_gains`);
     reshaping branch (eqs. (12)-(14), Tustin); Tustin current PI in the PLL frame (no
     decoupling terms); the new voltage, frozen in the PLL frame of t_k, is applied n_delay
     samples later for one sample (integer computation delay + zero-order hold); the PLL's
@@ -244,11 +259,14 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             return ST_TRIP
         th = y[Y_THETA]
         co, si = math.cos(th), math.sin(th)
+        # PLL-frame amplitude: e^{-rho} forward, e^{+rho} back (symmetrical PLL), else 1.0
+        amp_f, amp_b = pll_frame_gains(p, y)
+        cf, sf = amp_f * co, amp_f * si
         # --- PLL input (eq. (7)): v_sq in the PLL frame
-        vq_c = -si * vsd + co * vsq
+        vq_c = -sf * vsd + cf * vsq
         # --- rotor current in the PLL (control) frame
-        ird_c = co * ird + si * irq
-        irq_c = -si * ird + co * irq
+        ird_c = cf * ird + sf * irq
+        irq_c = -sf * ird + cf * irq
         # --- reshaping branch (Fig. 5): g = k(z) v_sq^c, direct form II transposed
         g = p[P_B0] * vq_c + ctrl[C_F1]
         ctrl[C_F1] = p[P_B1] * vq_c - p[P_A1] * g + ctrl[C_F2]
@@ -269,8 +287,8 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             ctrl[C_XI_D] += kii * ts * ed
             ctrl[C_XI_Q] += kii * ts * eq
         # --- back to the w1 frame with the PLL angle frozen at t_k
-        vrd_new = co * ud - si * uq
-        vrq_new = si * ud + co * uq
+        vrd_new = amp_b * (co * ud - si * uq)
+        vrq_new = amp_b * (si * ud + co * uq)
         if ndelay == 0:
             ctrl[C_VA_D] = vrd_new
             ctrl[C_VA_Q] = vrq_new

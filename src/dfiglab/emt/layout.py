@@ -17,11 +17,15 @@ N_CTRL = 6
 (P_W1, P_WSL, P_RS, P_RR, P_RG, P_LG, P_C11, P_C12, P_C22, P_VG, P_PHIG, P_PLL0, _P_PLL1,
  _P_PLL2, _P_PLL3, _P_PLL4, _P_PLL5, P_KP_I, P_KI_I, P_TS, P_IRD_REF, P_IRQ_REF, P_B0, P_B1,
  P_B2, P_A1, P_A2, P_G12, P_G22, P_VLIM, P_ITRIP, P_BOUND, P_NSUB, P_NDELAY, P_T_INJ, P_VGD,
- P_VGQ, P_VBOUND, P_FLUXBOUND, P_SBOUND, P_WBOUND, P_CINV) = range(42)
-N_P = 42
+ P_VGQ, P_VBOUND, P_FLUXBOUND, P_SBOUND, P_WBOUND, P_CINV, P_PLL_LOGAMP) = range(43)
+N_P = 43
 N_PLL_P = 6
 """PLL parameter slots p[P_PLL0 : P_PLL0 + N_PLL_P] (the built-ins use K_p, K_i)."""
 P_KP_PLL, P_KI_PLL = P_PLL0, P_PLL0 + 1
+# P_PLL_LOGAMP: 1.0 for a PLL type whose x2 (Y_XPLL2) is the log-amplitude estimate rho (the
+# symmetrical PLL, ``PllModel.log_amplitude``): the PLL frame is then e^{-rho} e^{-j theta};
+# 0.0 (every SRF-PLL) keeps the frame's amplitude factor exactly 1.0
+# (kernels.pll_frame_gains).
 
 # --- record columns (sync frame, at the sample instants t_k) ------------------------------
 (R_VSD, R_VSQ, R_ISD, R_ISQ, R_IRD, R_IRQ, R_THETA, R_DW, R_THETA_SL, R_VRD, R_VRQ,

@@ -327,7 +327,8 @@ def pack_params(case: Case, op: OperatingPoint, options: SimOptions,
     r_g, l_g = grid_rl(case)
     lt = l_s + l_g
     det = lt * l_r - l_m * l_m
-    pll_p = tuple(pll_model(case).kernel_params(case))
+    pll = pll_model(case)
+    pll_p = tuple(_kernel_params(pll, case, op))
     if len(pll_p) > K.N_PLL_P:
         raise ParameterError(f"pll.discretization: {case.pll.discretization!r} needs "
                              f"{len(pll_p)} kernel parameters, at most {K.N_PLL_P}")
@@ -368,7 +369,19 @@ def pack_params(case: Case, op: OperatingPoint, options: SimOptions,
     p[K.P_NDELAY] = delay_split(case)
     p[K.P_T_INJ] = injection_start_s
     p[K.P_CINV] = capacitor_elastance(case)
+    p[K.P_PLL_LOGAMP] = 1.0 if pll.log_amplitude else 0.0
     return p
+
+
+def _kernel_params(pll, case: Case, op: OperatingPoint) -> tuple[float, ...]:
+    """``pll.kernel_params(case, op)``, or ``(case)`` for an override written without op."""
+    import inspect
+
+    try:
+        takes_op = len(inspect.signature(pll.kernel_params).parameters) >= 2
+    except (TypeError, ValueError):
+        takes_op = False
+    return pll.kernel_params(case, op) if takes_op else pll.kernel_params(case)
 
 
 def currents(p: np.ndarray, y: np.ndarray) -> tuple[complex, complex]:

@@ -6,7 +6,7 @@ inlines them, and caches that loop on disk once per PLL type. PLL states: the an
 ``th`` from the omega_1 frame [rad] (``Y_THETA``) and three loop-filter states ``x1, x2, x3``
 (``Y_XPLL``, ``Y_XPLL2``, ``Y_XPLL3``); parameters ``p0 .. p5`` are
 ``p[P_PLL0 : P_PLL0 + N_PLL_P]``, filled from :meth:`dfiglab.pll.PllModel.kernel_params`
-(the built-ins: K_p, K_i of eq. (7)).
+(the built-ins: K_p, K_i of eq. (7); the symmetrical PLL adds V_ref = V_sd0 in p2).
 
 ``rhs(th, x1, x2, x3, vsd, vsq, p0, ..., p5) -> (dth, dx1, dx2, dx3)`` (:data:`RHS_SIGNATURE`)
     Inside the plant's RK4: time derivatives of the PLL states from the continuous PCC
@@ -29,7 +29,7 @@ from numba import types
 from dfiglab.emt.jit import jit
 
 __all__ = ["RHS_SIGNATURE", "SAMPLE_SIGNATURE", "srf_continuous_rhs", "no_rhs",
-           "no_sample_update", "srf_forward_euler_sample", "wrap_angle"]
+           "no_sample_update", "srf_forward_euler_sample", "symmetrical_rhs", "wrap_angle"]
 
 _f8 = types.float64
 RHS_SIGNATURE = types.UniTuple(_f8, 4)(*([_f8] * 12))
@@ -66,3 +66,17 @@ def srf_forward_euler_sample(th, x1, x2, x3, vq_c, vsd, vsq, p0, p1, p2, p3, p4,
     """Digital SRF-PLL, forward Euler (the angle of t_{k+1} uses v_sq of t_k)."""
     dw = p0 * vq_c + x1
     return dw, wrap_angle(th + ts * dw), x1 + ts * p1 * vq_c, x2, x3
+
+
+@jit(RHS_SIGNATURE)
+def symmetrical_rhs(th, x1, rho, x3, vsd, vsq, p0, p1, p2, p3, p4, p5):
+    """Symmetrical PLL (docs/symmetrical_pll.md): v^c = e^{-rho} e^{-j theta} v,
+    d theta/dt = K_p v_q^c + x1, dx1/dt = K_i v_q^c, d rho/dt = K_p (v_d^c - V_ref) + x3,
+    dx3/dt = K_i (v_d^c - V_ref); rho in x2 (the kernel scales its frame by e^{-+rho},
+    ``P_PLL_LOGAMP``), the d integrator in x3; p0, p1, p2 = K_p, K_i, V_ref."""
+    a = math.exp(-rho)
+    c, s = math.cos(th), math.sin(th)
+    vd_c = a * (c * vsd + s * vsq)
+    vq_c = a * (-s * vsd + c * vsq)
+    e = vd_c - p2
+    return p0 * vq_c + x1, p1 * vq_c, p0 * e + x3, p1 * e
