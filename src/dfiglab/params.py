@@ -121,8 +121,8 @@ PARAMETERS: dict[str, ParamSpec] = {s.key: s for s in (
               "gain_basis = per_unit)", low=1e-9, high=1e5, zero_ok=True),
     ParamSpec("pll.gain_basis", "-", "per_volt: V_sd0 in volts in eq. (7); per_unit: in p.u.",
               choices=PLL_GAIN_BASES),
-    ParamSpec("pll.discretization", "-", "PLL type: continuous (eq. 7), sampled (the simulator's "
-              "digital PLL), symmetrical (ref. [17], docs/symmetrical_pll.md) or a registered PLL type (dfiglab.pll)",
+    ParamSpec("pll.discretization", "-", "PLL type: continuous (eq. 7), sampled (digital SRF-PLL), "
+              "symmetrical (ref. [17]) or a registered PLL type (dfiglab.pll)",
               choices_from=pll_type_names),
     # reshaping
     ParamSpec("reshaping.mode", "-", "impedance-reshaping branch of Figs. 4-5 (none, G_z1, G_z2, "

@@ -35,7 +35,8 @@ from dfiglab.siso import equivalent_siso, intersections
 from dfiglab.system import build_system
 
 __all__ = ["PLL_VARIANTS", "PllVariantResult", "variant_case", "coupling_ratio",
-           "negative_resistance_band", "stable_gain_range", "compare_plls"]
+           "negative_resistance_band", "pll_conductance", "stable_gain_range",
+           "compare_plls"]
 
 PLL_VARIANTS: dict[str, tuple[str | None, str]] = {
     "srf": (None, "none"),
@@ -59,7 +60,12 @@ class PllVariantResult:
         NaN / "" when there is none.
     negative_resistance : Re(Y_SISO) < 0 somewhere on 1 Hz .. f_1 (Y_SISO = 1/Z_peq of
         eq. (16)); ``negative_band_hz`` the lowest and highest such frequency,
-        ``min_conductance_pu`` the most negative Re(Y_SISO).
+        ``min_conductance_pu`` the most negative Re(Y_SISO). (In the paper's case the
+        current-controlled machine alone is already negative there: see the next.)
+    pll_conductance_min_pu : the PLL's own share, min over 1 Hz .. f_1 of
+        Re(Y_pp - Y_pp without PLL) (the same case with K_pPLL = 1e-9, K_iPLL = 0), at
+        ``pll_conductance_f_hz``: negative = the PLL adds negative resistance.
+    negative_upper_hz : highest frequency of 1 .. 500 Hz where Re(Y_SISO) < 0.
     stable : GNC verdict (eq. (15)) at the case's own K_pPLL.
     critical_kp_pu : upper end of the stable K_pPLL interval that the scan finds first
         going up from ``low`` (above it the case oscillates); ``stable_kp_range_pu`` the
@@ -81,6 +87,9 @@ class PllVariantResult:
     negative_resistance: bool
     negative_band_hz: tuple[float, float]
     min_conductance_pu: float
+    pll_conductance_min_pu: float
+    pll_conductance_f_hz: float
+    negative_upper_hz: float
     stable: bool
     critical_kp_pu: float
     stable_kp_range_pu: tuple[float, float]
@@ -157,6 +166,29 @@ def negative_resistance_band(device, grid, f_lo_hz: float = 1.0, n: int = 400
     return True, (float(f[neg].min()), float(f[neg].max())), float(np.min(g[neg]))
 
 
+def pll_conductance(case: Case, f_hz: np.ndarray) -> np.ndarray:
+    """The PLL's share of the positive-sequence conductance, Re(Y_pp - Y_pp^0) [p.u.],
+    Y^0 the device of the same case without PLL dynamics (K_pPLL = 1e-9 p.u., K_iPLL = 0:
+    H_pll ~ 0, so G_PLL^x ~ 0 in eq. (6)).
+
+    Parameters
+    ----------
+    case : Case
+    f_hz : ndarray, shape (n,)
+        Alpha-beta frequencies [Hz].
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    f = np.asarray(f_hz, dtype=float)
+    ys = []
+    for c in (case, with_overrides(case, {_KP: 1e-9, "pll.ki_pu": 0.0})):
+        dev = build_system(c).device
+        ys.append(dq_to_sequence(dev.admittance_s(2j * np.pi * (f - dev.f1_hz)))[:, 0, 0])
+    return np.real(ys[0] - ys[1])
+
+
 def stable_gain_range(case: Case, low: float = 0.05, high: float = 20.0, n_scan: int = 25,
                       tol: float = 0.005) -> tuple[float, tuple[float, float], str]:
     """The first stable K_pPLL interval of a bounded log scan, its ends refined by the
@@ -214,6 +246,13 @@ def _variant_result(case: Case, variant: str, low: float, high: float) -> PllVar
     its = [it for it in intersections(dev, grid) if it.principal]
     worst = max(its, key=lambda it: it.phase_difference_deg) if its else None
     neg, band, gmin = negative_resistance_band(dev, grid)
+    f_sub = _band_axis(1.0, 0.995 * f1, f1, 200)
+    dg = pll_conductance(case, f_sub)
+    kg = int(np.argmin(dg))
+    f_all = _band_axis(1.0, 500.0, f1, 400)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g_all = np.real(1.0 / equivalent_siso(dev, grid, f_all).z_peq)
+    below = f_all[np.isfinite(g_all) & (g_all < 0)]
     crit, rng, status = stable_gain_range(case, low, high)
     return PllVariantResult(
         variant=variant, pll=case.pll.discretization, reshaping=case.reshaping.mode,
@@ -223,6 +262,8 @@ def _variant_result(case: Case, variant: str, low: float, high: float) -> PllVar
         phase_difference_deg=worst.phase_difference_deg if worst else math.nan,
         phase_margin_deg=worst.margin_deg if worst else math.nan,
         negative_resistance=neg, negative_band_hz=band, min_conductance_pu=gmin,
+        pll_conductance_min_pu=float(dg[kg]), pll_conductance_f_hz=float(f_sub[kg]),
+        negative_upper_hz=float(below.max()) if below.size else math.nan,
         stable=bool(generalized_nyquist(dev, grid).stable), critical_kp_pu=crit,
         stable_kp_range_pu=rng, critical_status=status, model=sy.describe())
 
