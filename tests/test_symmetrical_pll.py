@@ -155,6 +155,25 @@ def test_claim1_scan_of_the_simulator_agrees_and_is_uncoupled():
     assert np.all(ratio_db["continuous"] > -5.0)
 
 
+def test_claim1_scan_holds_off_the_paper_case():
+    """A harder stable point (Q_ref 0.2 p.u. so I_rq0 and V_rq0 enter G^x off the
+    diagonal, X/R 5, SCR 3, K_pPLL 1.5 p.u.), 5 Hz to 488 Hz: scan vs model within
+    1 dB / 5 deg (measured 0.02 dB / 0.15 deg), off-diagonals below -55 dB (measured
+    -63 .. -86 dB)."""
+    case = with_overrides(PAPER_CASE, {**SYM, "operating.q_ref_pu": 0.2, "grid.x_over_r": 5.0,
+                                       "grid.scr": 3.0, "pll.kp_pu": 1.5})
+    r = frequency_scan(case, ScanSpec(f_hz=(5.0, 23.0, 47.0, 77.0, 139.0, 488.0)))
+    assert not r.failed
+    errs = [e for e in scan_errors(r.response, model_for_scan(case, r.response.f_hz))
+            if e.relevant]
+    assert max(abs(e.error_db) for e in errs) < 1.0
+    assert max(abs(e.error_deg) for e in errs) < 5.0
+    y = r.response.values
+    off = np.maximum(np.abs(y[:, 0, 1]), np.abs(y[:, 1, 0]))
+    diag = np.minimum(np.abs(y[:, 0, 0]), np.abs(y[:, 1, 1]))
+    assert np.all(20 * np.log10(off / diag) < -55.0)
+
+
 # --- claim 2: the negative resistance stays -----------------------------------------------------
 def test_srf_pll_is_half_the_symmetrical_pll_on_the_diagonal(rng):
     """Identity: with the angle loop only, j Delta theta = H (Delta v - conj Delta v)/2, half
