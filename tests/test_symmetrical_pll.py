@@ -174,6 +174,24 @@ def test_claim1_scan_holds_off_the_paper_case():
     assert np.all(20 * np.log10(off / diag) < -55.0)
 
 
+def test_claim3_the_gsc_dc_voltage_loop_brings_the_coupling_back():
+    """With the grid-side converter in parallel (``gsc.enabled``, SCR 2.5 so that the
+    rotor power through the DC link has a steady state) the symmetrical PLL no longer gives
+    a SISO device: max |Y_pn|/|Y_pp| over 1-100 Hz 2.5 (at 98 Hz) against 0 without the
+    GSC. The source is the DC-voltage loop (a real power balance acting on the d axis
+    only): the coupling scales with its gain (K_p,dc x 1e-3 -> 0.0047, x 1e-5 -> 4.7e-5)."""
+    base = with_overrides(PAPER_CASE, {**SYM, "gsc.enabled": True, "grid.scr": 2.5})
+    res = compare_plls(base, variants=("symmetrical",))["symmetrical"]
+    assert res.coupling_max > 1.0
+    assert "grid_side_converter" in str(res.model)
+    peak = {}
+    for kp in (1e-3, 1e-5):
+        c = with_overrides(base, {"gsc.dc_kp": kp, "gsc.dc_ki": 0.0})
+        peak[kp] = coupling_ratio(build_system(c).device, F_AB).max()
+    assert peak[1e-3] < 0.01 * res.coupling_max
+    assert peak[1e-5] / peak[1e-3] == pytest.approx(1e-2, rel=0.05)
+
+
 # --- claim 2: the negative resistance stays -----------------------------------------------------
 def test_srf_pll_is_half_the_symmetrical_pll_on_the_diagonal(rng):
     """Identity: with the angle loop only, j Delta theta = H (Delta v - conj Delta v)/2, half
