@@ -295,27 +295,32 @@ def _least_damped(case):
                key=lambda p: p.s.real)
 
 
-def _emt_mode(case):
+def _emt_mode(case, f_guess_hz):
     res = simulate_case(case, 1.6, events=[SimEvent(0.1, grid_phase_step_deg=0.02)])
     assert not res.diverged and res.pll == "symmetrical"
     ts = res.timeseries
     x = space_vector(ts.column("v_sa"), ts.column("v_sb"), ts.column("v_sc"))
-    return fit_mode(ts.t_s, x, 0.4, 1.6)
+    return fit_mode(ts.t_s, x, 0.4, 1.6, f_guess_hz=f_guess_hz)
 
 
-def test_emt_agrees_with_the_gnc_on_either_side_of_the_critical_gain():
-    """GNC critical K_pPLL of the symmetrical PLL with R_s (as simulated): 0.950 p.u. At
-    0.97 and 1.03 times it the simulated mode decays / grows as the closed-loop pole says
-    (measured -2.91 vs -2.90 1/s at 95.50 Hz, +2.94 vs +2.96 1/s at 98.34 Hz)."""
+def test_emt_agrees_with_the_gnc_on_either_side_of_both_critical_gains():
+    """GNC-stable K_pPLL interval of the symmetrical PLL with R_s (as simulated):
+    0.585 .. 0.950 p.u. At 0.95 / 1.05 times the lower end and 0.97 / 1.03 times the upper
+    end the simulated mode grows / decays as the closed-loop pole says (simulated vs pole: +2.96 vs
+    +2.94 1/s at 77.18 Hz, -2.84 vs -2.84 at 79.63 Hz, -2.91 vs -2.90 at 95.50 Hz, +2.94 vs
+    +2.96 at 98.34 Hz)."""
     case = with_overrides(PAPER_CASE, {**SYM, "model.include_stator_resistance": True})
-    crit, _, status = stable_gain_range(case, tol=0.002)
-    assert status == "found" and 0.8 < crit < 1.1
-    for factor, sign in ((0.97, -1), (1.03, 1)):
-        c = with_overrides(case, {"pll.kp_pu": factor * crit})
-        pole, fit = _least_damped(c), _emt_mode(c)
+    crit, (lower, upper), status = stable_gain_range(case, tol=0.002)
+    assert status == "found" and crit == upper and 0.4 < lower < 0.8 < upper < 1.1
+    for kp, sign in ((0.95 * lower, 1), (1.05 * lower, -1), (0.97 * upper, -1),
+                     (1.03 * upper, 1)):
+        c = with_overrides(case, {"pll.kp_pu": kp})
+        pole = _least_damped(c)
+        f_pole = 50.0 + pole.s.imag / (2 * np.pi)
+        fit = _emt_mode(c, f_pole)
         assert np.sign(pole.s.real) == np.sign(fit.growth_per_s) == sign
         assert fit.growth_per_s == pytest.approx(pole.s.real, abs=0.1)
-        assert fit.f_hz == pytest.approx(50.0 + pole.s.imag / (2 * np.pi), abs=0.1)
+        assert fit.f_hz == pytest.approx(f_pole, abs=0.1)
 
 
 @pytest.mark.slow
