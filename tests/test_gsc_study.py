@@ -82,3 +82,22 @@ def test_dc_bandwidth_sweep_example_runs_and_agrees_with_the_gnc(tmp_path, monke
         assert r["gnc_stable"] == gnc_verdict(case)
     # the zipped DC-loop axes keep the PI zero at 20 rad/s
     assert {round(r["gsc.dc_ki"] / r["gsc.dc_kp"], 9) for r in t} == {20.0}
+
+
+def test_symmetrical_pll_claims_are_judged_from_the_numbers(section):
+    from dfiglab.io.jsonable import to_jsonable
+    from dfiglab.report_gsc import pll_claims
+
+    rows = to_jsonable(section["symmetrical_pll"])
+    assert [r["gsc"] for r in rows] == [False, False, True]
+    text = pll_claims(rows)
+    assert all("holds" in t for t in text[:3]) and not any("does not hold" in t for t in text)
+    sym = rows[0]["variants"]["symmetrical"]
+    assert sym["coupling_max"] < 1e-9 < rows[-1]["variants"]["symmetrical"]["coupling_max"]
+    broken = copy.deepcopy(rows)
+    broken[-1]["variants"]["symmetrical"]["coupling_max"] = 0.0
+    broken[0]["variants"]["symmetrical"]["pll_conductance_min_pu"] = 0.2
+    text = pll_claims(broken)
+    assert "Claim 2" in text[1] and "does not hold" in text[1]
+    assert "Claim 3" in text[2] and "does not hold" in text[2]
+    assert "symmetrical PLL (the paper's ref. [17])" in gsc_html(section)

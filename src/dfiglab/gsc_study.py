@@ -10,7 +10,11 @@ Computes (no prose; :mod:`dfiglab.report_gsc` renders it, every sentence from th
   (PLL too slow) in [0.05, 1] p.u.;
 * the phase margin at the principal intersection of eq. (16) at K_pPLL = 1 p.u.;
 * the DC-voltage loop bandwidth: the same numbers over ``gsc.dc_kp`` (with ``gsc.dc_ki``
-  scaled to keep its zero), the crossover ``f_c = K_p V_s0 / (4 pi H_c)`` of docs/gsc.md.
+  scaled to keep its zero), the crossover ``f_c = K_p V_s0 / (4 pi H_c)`` of docs/gsc.md;
+* the symmetrical PLL of ref. [17] of the paper against the SRF-PLL with and without G_z1 /
+  G_z2 (:func:`dfiglab.pll_comparison.compare_plls`): on the paper's case, on the first
+  comparison grid without the GSC, and with it (the paper's claim that an asymmetric loop
+  such as the DC-voltage control brings the frequency coupling back).
 
 Every search is bounded (fixed ranges, tolerance, at most 20 + 14 GNC evaluations each).
 """
@@ -23,6 +27,7 @@ from collections.abc import Sequence
 from dfiglab.boundary import critical_value
 from dfiglab.operating import NoOperatingPointError, operating_point
 from dfiglab.params import Case, with_overrides
+from dfiglab.pll_comparison import compare_plls
 from dfiglab.stability import assess
 from dfiglab.system import build_system
 
@@ -127,4 +132,22 @@ def gsc_section(case: Case, scrs: Sequence[float] = GSC_SCRS,
     first = with_overrides(on, {"grid.scr": scrs[0]})
     out["model_options"] = build_system(first).describe()
     out["dc_bandwidth"] = {"scr": scrs[0], "rows": _dc_bandwidth(first, dc_kp_values)}
+    out["symmetrical_pll"] = _pll_variants(off, on, scrs[0])
+    return out
+
+
+_VARIANT_FIELDS = ("coupling_max", "coupling_f_hz", "intersection_f_hz", "phase_margin_deg",
+                   "pll_conductance_min_pu", "pll_conductance_f_hz", "stable",
+                   "stable_kp_range_pu", "critical_status")
+
+
+def _pll_variants(off: Case, on: Case, scr: float) -> list[dict]:
+    """compare_plls on the paper's case, on SCR ``scr`` without and with the GSC."""
+    out = []
+    for label, c in (("paper case", off), (f"SCR {scr:g}, no GSC", with_overrides(off, {"grid.scr": scr})),
+                     (f"SCR {scr:g}, with GSC", with_overrides(on, {"grid.scr": scr}))):
+        res = compare_plls(c)
+        out.append({"label": label, "scr": c.grid.scr, "gsc": c.gsc.enabled,
+                    "variants": {v: {f: getattr(r, f) for f in _VARIANT_FIELDS}
+                                 for v, r in res.items()}})
     return out

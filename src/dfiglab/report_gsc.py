@@ -10,7 +10,7 @@ import html
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["gsc_conclusions", "gsc_html"]
+__all__ = ["gsc_conclusions", "gsc_html", "pll_claims"]
 
 _MODES = {"none": "no reshaping", "gz1": "G<sub>z1</sub>", "gz2": "G<sub>z2</sub>"}
 
@@ -85,6 +85,63 @@ def gsc_conclusions(d: Mapping[str, Any]) -> list[str]:
     return out
 
 
+def _range(r: Any) -> str:
+    """A stable K_pPLL interval; an open end (None or NaN: the search range's end) as '-'."""
+    def end(x):
+        return "-" if x is None or x != x else f"{x:.3g}"
+    return f"{end(r[0])} .. {end(r[1])}"
+
+
+def pll_claims(rows: list[Mapping[str, Any]]) -> list[str]:
+    """The paper's three claims on the symmetrical PLL (its ref. [17]), each judged from the
+    numbers of :func:`dfiglab.gsc_study.gsc_section` (``symmetrical_pll``)."""
+    if not rows:
+        return []
+    paper, with_gsc = rows[0]["variants"], rows[-1]["variants"]
+    sym, srf = paper["symmetrical"], paper["srf"]
+    out = []
+    holds = sym["coupling_max"] < 1e-9 < srf["coupling_max"]
+    out.append(f"Claim 1 (the symmetrical PLL makes the model SISO) "
+               f"{'holds' if holds else 'does not hold'}: the largest |Y_pn|/|Y_pp| over "
+               f"1-100 Hz is {sym['coupling_max']:.2g} with it and {srf['coupling_max']:.3g} "
+               f"with the SRF-PLL ({rows[0]['label']}).")
+    g_sym, g_srf = sym["pll_conductance_min_pu"], srf["pll_conductance_min_pu"]
+    out.append(f"Claim 2 (it does not remove the PLL's negative resistance) "
+               f"{'holds' if g_sym < 0 else 'does not hold'}: the PLL's share of Re(Y_pp) "
+               f"reaches {g_sym:.3g} p.u. at {sym['pll_conductance_f_hz']:.0f} Hz with it, "
+               f"{g_srf:.3g} p.u. with the SRF-PLL"
+               + (f" ({g_sym / g_srf:.2g} times as much)." if g_srf < 0 else "."))
+    c3 = with_gsc["symmetrical"]["coupling_max"]
+    out.append(f"Claim 3 (an asymmetric loop brings the coupling back) "
+               f"{'holds' if c3 > 1e-3 else 'does not hold'}: with the GSC's DC-voltage loop "
+               f"the symmetrical PLL's |Y_pn|/|Y_pp| is {c3:.3g} "
+               f"(at {with_gsc['symmetrical']['coupling_f_hz']:.0f} Hz, {rows[-1]['label']}).")
+    stab = "stable" if sym["stable"] else "unstable"
+    gz1 = paper["srf+gz1"]
+    gz1_text = ("is stable over the whole searched range" if gz1["critical_status"]
+                == "stable_throughout" else f"keeps {_range(gz1['stable_kp_range_pu'])} p.u.")
+    out.append(f"With the symmetrical PLL the {rows[0]['label']} is {stab} at its K_pPLL; "
+               f"its stable K_pPLL interval is {_range(sym['stable_kp_range_pu'])} p.u. "
+               f"against {_range(srf['stable_kp_range_pu'])} with the SRF-PLL; SRF + G_z1 "
+               f"{gz1_text}.")
+    return out
+
+
+def _pll_table(rows: list[Mapping[str, Any]]) -> str:
+    head = ("<tr><th>case</th><th>PLL</th><th>max |Y<sub>pn</sub>|/|Y<sub>pp</sub>|</th>"
+            "<th>PLL share of Re(Y<sub>pp</sub>) [p.u.]</th><th>stable K<sub>pPLL</sub> "
+            "[p.u.]</th><th>margin (eq. 16)</th></tr>")
+    body = ""
+    for r in rows:
+        for v, x in r["variants"].items():
+            m = x["phase_margin_deg"]
+            body += (f"<tr><td>{html.escape(r['label'])}</td><td>{html.escape(v)}</td>"
+                     f"<td>{x['coupling_max']:.3g}</td><td>{x['pll_conductance_min_pu']:.3g}"
+                     f"</td><td>{_range(x['stable_kp_range_pu'])}</td>"
+                     f"<td>{'-' if m is None else f'{m:.1f} deg'}</td></tr>")
+    return f"<table>{head}{body}</table>"
+
+
 def gsc_html(d: Mapping[str, Any] | None) -> str:
     """The HTML section (empty when the summary has no GSC data)."""
     if not d:
@@ -111,4 +168,9 @@ def gsc_html(d: Mapping[str, Any] | None) -> str:
             f"<h3>DC-voltage loop bandwidth (SCR {d['dc_bandwidth']['scr']:g}, GSC on, no "
             "reshaping)</h3><table><tr><th>dc_kp</th><th>dc_ki</th><th>crossover [Hz]</th>"
             "<th>critical K<sub>pPLL</sub> [p.u.]</th><th>lower boundary</th><th>margin at "
-            f"K<sub>pPLL</sub> = 1</th></tr>{dc}</table>")
+            f"K<sub>pPLL</sub> = 1</th></tr>{dc}</table>"
+            + ("" if not d.get("symmetrical_pll") else
+               "<h3>The symmetrical PLL (the paper's ref. [17]) without and with the GSC</h3>"
+               "<p>docs/symmetrical_pll.md; SRF-PLL with and without reshaping against it.</p><ul>"
+               + "".join(f"<li>{html.escape(t)}</li>" for t in pll_claims(d["symmetrical_pll"]))
+               + "</ul>" + _pll_table(d["symmetrical_pll"])))
