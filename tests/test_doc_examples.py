@@ -109,3 +109,13 @@ def test_reproduction_md_gsc_tables_match_the_computation():
     rows = [r for r in rows if r[0] != "dc_kp"]
     assert rows == expected
     assert f"SCR >= {d['nose_scr']['with_gsc']:.3f}" in text
+    # the symmetrical-PLL paragraph's numbers
+    from dfiglab.report_gsc import _range
+    paper, gsc = d["symmetrical_pll"][0]["variants"], d["symmetrical_pll"][-1]["variants"]
+    for number in (f"{paper['srf']['coupling_max']:.3g}",
+                   f"{paper['symmetrical']['pll_conductance_min_pu']:.2g} p.u.",
+                   f"{paper['srf']['pll_conductance_min_pu']:.3g} p.u.",
+                   f"{gsc['symmetrical']['coupling_max']:.3g}",
+                   _range(paper["symmetrical"]["stable_kp_range_pu"]),
+                   _range(paper["srf"]["stable_kp_range_pu"])):
+        assert number in text, number
