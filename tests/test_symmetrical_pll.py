@@ -345,3 +345,12 @@ def test_emt_bisection_finds_the_gnc_critical_gain_within_2_percent():
         else:
             lo = mid
     assert 0.5 * (lo + hi) == pytest.approx(crit, rel=0.02)
+
+
+def test_explorer_simulates_and_analyses_the_symmetrical_pll_as_itself():
+    from dfiglab.explore.simulation import PatternOptions, _analysed, fig9_pattern
+
+    case = with_overrides(PAPER_CASE, {"pll.kp_pu": 0.8})
+    assert _analysed(case, "symmetrical").pll.discretization == "symmetrical"
+    pat = fig9_pattern(case, PatternOptions(pll="symmetrical", start_kp_pu=0.8))
+    assert pat.start.pll.kp_pu == 0.8

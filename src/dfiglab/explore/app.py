@@ -12,7 +12,7 @@ range as :class:`~dfiglab.params.ParameterError` gives it):
 ``POST /api/views``         ``{"settings": {key: value}}`` -> the live views
 ``POST /api/case/toml``     ``{"settings": ...}`` -> the case as a TOML file (download)
 ``POST /api/case/load``     ``{"toml": text}`` -> ``{"settings": ...}`` of that case file
-``POST /api/simulate``      ``{"settings": ..., "pll": "continuous"|"sampled"}`` -> job id
+``POST /api/simulate``      ``{"settings": ..., "pll": "continuous"|"sampled"|"symmetrical"}`` -> job id
 ``GET /api/simulate/{id}``  job state, progress and, when done, the waveform/FFT view
 ``DELETE /api/simulate/{id}``  cancel
 ==========================  ==============================================================
@@ -168,7 +168,7 @@ def create_app(base: Case = PAPER_CASE, jobs=None) -> Starlette:
                 body = {k: v for k, v in body.items() if k != "pll"}
             case = case_from_request(body, base)
             if not isinstance(pll, str):
-                raise RequestError("pll: expected 'continuous' or 'sampled'")
+                raise RequestError("pll: expected 'continuous', 'sampled' or 'symmetrical'")
             opts = PatternOptions(pll=pll)
             await run_in_threadpool(fig9_pattern, case, opts)   # refuse before it starts
         except ParameterError as exc:

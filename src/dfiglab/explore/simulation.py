@@ -34,7 +34,7 @@ from dfiglab.params import Case, ParameterError, with_overrides
 __all__ = ["MAX_SAMPLES", "PatternOptions", "Pattern", "fig9_pattern", "predicted_frequencies",
            "run_pattern", "SIM_PLL_OPTIONS"]
 
-SIM_PLL_OPTIONS = ("continuous", "sampled")
+SIM_PLL_OPTIONS = ("continuous", "sampled", "symmetrical")
 MAX_SAMPLES = 300_000
 """Most control samples one explorer simulation may take (refused before it starts:
 about 0.1 GB of recorded states and a few seconds of kernel time)."""
@@ -46,7 +46,9 @@ class PatternOptions:
 
     ``pll = "continuous"`` (default) integrates the analog PLL of eq. (7), the system the
     sliders' analysis describes (R_s is always kept by the simulator); ``"sampled"`` is the
-    simulator's digital PLL (analysed with ``pll.discretization = "sampled"``).
+    simulator's digital PLL (analysed with ``pll.discretization = "sampled"``);
+    ``"symmetrical"`` the symmetrical PLL (docs/symmetrical_pll.md). The analysis of the run
+    uses the same PLL type.
     """
 
     duration_s: float = 1.5
@@ -80,8 +82,7 @@ def _analysed(case: Case, pll: str) -> Case:
     implementation of the simulation."""
     from dfiglab.emt.model import simulation_case
 
-    return with_overrides(simulation_case(case), {
-        "pll.discretization": "sampled" if pll == "sampled" else "continuous"})
+    return with_overrides(simulation_case(case), {"pll.discretization": pll})
 
 
 def fig9_pattern(case: Case, options: PatternOptions = PatternOptions()) -> Pattern:
