@@ -96,11 +96,18 @@ def test_frame_matrices_are_eq6_for_srf_and_complex_scalars_for_symmetrical():
 
 @pytest.mark.parametrize("mode", ["gz1", "gz2", "ideal"])
 def test_reshaping_with_the_symmetrical_pll_is_refused(mode):
-    case = with_overrides(PAPER_CASE, {**SYM, "reshaping.mode": mode})
-    sy = build_system(case)
     msg = r"reshaping\.mode: .* pll\.discretization = 'symmetrical'.*allowed"
+    # refused when the case is built (case files, --set, sweeps, explorer) ...
     with pytest.raises(ParameterError, match=msg):
-        sy.device.admittance_s(np.array([1j]))
+        with_overrides(PAPER_CASE, {**SYM, "reshaping.mode": mode})
+    with pytest.raises(ParameterError, match=msg):
+        with_overrides(with_overrides(PAPER_CASE, SYM), {"reshaping.mode": mode})
+    # ... and, for a case object built around the check, where the model is evaluated
+    from dataclasses import replace
+    case = with_overrides(PAPER_CASE, SYM)
+    object.__setattr__(case, "reshaping", replace(case.reshaping, mode=mode))
+    with pytest.raises(ParameterError, match=msg):
+        build_system(case).device.admittance_s(np.array([1j]))
     with pytest.raises(ParameterError, match=msg):
         simulate_case(case, 0.001)
 

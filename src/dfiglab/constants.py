@@ -32,6 +32,11 @@ base, so that ``params`` validates ``pll.discretization`` against every register
 without importing the models)."""
 
 
+PLL_TYPES_WITHOUT_RESHAPING: set[str] = {"symmetrical"}
+"""PLL types whose ``supports_reshaping`` is False (:mod:`dfiglab.pll` keeps it in step):
+``params`` refuses them with a reshaping branch when the case is built."""
+
+
 def pll_type_names() -> tuple[str, ...]:
     """Allowed values of ``pll.discretization``: the built-ins, then registered types."""
     return PLL_DISCRETIZATIONS + tuple(n for n in _EXTRA_PLL_TYPES

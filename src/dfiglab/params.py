@@ -34,6 +34,7 @@ from typing import Any
 from dfiglab.constants import (
     CURRENT_GAIN_BASES,
     PLL_GAIN_BASES,
+    PLL_TYPES_WITHOUT_RESHAPING,
     RESHAPING_MODES,
     pll_type_names,
 )
@@ -376,6 +377,11 @@ class Case:
             raise ParameterError(f"name: expected a string, got {self.name!r}")
         for section in _SECTIONS:
             getattr(self, section).validate(section)
+        if self.pll.discretization in PLL_TYPES_WITHOUT_RESHAPING and self.reshaping.mode != "none":
+            raise ParameterError(
+                f"reshaping.mode: {self.reshaping.mode!r} cannot be combined with "
+                f"pll.discretization = {self.pll.discretization!r} (the branches G_z are "
+                "designed for the SRF-PLL's q column); allowed: reshaping.mode = none")
         if self.model.include_stator_resistance and self.machine.r_s_pu == 0.0:
             # R_s kept but zero is the lossless stator: the R_s-free model of eq. (3) (the
             # 4x4 inversion of eqs. (1)-(2) would be singular at dq +-f_1, LinAlgError)

@@ -193,6 +193,10 @@ def register_pll(cls: type[PllModel]) -> type[PllModel]:
     PLL_REGISTRY[cls.name] = cls
     if cls.name not in _constants._EXTRA_PLL_TYPES:
         _constants._EXTRA_PLL_TYPES.append(cls.name)
+    if cls.supports_reshaping:
+        _constants.PLL_TYPES_WITHOUT_RESHAPING.discard(cls.name)
+    else:
+        _constants.PLL_TYPES_WITHOUT_RESHAPING.add(cls.name)
     return cls
 
 
@@ -201,6 +205,7 @@ def unregister_pll(name: str) -> None:
     if name in _BUILTIN:
         raise ValueError(f"unregister_pll: {name!r} is built in")
     PLL_REGISTRY.pop(name, None)
+    _constants.PLL_TYPES_WITHOUT_RESHAPING.discard(name)
     if name in _constants._EXTRA_PLL_TYPES:
         _constants._EXTRA_PLL_TYPES.remove(name)
 
