@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dfiglab.admittance import (
+    SingularFrequencyError,
     delay,
     rhp_zeros_by_winding,
     rotor_response_s,
@@ -170,6 +171,10 @@ def gsc_response_s(case: Case, op: OperatingPoint, s: np.ndarray, coupled: bool 
     GscResponse
     """
     s = np.atleast_1d(np.asarray(s, dtype=complex))
+    if _has_voltage_integrator(case) and np.any(np.abs(s) < 1e-9):
+        raise SingularFrequencyError(
+            "the GSC's AC-voltage PI (gsc.q_control = ac_voltage, gsc.ac_ki > 0) has a pole "
+            "at dq 0 (alpha-beta f_1): do not evaluate exactly there")
     a, b, b_p, dc_inv = _loop_matrix(case, op, s)
     # one factorisation for both right-hand sides: z = z_0 - z_p dp_r
     z_all = np.linalg.solve(a, np.concatenate([b, b_p], axis=2))
@@ -187,21 +192,37 @@ def gsc_response_s(case: Case, op: OperatingPoint, s: np.ndarray, coupled: bool 
     return GscResponse(z[:, 0:2, :], v_dc, zc[:, 0:2, :])
 
 
+def _has_voltage_integrator(case: Case) -> bool:
+    """The AC-voltage PI's integrator holds |v_PCC| at DC: the GSC's q current answers a
+    constant voltage deviation without bound, a pole of Y at dq s = 0 (alpha-beta f_1)."""
+    return case.gsc.q_control == "ac_voltage" and case.gsc.ac_ki > 0
+
+
 @functools.lru_cache(maxsize=256)
 def _loop_rhp_zeros(case: Case, op: OperatingPoint) -> int:
     """RHP zeros of det A (the GSC's own poles) by the winding along the dq axis, each row
-    divided by a stable scalar of its growth so that det -> a constant at +-j inf."""
+    divided by a stable scalar of its growth so that det -> a constant at +-j inf (the q
+    row, a scalar without RHP zeros, taken out)."""
     l_f = case.gsc.l_f_pu / case.bases.omega_rad_s
 
     def fn(f):
         s = 2j * np.pi * f
         a = _loop_matrix(case, op, s)[0]
+        # row 5 holds only G_ac^-1 = s/(K_p s + K_i) (AC-voltage mode): det A = G_ac^-1 x the
+        # minor, and G_ac^-1 has no RHP zero (its zero at s = 0 is the declared axis pole)
+        a[:, 5, :] = 0.0
+        a[:, 5, 5] = 1.0
         scale = np.ones((s.shape[0], _N), dtype=complex)
         scale[:, 0:2] = (l_f * (s + 1e3))[:, None]
         scale[:, 4] = (s + 1e3) / 1e3
         return np.linalg.det(a / scale[:, :, None])
 
-    return rhp_zeros_by_winding(fn, symmetric_axis_hz(20e3, case.machine.f1_hz, False))
+    # a log seed (fine at low f) and a 5 Hz linear one: a zero near the axis turns the phase
+    # by ~pi within a few Hz, which a sparse seed could step over as a whole turn (the
+    # delay makes such zeros likely: tests/test_gsc_verdicts.py)
+    f = np.unique(np.concatenate([symmetric_axis_hz(20e3, case.machine.f1_hz, False),
+                                  np.linspace(-20e3, 20e3, 8001)]))
+    return rhp_zeros_by_winding(fn, f)
 
 
 @dataclass(frozen=True, eq=False)
@@ -232,10 +253,14 @@ class GscDevice(CaseModel):
 
     def axis_poles_ab_hz(self) -> tuple[float, ...]:
         """The rotor power carries the stator path's undamped stator-flux mode (alpha-beta 0
-        and 2 f_1) when R_s is neglected and the coupling is on."""
-        if self.case.model.include_stator_resistance or not self.coupled:
-            return ()
-        return (0.0, 2.0 * self.f1_hz)
+        and 2 f_1) when R_s is neglected and the coupling is on; the AC-voltage PI's
+        integrator puts a pole at alpha-beta f_1 (dq 0)."""
+        poles = []
+        if not self.case.model.include_stator_resistance and self.coupled:
+            poles += [0.0, 2.0 * self.f1_hz]
+        if _has_voltage_integrator(self.case):
+            poles.append(self.f1_hz)
+        return tuple(sorted(poles))
 
     def open_loop_rhp_poles(self) -> int:
         """RHP zeros of the GSC loop's determinant (its current, DC-voltage, AC-voltage and
