@@ -22,11 +22,12 @@ def _random_cases(n: int, seed: int):
         hard = len(out) % 2 == 1        # every other case near or past the PLL's limit
         updates = {
             "gsc.enabled": True,
-            "grid.scr": float(rng.uniform(2.3, 3.0) if hard else rng.uniform(2.3, 6.0)),
+            "grid.scr": float(rng.uniform(2.3, 2.7) if hard else rng.uniform(2.3, 6.0)),
             "grid.x_over_r": float(rng.choice([5.0, 10.0, 1e3])),
-            "pll.kp_pu": float(rng.uniform(4.0, 15.0) if hard
+            "pll.kp_pu": float(rng.uniform(7.0, 25.0) if hard
                                else np.exp(rng.uniform(np.log(0.05), np.log(12.0)))),
-            "operating.p_ref_pu": float(rng.uniform(-1.0, -0.2)),
+            "operating.p_ref_pu": float(rng.uniform(-1.0, -0.9) if hard
+                                        else rng.uniform(-1.0, -0.2)),
             "machine.rotor_frequency_hz": float(rng.uniform(40.0, 60.0)),
             "gsc.dc_kp": float(np.exp(rng.uniform(np.log(0.1), np.log(4.0)))),
             "gsc.delay_samples": float(rng.choice([0.5, 1.5, 2.5])),
@@ -37,6 +38,10 @@ def _random_cases(n: int, seed: int):
             "model.include_stator_resistance": bool(rng.integers(2)),
         }
         updates["gsc.dc_ki"] = 20.0 * updates["gsc.dc_kp"]
+        if hard:        # the paper's destabilising conditions (an inductive grid, 1.1 p.u.)
+            updates.update({"reshaping.mode": "none", "grid.x_over_r": 1e3,
+                            "machine.rotor_frequency_hz": 55.0,
+                            "gsc.q_control": "reactive_power"})
         if len(out) % 4 == 3:           # a GSC current loop unstable on its own (P > 0)
             updates.update({"gsc.delay_samples": 6.5, "gsc.kp_i": 12.0, "gsc.ki_i": 1200.0})
         updates["gsc.ac_voltage_ref_pu"] = float(rng.uniform(0.9, 1.05))
@@ -74,5 +79,5 @@ def test_gnc_and_pole_search_agree_on_random_turbines(seed):
             for f in gnc.oscillation_hz:
                 err = min(abs(f - fp) for fp in pole_ab)
                 assert err <= max(10.0, 0.1 * abs(f)), (updates, f, pole_ab)
-    assert unstable >= 3          # the draw holds unstable turbines, not only stable ones
+    assert unstable >= 4          # the draw holds unstable turbines, not only stable ones
     assert incomplete <= 3
