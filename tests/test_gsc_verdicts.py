@@ -72,12 +72,14 @@ def test_gnc_and_pole_search_agree_on_random_turbines(seed):
         assert gnc.stable == (ps.rhp_count == 0), updates
         if not gnc.stable:
             unstable += 1
-            # every GNC oscillation frequency has an RHP pole near it (alpha-beta, the mode
-            # estimate is a crossing, not a root: 10 % or 10 Hz)
+            # every GNC oscillation frequency has an RHP pole near it (alpha-beta). The GNC's
+            # frequency is where a locus crosses the negative real axis on j omega, not the
+            # root: it is displaced by up to about the pole's growth / 2 pi (strongly
+            # unstable modes, growth 200 1/s: 12 Hz), so: 10 Hz, 10 % or sigma / 2 pi
             f1 = sy.device.f1_hz
-            pole_ab = [p.f_hz + f1 for p in ps.poles if p.real_per_s > 0]
+            rhp = [(p.f_hz + f1, p.real_per_s) for p in ps.poles if p.real_per_s > 0]
             for f in gnc.oscillation_hz:
-                err = min(abs(f - fp) for fp in pole_ab)
-                assert err <= max(10.0, 0.1 * abs(f)), (updates, f, pole_ab)
+                err, sigma = min((abs(f - fp), sg) for fp, sg in rhp)
+                assert err <= max(10.0, 0.1 * abs(f), sigma / (2 * np.pi)), (updates, f, rhp)
     assert unstable >= 4          # the draw holds unstable turbines, not only stable ones
     assert incomplete <= 3
