@@ -78,8 +78,9 @@ def test_gnc_and_pole_search_agree_on_random_turbines(seed):
             # unstable modes, growth 200 1/s: 12 Hz), so: 10 Hz, 10 % or sigma / 2 pi
             f1 = sy.device.f1_hz
             rhp = [(p.f_hz + f1, p.real_per_s) for p in ps.poles if p.real_per_s > 0]
+            sigma = max(sg for _, sg in rhp)      # the crossing's mode is not labelled
             for f in gnc.oscillation_hz:
-                err, sigma = min((abs(f - fp), sg) for fp, sg in rhp)
+                err = min(abs(f - fp) for fp, _ in rhp)
                 assert err <= max(10.0, 0.1 * abs(f), sigma / (2 * np.pi)), (updates, f, rhp)
     assert unstable >= 4          # the draw holds unstable turbines, not only stable ones
     assert incomplete <= 3
