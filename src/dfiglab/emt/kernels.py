@@ -35,6 +35,8 @@ from dfiglab.emt.jit import JIT_FLAGS, jit
 from dfiglab.emt.layout import *  # noqa: F403  (the layout constants, re-exported)
 from dfiglab.emt.layout import (
     C_F1,
+    C_EA_D,
+    C_EA_Q,
     C_F2,
     C_VA_D,
     C_VA_Q,
@@ -53,6 +55,9 @@ from dfiglab.emt.layout import (
     P_FLUXBOUND,
     P_G12,
     P_G22,
+    P_GSC,
+    P_GSC_OWN,
+    P_IFBOUND,
     P_IRD_REF,
     P_IRQ_REF,
     P_ITRIP,
@@ -63,6 +68,7 @@ from dfiglab.emt.layout import (
     P_NSUB,
     P_PLL0,
     P_PLL_LOGAMP,
+    P_PLLG0,
     P_RG,
     P_RR,
     P_RS,
@@ -70,6 +76,7 @@ from dfiglab.emt.layout import (
     P_T_INJ,
     P_TS,
     P_VBOUND,
+    P_VDCBOUND,
     P_VGD,
     P_VGQ,
     P_VLIM,
@@ -78,22 +85,30 @@ from dfiglab.emt.layout import (
     P_WSL,
     Q_CTRL,
     Q_F_PLL,
+    Q_F_PLL_GSC,
+    Q_IF,
     Q_IR,
     Q_IS,
     Q_PSI_R,
     Q_PSI_T,
     Q_S,
+    Q_VDC,
     Q_VS,
     R_DW,
+    R_EFD,
+    R_EFQ,
     R_G12,
     R_G22,
     R_IRD,
+    R_IFD,
+    R_IFQ,
     R_IRQ,
     R_ISD,
     R_ISQ,
     R_THETA,
     R_THETA_SL,
     R_VRD,
+    R_VDC,
     R_VRQ,
     R_VSD,
     R_VSQ,
@@ -102,18 +117,26 @@ from dfiglab.emt.layout import (
     ST_NONFINITE,
     ST_OK,
     ST_TRIP,
+    Y_IF_D,
+    Y_IF_Q,
     Y_PSI_RD,
     Y_PSI_RQ,
     Y_PSI_TD,
     Y_PSI_TQ,
     Y_THETA,
+    Y_THETA_G,
     Y_THETA_SL,
     Y_VC_D,
     Y_VC_Q,
+    Y_VDC,
+    Y_XG1,
+    Y_XG2,
+    Y_XG3,
     Y_XPLL,
     Y_XPLL2,
     Y_XPLL3,
 )
+from dfiglab.emt.gsc_steps import gsc_control, gsc_grid_rhs, gsc_node_rhs, machine_currents
 from dfiglab.emt.pll_steps import wrap_angle
 
 __all__ = ["JIT_FLAGS", "grid_source", "plant_rhs", "run_samples",
@@ -149,60 +172,80 @@ def grid_source(t, p, tone_f, tone_a):
     return vd, vq
 
 
-def _plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy):
+def _plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, ef_d, ef_q):
     """Right-hand side dy/dt of the plant and of the PLL's continuous states (the PLL
     type's ``pll_rhs``, :mod:`dfiglab.emt.pll_steps`; template, see :func:`kernels_for`).
+    With the GSC (``P_GSC`` = 1) also the filter current, the DC voltage and an own PLL, the
+    PCC voltage from the node equation (:mod:`dfiglab.emt.gsc_steps`; ``ef_d, ef_q`` the
+    held GSC voltage, unused without it).
 
     Returns the PCC voltage (v_sd, v_sq) in the w1 frame at (t, y) as a by-product.
     """
-    c11, c12, c22 = p[P_C11], p[P_C12], p[P_C22]
-    isd = c11 * y[Y_PSI_TD] + c12 * y[Y_PSI_RD]
-    isq = c11 * y[Y_PSI_TQ] + c12 * y[Y_PSI_RQ]
-    ird = c12 * y[Y_PSI_TD] + c22 * y[Y_PSI_RD]
-    irq = c12 * y[Y_PSI_TQ] + c22 * y[Y_PSI_RQ]
+    gsc = p[P_GSC] != 0.0
+    c11, c12 = p[P_C11], p[P_C12]
+    isd, isq, ird, irq = machine_currents(p, y)
     vgd, vgq = grid_source(t, p, tone_f, tone_a)
     w1, wsl = p[P_W1], p[P_WSL]
     rt = p[P_RS] + p[P_RG]
     # series capacitor of the line (0 without compensation)
     vgd -= y[Y_VC_D]
     vgq -= y[Y_VC_Q]
-    dy[Y_VC_D] = p[P_CINV] * isd + w1 * y[Y_VC_Q]
-    dy[Y_VC_Q] = p[P_CINV] * isq - w1 * y[Y_VC_D]
-    # eq. (1), stator side in series with the grid: total flux behind the source
-    dy[Y_PSI_TD] = vgd - rt * isd + w1 * y[Y_PSI_TQ]
-    dy[Y_PSI_TQ] = vgq - rt * isq - w1 * y[Y_PSI_TD]
+    igd = igq = 0.0
+    if gsc:
+        # the grid (and the capacitor) carry i_s + i_f
+        igd, igq = gsc_grid_rhs(p, y, dy, vgd, vgq, isd, isq)
+    else:
+        dy[Y_VC_D] = p[P_CINV] * isd + w1 * y[Y_VC_Q]
+        dy[Y_VC_Q] = p[P_CINV] * isq - w1 * y[Y_VC_D]
+        # eq. (1), stator side in series with the grid: total flux behind the source
+        dy[Y_PSI_TD] = vgd - rt * isd + w1 * y[Y_PSI_TQ]
+        dy[Y_PSI_TQ] = vgq - rt * isq - w1 * y[Y_PSI_TD]
     # eq. (1), rotor side in the w1 frame (slip w_sl = w1 - w_r)
     dy[Y_PSI_RD] = vr_d - p[P_RR] * ird + wsl * y[Y_PSI_RQ]
     dy[Y_PSI_RQ] = vr_q - p[P_RR] * irq - wsl * y[Y_PSI_RD]
-    disd = c11 * dy[Y_PSI_TD] + c12 * dy[Y_PSI_RD]
-    disq = c11 * dy[Y_PSI_TQ] + c12 * dy[Y_PSI_RQ]
-    lg, rg = p[P_LG], p[P_RG]
-    vsd = vgd - rg * isd - lg * (disd - w1 * isq)
-    vsq = vgq - rg * isq - lg * (disq + w1 * isd)
+    if gsc:
+        vsd, vsq = gsc_node_rhs(p, y, dy, vgd, vgq, igd, igq, ird, irq, vr_d, vr_q,
+                                ef_d, ef_q)
+    else:
+        disd = c11 * dy[Y_PSI_TD] + c12 * dy[Y_PSI_RD]
+        disq = c11 * dy[Y_PSI_TQ] + c12 * dy[Y_PSI_RQ]
+        lg, rg = p[P_LG], p[P_RG]
+        vsd = vgd - rg * isd - lg * (disd - w1 * isq)
+        vsq = vgq - rg * isq - lg * (disq + w1 * isd)
     q = P_PLL0
     (dy[Y_THETA], dy[Y_XPLL], dy[Y_XPLL2], dy[Y_XPLL3]) = pll_rhs(  # noqa: F405 (bound per PLL type by kernels_for)
         y[Y_THETA], y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3], vsd, vsq,
         p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4], p[q + 5])
     dy[Y_THETA_SL] = wsl
+    if gsc:
+        if p[P_GSC_OWN] != 0.0:
+            g = P_PLLG0
+            (dy[Y_THETA_G], dy[Y_XG1], dy[Y_XG2], dy[Y_XG3]) = pll_rhs(  # noqa: F405
+                y[Y_THETA_G], y[Y_XG1], y[Y_XG2], y[Y_XG3], vsd, vsq,
+                p[g], p[g + 1], p[g + 2], p[g + 3], p[g + 4], p[g + 5])
+        else:
+            dy[Y_THETA_G] = dy[Y_XG1] = dy[Y_XG2] = dy[Y_XG3] = 0.0
     return vsd, vsq
 
 
-def _rk4_interval(t0, h_total, nsub, y, vr_d, vr_q, p, tone_f, tone_a, k1, k2, k3, k4, tmp):
-    """Fixed-step RK4 over [t0, t0 + h_total] in ``nsub`` substeps, v_r held constant."""
+def _rk4_interval(t0, h_total, nsub, y, vr_d, vr_q, p, tone_f, tone_a, k1, k2, k3, k4, tmp,
+                  ef_d, ef_q):
+    """Fixed-step RK4 over [t0, t0 + h_total] in ``nsub`` substeps, v_r (and the GSC's
+    e_f) held constant."""
     h = h_total / nsub
     n = y.shape[0]
     for m in range(nsub):
         t = t0 + m * h
-        plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, k1)
+        plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, k1, ef_d, ef_q)
         for i in range(n):
             tmp[i] = y[i] + 0.5 * h * k1[i]
-        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k2)
+        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k2, ef_d, ef_q)
         for i in range(n):
             tmp[i] = y[i] + 0.5 * h * k2[i]
-        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k3)
+        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k3, ef_d, ef_q)
         for i in range(n):
             tmp[i] = y[i] + h * k3[i]
-        plant_rhs(t + h, tmp, vr_d, vr_q, p, tone_f, tone_a, k4)
+        plant_rhs(t + h, tmp, vr_d, vr_q, p, tone_f, tone_a, k4, ef_d, ef_q)
         for i in range(n):
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
@@ -241,16 +284,19 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
     tmp = np.empty(n_y)
     kpi, kii = p[P_KP_I], p[P_KI_I]
     kp_tustin = kpi + 0.5 * kii * ts
+    gsc = p[P_GSC] != 0.0
+    gsc_own = gsc and p[P_GSC_OWN] != 0.0
+    ef_d = ctrl[C_EA_D] if gsc else 0.0
+    ef_q = ctrl[C_EA_Q] if gsc else 0.0
+    dwg = 0.0
+    vqg_c = 0.0
     for i in range(n_samples):
         k = k_start + i
         t = k * ts
-        # --- measurements at t_k (PCC voltage: left limit, previous converter voltage)
-        vsd, vsq = plant_rhs(t, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a, k1)
-        c11, c12, c22 = p[P_C11], p[P_C12], p[P_C22]
-        isd = c11 * y[Y_PSI_TD] + c12 * y[Y_PSI_RD]
-        isq = c11 * y[Y_PSI_TQ] + c12 * y[Y_PSI_RQ]
-        ird = c12 * y[Y_PSI_TD] + c22 * y[Y_PSI_RD]
-        irq = c12 * y[Y_PSI_TQ] + c22 * y[Y_PSI_RQ]
+        # --- measurements at t_k (PCC voltage: left limit, previous converter voltages)
+        vsd, vsq = plant_rhs(t, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a, k1,
+                             ef_d, ef_q)
+        isd, isq, ird, irq = machine_currents(p, y)
         if ird * ird + irq * irq > p[P_ITRIP] * p[P_ITRIP]:
             info[0] = ST_TRIP
             info[1] = k
@@ -300,11 +346,21 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
                 buf[m, 1] = buf[m + 1, 1]
             buf[ndelay - 1, 0] = vrd_new
             buf[ndelay - 1, 1] = vrq_new
+        # --- grid-side converter: its controller at t_k (frame angle of t_k), new e_f
+        if gsc:
+            vqg_c = gsc_control(p, y, ctrl, buf, vsd, vsq, th)[1]
+            ef_d = ctrl[C_EA_D]
+            ef_q = ctrl[C_EA_Q]
         # --- PLL sample step: omega_pll - omega_1 at t_k [rad/s], discrete update
         q = P_PLL0
         dw, y[Y_THETA], y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3] = pll_sample(  # noqa: F405 (bound per PLL type by kernels_for)
             th, y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3], vq_c, vsd, vsq,
             p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4], p[q + 5], ts)
+        if gsc_own:
+            g = P_PLLG0
+            dwg, y[Y_THETA_G], y[Y_XG1], y[Y_XG2], y[Y_XG3] = pll_sample(  # noqa: F405
+                y[Y_THETA_G], y[Y_XG1], y[Y_XG2], y[Y_XG3], vqg_c, vsd, vsq,
+                p[g], p[g + 1], p[g + 2], p[g + 3], p[g + 4], p[g + 5], ts)
         # --- records
         if k % dec == 0:
             r = k // dec
@@ -322,6 +378,12 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             out[r, R_VSQ_CTRL] = vq_c
             out[r, R_G12] = g12
             out[r, R_G22] = g22
+            if gsc:
+                out[r, R_IFD] = y[Y_IF_D]
+                out[r, R_IFQ] = y[Y_IF_Q]
+                out[r, R_VDC] = y[Y_VDC]
+                out[r, R_EFD] = ef_d
+                out[r, R_EFQ] = ef_q
         if rec_k0 <= k < rec_k1:
             wt = p[P_W1] * t
             cw, sw = math.cos(wt), math.sin(wt)
@@ -330,6 +392,9 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             rec[j, 1] = sw * vsd + cw * vsq
             rec[j, 2] = cw * isd - sw * isq
             rec[j, 3] = sw * isd + cw * isq
+            if gsc:
+                rec[j, 4] = cw * y[Y_IF_D] - sw * y[Y_IF_Q]
+                rec[j, 5] = sw * y[Y_IF_D] + cw * y[Y_IF_Q]
         # --- divergence at t_k: PCC voltage, apparent power, PLL frequency, controller
         v2 = vsd * vsd + vsq * vsq
         what = -1
@@ -339,6 +404,8 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             what = Q_S
         elif not math.isfinite(dw) or abs(dw) > p[P_WBOUND]:
             what = Q_F_PLL
+        elif gsc_own and (not math.isfinite(dwg) or abs(dwg) > p[P_WBOUND]):
+            what = Q_F_PLL_GSC
         else:
             for m in range(ctrl.shape[0]):
                 if not math.isfinite(ctrl[m]):
@@ -351,9 +418,11 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             return ST_BOUND
         # --- plant (and continuous PLL states) over [t_k, t_k + T_s]
         rk4_interval(t, ts, nsub, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a,  # noqa: F405 (bound per PLL type by kernels_for)
-                     k1, k2, k3, k4, tmp)
+                     k1, k2, k3, k4, tmp, ef_d, ef_q)
         y[Y_THETA] = wrap_angle(y[Y_THETA])
         y[Y_THETA_SL] = wrap_angle(y[Y_THETA_SL])
+        if gsc_own:
+            y[Y_THETA_G] = wrap_angle(y[Y_THETA_G])
         # --- divergence at t_{k+1}: every state finite, currents and fluxes bounded
         for m in range(n_y):
             if not math.isfinite(y[m]):
@@ -363,10 +432,7 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
                 info[3] = k + 1
                 return ST_NONFINITE
         bound = p[P_BOUND]
-        isd = c11 * y[Y_PSI_TD] + c12 * y[Y_PSI_RD]
-        isq = c11 * y[Y_PSI_TQ] + c12 * y[Y_PSI_RQ]
-        ird = c12 * y[Y_PSI_TD] + c22 * y[Y_PSI_RD]
-        irq = c12 * y[Y_PSI_TQ] + c22 * y[Y_PSI_RQ]
+        isd, isq, ird, irq = machine_currents(p, y)
         fb = p[P_FLUXBOUND]
         if isd * isd + isq * isq > bound * bound:
             what = Q_IS
@@ -376,6 +442,11 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             what = Q_PSI_T
         elif y[Y_PSI_RD] * y[Y_PSI_RD] + y[Y_PSI_RQ] * y[Y_PSI_RQ] > fb * fb:
             what = Q_PSI_R
+        elif gsc:
+            if y[Y_IF_D] * y[Y_IF_D] + y[Y_IF_Q] * y[Y_IF_Q] > p[P_IFBOUND] * p[P_IFBOUND]:
+                what = Q_IF
+            elif not (p[P_VDCBOUND] * y[Y_VDC] > 1.0 and y[Y_VDC] < p[P_VDCBOUND]):
+                what = Q_VDC
         if what >= 0:
             info[0] = ST_BOUND
             info[1] = k + 1
@@ -451,9 +522,11 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out, r
         info)
 
 
-def plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, pll_rhs):
+def plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, pll_rhs, ef=(0.0, 0.0)):
     """dy/dt of the plant with the PLL type's continuous step ``pll_rhs`` (for tests and
-    benchmarks; returns the PCC voltage (v_sd, v_sq) in the omega_1 frame)."""
+    benchmarks; ``ef`` the held GSC voltage (d, q) with the GSC; returns the PCC voltage
+    (v_sd, v_sq) in the omega_1 frame)."""
     from dfiglab.emt.pll_steps import no_sample_update
     return kernels_for(pll_rhs, no_sample_update).plant_rhs(t, y, vr_d, vr_q, p, tone_f,
-                                                            tone_a, dy)
+                                                            tone_a, dy, float(ef[0]),
+                                                            float(ef[1]))

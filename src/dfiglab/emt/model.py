@@ -28,11 +28,15 @@ __all__ = [
     "TimeSeries", "STATE_NAMES", "simulation_case", "simulation_operating_point",
     "delay_split", "reshaping_filter", "pack_params", "initial_state", "InitialState",
     "simulation_pll", "kernel_steps", "QUANTITY_NAMES", "estimate_run", "short_repr",
+    "gsc_delay_split",
 ]
 
 STATE_NAMES: tuple[str, ...] = ("psi_t_d", "psi_t_q", "psi_r_d", "psi_r_q", "theta_pll",
-                                "x_pll", "theta_slip", "x_pll_2", "x_pll_3", "v_c_d", "v_c_q")
-"""Names of the continuous state ``y`` (index = position)."""
+                                "x_pll", "theta_slip", "x_pll_2", "x_pll_3", "v_c_d", "v_c_q",
+                                "i_f_d", "i_f_q", "v_dc", "theta_pll_gsc", "x_pll_gsc",
+                                "x_pll_gsc_2", "x_pll_gsc_3")
+"""Names of the continuous state ``y`` (index = position; the last seven only with the
+grid-side converter, ``gsc.enabled``)."""
 
 QUANTITY_NAMES: dict[int, tuple[str, str]] = {
     K.Q_IS: ("|i_s|", "state_bound_pu"), K.Q_IR: ("|i_r|", "state_bound_pu"),
@@ -40,6 +44,10 @@ QUANTITY_NAMES: dict[int, tuple[str, str]] = {
     K.Q_PSI_R: ("|psi_r|", "flux_bound_pu"), K.Q_S: ("|P + jQ|", "power_bound_pu"),
     K.Q_F_PLL: ("|f_PLL - f_1|", "pll_frequency_bound_hz"),
     K.Q_CTRL: ("a controller state (PI, reshaping filter, converter voltage)", ""),
+    K.Q_IF: ("|i_f| (grid-side converter current)", "gsc_current_bound_pu"),
+    K.Q_VDC: ("v_dc (DC-link voltage, allowed between 1/bound and bound)",
+              "dc_voltage_bound_pu"),
+    K.Q_F_PLL_GSC: ("|f_PLL - f_1| of the GSC's own PLL", "pll_frequency_bound_hz"),
 }
 """Divergence codes of the kernel (``info[2]`` >= 100): what went beyond which bound."""
 
@@ -52,6 +60,9 @@ MAX_RECORD_BYTES = 2 * 1024**3
 
 _BYTES_PER_ROW = 8 * (K.N_REC + 21 + 24)
 """Kernel row + the 21 output columns + the complex temporaries of their conversion."""
+
+_BYTES_PER_ROW_GSC = 8 * (K.N_REC_GSC + 26 + 30)
+"""The same with the grid-side converter's 5 more record and output columns."""
 
 
 def short_repr(value: Any, limit: int = 60) -> str:
@@ -82,7 +93,12 @@ class SimOptions:
     voltage_bound_pu : |v_s| at the PCC beyond this [p.u.] counts as divergence.
     flux_bound_pu : |psi_s + l_g i_s| or |psi_r| beyond this [p.u.] counts as divergence.
     power_bound_pu : |P + jQ| beyond this [p.u.] counts as divergence.
-    pll_frequency_bound_hz : |f_PLL - f_1| beyond this [Hz] counts as divergence.
+    pll_frequency_bound_hz : |f_PLL - f_1| beyond this [Hz] counts as divergence (also
+        the GSC's own PLL, ``gsc.pll = own``).
+    gsc_current_bound_pu : |i_f| of the grid-side converter beyond this [p.u.] counts as
+        divergence (``gsc.enabled``).
+    dc_voltage_bound_pu : the DC-link voltage v_dc outside (1/bound, bound) [p.u.] counts as
+        divergence (``gsc.enabled``; the DC link equation is singular at v_dc = 0).
 
     Every bound is a physical plausibility limit (rated values are 1 p.u., 50 Hz): a state
     beyond it is a numerical blow-up, never an operating condition of the paper's model.
@@ -97,6 +113,8 @@ class SimOptions:
     flux_bound_pu: float = 10.0
     power_bound_pu: float = 100.0
     pll_frequency_bound_hz: float = 500.0
+    gsc_current_bound_pu: float = 50.0
+    dc_voltage_bound_pu: float = 5.0
 
     def __post_init__(self) -> None:
         from dfiglab.pll import pll_names
@@ -110,11 +128,15 @@ class SimOptions:
                                  f"got {short_repr(self.substeps)}")
         for name in ("voltage_limit_pu", "current_trip_pu", "state_bound_pu",
                      "voltage_bound_pu", "flux_bound_pu", "power_bound_pu",
-                     "pll_frequency_bound_hz"):
+                     "pll_frequency_bound_hz", "gsc_current_bound_pu"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
                 raise ParameterError(f"simulation.{name}: expected a number > 0 (inf = off), "
                                      f"got {short_repr(v)}")
+        v = self.dc_voltage_bound_pu
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 1:
+            raise ParameterError(f"simulation.dc_voltage_bound_pu: expected a number > 1 "
+                                 f"(inf = off), got {short_repr(v)}")
 
 
 @dataclass(frozen=True)
@@ -176,7 +198,9 @@ def simulation_case(case: Case, options: SimOptions | None = None) -> Case:
     analytical operating point is computed with model.include_stator_resistance = true; an
     explicit ``options.pll`` replaces ``pll.discretization`` (one case, one system: the
     simulated PLL is always ``case.pll.discretization`` of the returned case). A tabulated
-    grid (``grid.impedance_file``) has no time-domain form: refused."""
+    grid (``grid.impedance_file``) has no time-domain form: refused; with the grid-side
+    converter (``gsc.enabled``) what its model does not cover is refused too
+    (:func:`dfiglab.gsc.check_gsc_case`, :func:`gsc_delay_split`)."""
     if case.grid.impedance_file:
         raise ParameterError(f"grid.impedance_file: {case.grid.impedance_file!r}: the "
                              "simulator needs a model of the grid, a table is for the "
@@ -187,7 +211,13 @@ def simulation_case(case: Case, options: SimOptions | None = None) -> Case:
     if options is not None and options.pll is not None \
             and options.pll != case.pll.discretization:
         updates["pll.discretization"] = options.pll
-    return with_overrides(case, updates) if updates else case
+    out = with_overrides(case, updates) if updates else case
+    if out.gsc.enabled:
+        from dfiglab.gsc import check_gsc_case
+
+        check_gsc_case(out)
+        gsc_delay_split(out)
+    return out
 
 
 def simulation_pll(case: Case, options: SimOptions | None = None) -> str:
@@ -228,14 +258,15 @@ def estimate_run(case: Case, duration_s: float, decimation: int = 1) -> tuple[in
     ts = case.converter.sample_time_s
     n = int(round(duration_s / ts))
     rows = (n + decimation - 1) // decimation
-    nbytes = rows * _BYTES_PER_ROW
+    per_row = _BYTES_PER_ROW_GSC if case.gsc.enabled else _BYTES_PER_ROW
+    nbytes = rows * per_row
     if n > MAX_SAMPLES:
         raise ParameterError(
             f"duration_s: {duration_s:g} s at converter.sample_time_s = {ts:g} s is {n:.3g} "
             f"control samples (about {n * 0.4e-6 / 60:.0f} min of kernel time); at most "
             f"{MAX_SAMPLES:.0e} per run: shorten the run or lengthen the sample time")
     if nbytes > MAX_RECORD_BYTES:
-        need = -(-rows * _BYTES_PER_ROW * decimation // MAX_RECORD_BYTES)
+        need = -(-rows * per_row * decimation // MAX_RECORD_BYTES)
         raise ParameterError(
             f"decimation: {decimation} keeps {rows:.3g} record rows of {duration_s:g} s, about "
             f"{nbytes / 1024**3:.1f} GiB (limit {MAX_RECORD_BYTES / 1024**3:.0f} GiB): use "
@@ -251,11 +282,19 @@ def simulation_operating_point(case: Case) -> OperatingPoint:
 def delay_split(case: Case) -> int:
     """Integer computation delay n with delay_samples = n + 1/2 (the half sample is the
     zero-order hold); other values raise ParameterError."""
-    d = case.converter.delay_samples
+    return _split(case.converter.delay_samples, "converter.delay_samples")
+
+
+def gsc_delay_split(case: Case) -> int:
+    """As :func:`delay_split` for the grid-side converter's ``gsc.delay_samples``."""
+    return _split(case.gsc.delay_samples, "gsc.delay_samples")
+
+
+def _split(d: float, key: str) -> int:
     n = d - 0.5
     if n < -1e-12 or abs(n - round(n)) > 1e-9:
         raise ParameterError(
-            f"converter.delay_samples: {d:g} is not supported by the simulator; it models "
+            f"{key}: {d:g} is not supported by the simulator; it models "
             f"an integer computation delay plus a half-sample hold (0.5, 1.5, 2.5, ...)")
     return int(round(n))
 
@@ -370,7 +409,35 @@ def pack_params(case: Case, op: OperatingPoint, options: SimOptions,
     p[K.P_T_INJ] = injection_start_s
     p[K.P_CINV] = capacitor_elastance(case)
     p[K.P_PLL_LOGAMP] = 1.0 if pll.log_amplitude else 0.0
+    if case.gsc.enabled:
+        _pack_gsc(case, op, options, p)
     return p
+
+
+def _pack_gsc(case: Case, op: OperatingPoint, options: SimOptions, p: np.ndarray) -> None:
+    """The grid-side converter's slots (docs/gsc.md): filter, PIs, DC link, delay, PLL."""
+    from dfiglab.gsc import gsc_pll_case
+    from dfiglab.pll import pll_model
+
+    g = case.gsc
+    p[K.P_GSC] = 1.0
+    p[K.P_LF] = g.l_f_pu / case.bases.omega_rad_s
+    p[K.P_RF] = g.r_f_pu
+    p[K.P_KP_F], p[K.P_KI_F] = g.kp_i, g.ki_i
+    p[K.P_KP_DC], p[K.P_KI_DC] = g.dc_kp, g.dc_ki
+    p[K.P_AC_ON] = 1.0 if g.q_control == "ac_voltage" else 0.0
+    p[K.P_IFQ_REF] = op.i_fq0                       # reactive_power: -Q_ref / V_s0
+    p[K.P_VAC_REF] = g.ac_voltage_ref_pu
+    p[K.P_KP_AC], p[K.P_KI_AC] = g.ac_kp, g.ac_ki
+    p[K.P_HC2] = 2.0 * case.gsc_dc_time_constant_s
+    p[K.P_NDELAY_F] = gsc_delay_split(case)
+    if g.pll == "own":
+        pc = gsc_pll_case(case)
+        pll_p = tuple(_kernel_params(pll_model(pc), pc, op))
+        p[K.P_GSC_OWN] = 1.0
+        p[K.P_PLLG0:K.P_PLLG0 + len(pll_p)] = pll_p
+    p[K.P_IFBOUND] = options.gsc_current_bound_pu
+    p[K.P_VDCBOUND] = options.dc_voltage_bound_pu
 
 
 def _kernel_params(pll, case: Case, op: OperatingPoint) -> tuple[float, ...]:
@@ -385,8 +452,10 @@ def _kernel_params(pll, case: Case, op: OperatingPoint) -> tuple[float, ...]:
 
 
 def currents(p: np.ndarray, y: np.ndarray) -> tuple[complex, complex]:
-    """(i_s, i_r) in the w1 frame from the fluxes of ``y``."""
+    """(i_s, i_r) in the w1 frame from the fluxes of ``y`` (and i_f with the GSC)."""
     pt = complex(y[K.Y_PSI_TD], y[K.Y_PSI_TQ])
+    if p[K.P_GSC]:
+        pt -= p[K.P_LG] * complex(y[K.Y_IF_D], y[K.Y_IF_Q])
     pr = complex(y[K.Y_PSI_RD], y[K.Y_PSI_RQ])
     return p[K.P_C11] * pt + p[K.P_C12] * pr, p[K.P_C12] * pt + p[K.P_C22] * pr
 
@@ -394,11 +463,13 @@ def currents(p: np.ndarray, y: np.ndarray) -> tuple[complex, complex]:
 def fluxes_from_currents(p: np.ndarray, case: Case, i_s: complex, i_r: complex,
                          y: np.ndarray) -> None:
     """Set psi_t, psi_r in ``y`` from currents (used when l_g changes: currents stay
-    continuous)."""
+    continuous; with the GSC psi_t = psi_s + l_g (i_s + i_f), i_f from ``y``)."""
     m = case.machine
     wb = case.bases.omega_rad_s
     l_s, l_r, l_m = m.l_s_pu / wb, m.l_r_pu / wb, m.l_m_pu / wb
     pt = (l_s + p[K.P_LG]) * i_s + l_m * i_r
+    if p[K.P_GSC]:
+        pt += p[K.P_LG] * complex(y[K.Y_IF_D], y[K.Y_IF_Q])
     pr = l_m * i_s + l_r * i_r
     y[K.Y_PSI_TD], y[K.Y_PSI_TQ] = pt.real, pt.imag
     y[K.Y_PSI_RD], y[K.Y_PSI_RQ] = pr.real, pr.imag
@@ -413,21 +484,42 @@ def initial_state(case: Case, p: np.ndarray, op: OperatingPoint) -> InitialState
     the w1 frame, the PLL integrator and the reshaping filters are zero (v_sq^ctrl = 0).
     With the converter voltage held in the PLL frame this is also the equilibrium of the
     sampled system (docs/simulator.md).
+
+    With the grid-side converter (``p[P_GSC]`` = 1): i_f = i_f0, v_dc = 1, its own PLL
+    at the same angle, psi_t and the capacitor voltage with the grid current i_s + i_f; its
+    current PI holds e_f0 (control frame), the DC PI i_fd0, the AC PI i_fq0, its applied
+    voltage and delay buffer (columns 2-3) e_f0 in the w1 frame.
     """
+    gsc = bool(p[K.P_GSC])
     theta0 = -op.grid_angle_rad
     rot = complex(math.cos(theta0), math.sin(theta0))
     i_s = complex(op.i_sd0, op.i_sq0) * rot
     i_r = complex(op.i_rd0, op.i_rq0) * rot
-    y = np.zeros(K.N_Y)
+    i_f = complex(op.i_fd0, op.i_fq0) * rot if gsc else 0j
+    y = np.zeros(K.N_Y_GSC if gsc else K.N_Y)
+    if gsc:
+        y[K.Y_IF_D], y[K.Y_IF_Q] = i_f.real, i_f.imag
+        y[K.Y_VDC] = 1.0
+        y[K.Y_THETA_G] = theta0
     fluxes_from_currents(p, case, i_s, i_r, y)
     y[K.Y_THETA] = theta0
-    v_c = -1j * (p[K.P_CINV] / p[K.P_W1]) * i_s      # series capacitor: -j X_C i_s at f_1
+    i_g = i_s + i_f if gsc else i_s
+    v_c = -1j * (p[K.P_CINV] / p[K.P_W1]) * i_g      # series capacitor: -j X_C i_g at f_1
     y[K.Y_VC_D], y[K.Y_VC_Q] = v_c.real, v_c.imag
     v_r = complex(op.v_rd0, op.v_rq0)
-    ctrl = np.zeros(K.N_CTRL)
+    ctrl = np.zeros(K.N_CTRL_GSC if gsc else K.N_CTRL)
     ctrl[K.C_XI_D], ctrl[K.C_XI_Q] = v_r.real, v_r.imag
     v_sync = v_r * rot
     ctrl[K.C_VA_D], ctrl[K.C_VA_Q] = v_sync.real, v_sync.imag
-    buf = np.zeros((max(1, int(p[K.P_NDELAY])), 2))
+    rows = max(1, int(p[K.P_NDELAY]), int(p[K.P_NDELAY_F]))
+    buf = np.zeros((rows, K.N_BUF_COLS_GSC if gsc else 2))
     buf[:, 0], buf[:, 1] = v_sync.real, v_sync.imag
+    if gsc:
+        e_f = complex(op.e_fd0, op.e_fq0)
+        ctrl[K.C_XF_D], ctrl[K.C_XF_Q] = e_f.real, e_f.imag
+        ctrl[K.C_XDC] = op.i_fd0
+        ctrl[K.C_XAC] = op.i_fq0
+        e_sync = e_f * rot
+        ctrl[K.C_EA_D], ctrl[K.C_EA_Q] = e_sync.real, e_sync.imag
+        buf[:, 2], buf[:, 3] = e_sync.real, e_sync.imag
     return InitialState(y, ctrl, buf, op, theta0)

@@ -43,6 +43,7 @@ from dfiglab.params import Case, ParameterError, with_overrides
 
 __all__ = ["SimulationResult", "StationaryRecord", "SimulationDivergedError",
            "SimulationEventError", "simulate_case", "simulate_scenario", "OUTPUT_COLUMNS",
+           "GSC_OUTPUT_COLUMNS",
            "equilibrium_offset"]
 
 OUTPUT_COLUMNS: tuple[tuple[str, str], ...] = (
@@ -58,6 +59,13 @@ PCC (stationary frame), abc rotor current in rotor coordinates (slip frequency,
 stator-referred), P + jQ = v_s i_s^* (motor convention: P = -1 is rated generation), PLL
 frequency, PLL angle minus the PCC-voltage angle, and the PLL-frame (control-frame) dq
 values of v_s, i_r, the applied converter voltage v_r and the reshaping outputs."""
+
+GSC_OUTPUT_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("i_fd", "pu"), ("i_fq", "pu"), ("v_dc", "pu"), ("e_fd", "pu"), ("e_fq", "pu"),
+)
+"""Columns added after :data:`OUTPUT_COLUMNS` with the grid-side converter
+(``gsc.enabled``): its filter current i_f (into the GSC) and applied voltage e_f in the
+RSC's PLL (control) frame, and the DC-link voltage [p.u. of machine.dc_voltage_v]."""
 
 _TWO_PI_3 = 2.0 * math.pi / 3.0
 
@@ -81,11 +89,18 @@ class SimulationDivergedError(RuntimeError):
 @dataclass(frozen=True)
 class StationaryRecord:
     """Full-rate PCC voltage and stator current in the stationary frame,
-    x = x_alpha + j x_beta [p.u.] (motor convention), at the control sample instants."""
+    x = x_alpha + j x_beta [p.u.] (motor convention), at the control sample instants;
+    with the grid-side converter also its current ``i_f`` (None without it)."""
 
     t_s: np.ndarray
     v_s: np.ndarray
     i_s: np.ndarray
+    i_f: np.ndarray | None = None
+
+    @property
+    def i_pcc(self) -> np.ndarray:
+        """The device's total current at the PCC [p.u.]: i_s + i_f (i_s without the GSC)."""
+        return self.i_s if self.i_f is None else self.i_s + self.i_f
 
 
 @dataclass(frozen=True)
@@ -120,15 +135,25 @@ class SimulationResult:
                                 else math.inf),
             "initial_operating_point": self.initial_operating_point.as_dict(),
             "events": [{"t_s": t, "what": w} for t, w in self.events_applied],
-            "model_options": {
-                "pll.discretization": self.pll, "model.include_stator_resistance": True,
-                "reshaping.mode (at the end)": self.final_case.reshaping.mode,
-                "converter.delay_samples": self.final_case.converter.delay_samples},
+            "model_options": self._model_options(),
             "divergence_bounds": ({} if self.options is None else {
                 k: getattr(self.options, k) for k in (
                     "state_bound_pu", "voltage_bound_pu", "flux_bound_pu",
-                    "power_bound_pu", "pll_frequency_bound_hz")}),
+                    "power_bound_pu", "pll_frequency_bound_hz")
+                + (("gsc_current_bound_pu", "dc_voltage_bound_pu")
+                   if self.final_case.gsc.enabled else ())}),
         }
+
+    def _model_options(self) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "pll.discretization": self.pll, "model.include_stator_resistance": True,
+            "reshaping.mode (at the end)": self.final_case.reshaping.mode,
+            "converter.delay_samples": self.final_case.converter.delay_samples}
+        if self.final_case.gsc.enabled:
+            from dfiglab.gsc import GscDevice
+            d["gsc.enabled"] = True
+            d["gsc"] = GscDevice(self.final_case, self.initial_operating_point).describe()
+        return d
 
 
 def _tone_arrays(injection: Injection | None) -> tuple[np.ndarray, np.ndarray, float]:
@@ -153,7 +178,7 @@ def equilibrium_offset(case: Case, options: SimOptions | None = None) -> float:
     p = pack_params(case, op, options)
     st = initial_state(case, p, op)
     y, ctrl, buf = st.y.copy(), st.ctrl.copy(), st.buf.copy()
-    out = np.zeros((1, K.N_REC))
+    out = np.zeros((1, _record_columns(case)))
     info = np.zeros(4, np.int64)
     K.run_samples(y, ctrl, buf, p, np.zeros(0), np.zeros((0, 2)), 0, 1, 1, out, 0, 0,
                   np.zeros((0, 4)), info, *kernel_steps(case))
@@ -162,6 +187,11 @@ def equilibrium_offset(case: Case, options: SimOptions | None = None) -> float:
     # fluxes are in p.u. s: express them in p.u. (times omega_b)
     dy[:4] *= case.bases.omega_rad_s
     return float(max(dy.max(), np.abs(ctrl - st.ctrl).max(), np.abs(buf - st.buf).max()))
+
+
+def _record_columns(case: Case) -> int:
+    """Columns of the kernel's record rows (more with the grid-side converter)."""
+    return K.N_REC_GSC if case.gsc.enabled else K.N_REC
 
 
 def _to_timeseries(raw: np.ndarray, t: np.ndarray, w1: float) -> TimeSeries:
@@ -184,8 +214,14 @@ def _to_timeseries(raw: np.ndarray, t: np.ndarray, w1: float) -> TimeSeries:
             + [s.real, s.imag, (w1 + raw[:, K.R_DW]) / (2 * math.pi), err,
                vs_c.real, vs_c.imag, ir_c.real, ir_c.imag, vr_c.real, vr_c.imag,
                raw[:, K.R_G12], raw[:, K.R_G22]])
-    names = tuple(n for n, _ in OUTPUT_COLUMNS)
-    units = tuple(u for _, u in OUTPUT_COLUMNS)
+    columns = OUTPUT_COLUMNS
+    if raw.shape[1] > K.N_REC:                                 # grid-side converter
+        i_f_c = (raw[:, K.R_IFD] + 1j * raw[:, K.R_IFQ]) * rot_c
+        e_f_c = (raw[:, K.R_EFD] + 1j * raw[:, K.R_EFQ]) * rot_c
+        cols += [i_f_c.real, i_f_c.imag, raw[:, K.R_VDC], e_f_c.real, e_f_c.imag]
+        columns = OUTPUT_COLUMNS + GSC_OUTPUT_COLUMNS
+    names = tuple(n for n, _ in columns)
+    units = tuple(u for _, u in columns)
     return TimeSeries(t, np.column_stack(cols), names, units)
 
 
@@ -213,7 +249,8 @@ def _apply_event(ev: SimEvent, case: Case, options: SimOptions, p: np.ndarray,
         updates = dict(ev.set)
         for key in updates:
             if key in ("converter.sample_time_s", "converter.delay_samples",
-                       "pll.discretization"):
+                       "pll.discretization", "gsc.enabled", "gsc.delay_samples", "gsc.pll",
+                       "gsc.q_control"):
                 raise SimulationEventError(f"event at t = {ev.t_s:g} s: {key} cannot change "
                                            f"during a run")
         try:
@@ -297,7 +334,7 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
     p = pack_params(case, op0, options, phi_g, t_inj)
     st = initial_state(case, p, op0)
     y, ctrl = st.y.copy(), st.ctrl.copy()
-    buf = np.zeros((10, 2))
+    buf = np.zeros((10, st.buf.shape[1]))
     buf[:st.buf.shape[0]] = st.buf
     eq_off = equilibrium_offset(case, options)
 
@@ -312,14 +349,14 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
     bounds = sorted({0, n, *range(0, n, chunk), *(k for k in ev_k if k < n)})
 
     n_rows = (n + decimation - 1) // decimation
-    out = np.zeros((n_rows, K.N_REC))
+    out = np.zeros((n_rows, _record_columns(case)))
     if record is not None:
         rk0 = max(0, int(math.ceil(record.t_start_s / ts - 1e-9)))
         rk1 = min(n, int(math.ceil(record.t_end_s / ts - 1e-9)))
         rk1 = max(rk0, rk1)
     else:
         rk0 = rk1 = 0
-    rec = np.zeros((rk1 - rk0, 4))
+    rec = np.zeros((rk1 - rk0, 6 if case.gsc.enabled else 4))
     info = np.zeros(4, np.int64)
     applied: list[tuple[float, str]] = []
     bar = None
@@ -357,7 +394,9 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
     if record is not None:
         m = max(0, min(rk1, k_done) - rk0)
         stationary = StationaryRecord((rk0 + np.arange(m)) * ts, rec[:m, 0] + 1j * rec[:m, 1],
-                                      rec[:m, 2] + 1j * rec[:m, 3])
+                                      rec[:m, 2] + 1j * rec[:m, 3],
+                                      rec[:m, 4] + 1j * rec[:m, 5] if rec.shape[1] > 4
+                                      else None)
     result = SimulationResult(
         timeseries=ts_out, stationary=stationary, simulated_s=k_done * ts, wall_s=wall,
         steps=k_done, diverged=status != K.ST_OK, message=message,
