@@ -20,11 +20,16 @@ Method (modified-sequence convention of eq. (9), docs/scan.md):
   paper case) and are half a sample late for that part, which biased Y11/Y21
   at 2-5 Hz by 6-18 deg and the elements above 300 Hz by up to 4 dB / 27 deg
   (``pcc_voltage="sampled"`` keeps the biased estimate for diagnosis; docs/scan.md).
+* The current is the device's total current at the PCC: ``i_s`` for the stator path,
+  ``i_s + i_f`` with the grid-side converter (``gsc.enabled``, docs/gsc.md), so the scan
+  sees the whole turbine and the grid equation above carries the same total.
 * Several scan frequencies share a run (multi-tone) when none of their f_p, f_c coincide,
   so the run count is 2 x (points / tones_per_run).
 
 The analytical model to compare with must use the same R_s as the simulator:
-``model.include_stator_resistance = true`` (the simulator always keeps R_s).
+``model.include_stator_resistance = true`` (the simulator always keeps R_s), and the case's
+whole device (:func:`model_for_scan`: with the GSC, stator path and GSC coupled through the
+DC link).
 
 References
 ----------
@@ -219,8 +224,9 @@ def _phasors_ls(x: np.ndarray, t: np.ndarray, f_hz: np.ndarray, slow_order: int 
 
 
 def run_injection(case: Case, spec: ScanSpec, run: ScanRun) -> dict:
-    """Simulate one run and return the phasors of v_s and i_s at f_p and f_c of each point
-    (the unit of work that goes to a Dask worker)."""
+    """Simulate one run and return the phasors of v_s and the device's total PCC current
+    (i_s, or i_s + i_f with the grid-side converter) at f_p and f_c of each point (the unit
+    of work that goes to a Dask worker)."""
     from dfiglab.emt.model import Injection, RecordWindow, SimOptions, Tone
     from dfiglab.emt.simulate import simulate_case  # numba loads only when a scan runs
 
@@ -238,7 +244,7 @@ def run_injection(case: Case, spec: ScanSpec, run: ScanRun) -> dict:
     fp = np.asarray(run.points_hz)
     fc = 2 * f1 - fp
     freqs = np.concatenate([[f1], fp, fc])     # all distinct by construction (plan_runs)
-    i = _phasors_ls(st.i_s, st.t_s, freqs)
+    i = _phasors_ls(st.i_pcc, st.t_s, freqs)
     v_sampled = _phasors_ls(st.v_s, st.t_s, freqs)
     if spec.pcc_voltage == "sampled":
         v = v_sampled
@@ -355,12 +361,19 @@ def frequency_scan(case: Case, spec: ScanSpec = ScanSpec(), executor=None,
 
 
 def model_for_scan(case: Case, f_hz, spec: ScanSpec | None = None) -> FrequencyResponse:
-    """The analytical Y_ab (eq. (9)) with the simulator's R_s and the scan's PLL type, on
-    the scan frequencies ``f_hz`` [Hz] (shape (n,)) -> (n, 2, 2) [p.u.]."""
+    """The analytical Y_ab (eq. (9)) of the case's device at the PCC (the stator path, or
+    with ``gsc.enabled`` the whole turbine: :func:`dfiglab.system.build_system`) with the
+    simulator's R_s and the scan's PLL type, on the scan frequencies ``f_hz`` [Hz]
+    (shape (n,)) -> (n, 2, 2) [p.u.]."""
     if spec is not None:
         case = scan_case(case, spec)
     c = with_overrides(case, {"model.include_stator_resistance": True})
-    return admittance_alphabeta(c, f_hz)
+    if not c.gsc.enabled:
+        return admittance_alphabeta(c, f_hz)
+    from dfiglab.device import admittance
+    from dfiglab.system import build_system
+
+    return admittance(build_system(c).device, f_hz, "alphabeta")
 
 
 @dataclass(frozen=True)
