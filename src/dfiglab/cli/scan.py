@@ -44,8 +44,8 @@ CONVENTIONS = {
     "frame": "alphabeta (modified sequence, eq. (9)): channel 1 = positive-sequence component "
              "at f, channel 2 = conj of the component at 2 f1 - f, both in the dq frame "
              "aligned with the steady PCC voltage",
-    "quantity": "admittance i_s / v_s at the PCC, p.u., motor convention (current into the "
-                "machine)",
+    "quantity": "admittance i / v_s at the PCC, p.u., motor convention (current into the "
+                "device: i = i_s, or i_s + i_f with the grid-side converter, gsc.enabled)",
     "injection": "series voltage tones in the grid source, two linearly independent runs "
                  "per frequency (at f and at 2 f1 - f)",
 }
@@ -65,7 +65,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resolution", type=float, default=1.0,
                    help="frequency grid [Hz]; the window is 1/resolution s (default 1)")
     p.add_argument("--settle", type=float, default=0.6, help="settling time [s]")
-    p.add_argument("--tones-per-run", type=int, default=6, help="multi-tone injection")
+    p.add_argument("--tones-per-run", type=int, default=None,
+                   help="multi-tone injection (default 6; 1 with gsc.enabled: the DC link's "
+                        "product p_r = v_r . i_r mixes tones, docs/scan.md)")
     p.add_argument("--pll", default=None, metavar="TYPE",
                    help="override the case's pll.discretization in the simulator and the "
                         "model (continuous | sampled; default: the case's, continuous)")
@@ -79,6 +81,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _device_options(case) -> dict:
+    """With the grid-side converter: the flag and the whole device's describe()."""
+    if not case.gsc.enabled:
+        return {}
+    from dfiglab.params import with_overrides
+    from dfiglab.system import build_system
+
+    c = with_overrides(case, {"model.include_stator_resistance": True})
+    return {"gsc.enabled": True, "device": build_system(c).device.describe()}
+
+
 def run(args: argparse.Namespace) -> int:
     try:
         case = case_from_args(args)
@@ -87,8 +100,11 @@ def run(args: argparse.Namespace) -> int:
                                       case.machine.f1_hz))
         if args.pll is not None and args.pll not in pll_names():
             raise ParameterError(f"--pll: {args.pll!r} is not one of {', '.join(pll_names())}")
+        tones = args.tones_per_run
+        if tones is None:
+            tones = 1 if case.gsc.enabled else 6
         spec = ScanSpec(tuple(float(x) for x in f), args.amplitude, args.resolution,
-                        args.settle, args.tones_per_run, args.pll)
+                        args.settle, tones, args.pll)
         check_scan_frequencies(scan_case(case, spec), spec)
         formats = [fm for fm in parse_formats(args.format, "frequency_response", "csv")
                    if fm.name != "csv"]                   # scan.csv is always written
@@ -115,7 +131,9 @@ def run(args: argparse.Namespace) -> int:
     meta = {"dfiglab_version": __version__, "case": case_to_dict(case),
             "conventions": CONVENTIONS, "spec": to_jsonable(spec.__dict__)}
     write_frequency_response_csv(out / "model.csv", model,
-                                 dict(meta, model="analytical eq. (9), R_s included"))
+                                 dict(meta, model="analytical eq. (9), R_s included"
+                                      + (", stator path + GSC coupled through the DC link "
+                                         "(docs/gsc.md)" if case.gsc.enabled else "")))
     errs = scan_errors(scan, model)
     with (out / "errors.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -130,8 +148,11 @@ def run(args: argparse.Namespace) -> int:
 
     f_line = np.geomspace(max(1.0, scan.f_hz.min()), scan.f_hz.max(), 600)
     f_line = f_line[np.abs(f_line - 2 * case.machine.f1_hz) > 1e-3]
-    lines = admittance_parts_alphabeta(
-        with_overrides(case, {"model.include_stator_resistance": True}), f_line)
+    if case.gsc.enabled:                 # the whole turbine (the parts are the stator path's)
+        lines = {"full": model_for_scan(case, f_line)}
+    else:
+        lines = admittance_parts_alphabeta(
+            with_overrides(case, {"model.include_stator_resistance": True}), f_line)
     fig = plot_fig3({"full": lines["full"]}, scan=scan,
                     f_range_hz=(float(scan.f_hz.min()), float(scan.f_hz.max())))
     fig.savefig(out / "scan_vs_model.png", dpi=110)
@@ -140,7 +161,8 @@ def run(args: argparse.Namespace) -> int:
         "points": int(scan.n_freq), "runs": result.runs, "pll": result.pll,
         "model_options": {"pll.discretization": result.pll,
                           "model.include_stator_resistance": True,
-                          "converter.hold_model": case.converter.hold_model},
+                          "converter.hold_model": case.converter.hold_model,
+                          **_device_options(case)},
         "failed_runs": list(result.failed),
         "simulated_s": result.simulated_s, "kernel_wall_s": result.kernel_wall_s,
         "wall_s": result.wall_s, "executor": getattr(executor, "description", "serial"),

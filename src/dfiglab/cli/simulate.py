@@ -40,7 +40,30 @@ def register(subparsers) -> None:
     p.add_argument("--no-plot", action="store_true", help="skip the PNG plot")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE", help="override a parameter of the scenario's initial "
+                   "case, e.g. --set gsc.enabled=true (keys and ranges: `dfiglab case show`, "
+                   "docs/cases.md)")
     p.set_defaults(func=run)
+
+
+def _with_sets(scenario, texts: list[str]):
+    """The scenario with every ``--set KEY=VALUE`` applied to its initial case."""
+    from dfiglab.params import parse_override, with_overrides
+
+    updates = {}
+    for text in texts:
+        try:
+            key, value = parse_override(text)
+        except ParameterError as exc:
+            raise ParameterError(f"--set {text[:60]!r}: {exc}") from None
+        updates[key] = value
+    if not updates:
+        return scenario
+    try:
+        return replace(scenario, case=with_overrides(scenario.case, updates))
+    except ParameterError as exc:
+        raise ParameterError(f"--set: {exc}") from None
 
 
 _SIGNAL = ("stator (PCC) voltage space vector v_alpha + j v_beta [p.u.]; signed "
@@ -84,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.out:
         return fail("simulate: --out DIR is required", args.json)
     try:
-        scenario = load_scenario(args.scenario)
+        scenario = _with_sets(load_scenario(args.scenario), args.overrides)
         if args.pll is not None:
             from dfiglab.pll import pll_names
             if args.pll not in pll_names():
@@ -103,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
         return fail(str(exc), args.json)
 
     from dfiglab.emt.simulate import SimulationDivergedError, simulate_scenario
+    from dfiglab.operating import NoOperatingPointError
     status = 0
     try:
         result = simulate_scenario(scenario, decimation=dec, options=options,
@@ -110,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
     except SimulationDivergedError as exc:
         result = exc.result
         status = 1
-    except ParameterError as exc:
+    except (ParameterError, NoOperatingPointError) as exc:
         return fail(str(exc), args.json)
 
     ts = result.timeseries
@@ -153,8 +177,11 @@ def run(args: argparse.Namespace) -> int:
                                     f"(PLL {result.pll}, R_s {result.r_s_pu:g} p.u.)")
         fig.savefig(out / "waveforms.png", dpi=110)
         files["plot"] = "waveforms.png"
+    from dfiglab.params import case_to_dict
+
     summary = {"scenario": scenario.name, **result.summary(), "files": files,
-               "command_s": time.perf_counter() - t_cmd}
+               "command_s": time.perf_counter() - t_cmd,
+               "case": case_to_dict(scenario.case)}
     (out / SUMMARY).write_text(json.dumps(to_jsonable(summary), indent=2))
     try:
         out = commit_out_dir(out)
@@ -163,8 +190,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(summary)
     else:
+        gsc = ", with the grid-side converter" if result.final_case.gsc.enabled else ""
         print(f"{scenario.name}: simulated {result.simulated_s:g} s in {result.wall_s:.3f} s "
-              f"({summary['realtime_factor']:.0f}x real time), PLL {result.pll}; "
+              f"({summary['realtime_factor']:.0f}x real time), PLL {result.pll}{gsc}; "
               f"wrote {', '.join(files.values())} to {out}")
     if status:
         return fail(result.message, False, status=1)
