@@ -31,12 +31,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dfiglab.emt.gsc_steps import gsc_control, gsc_grid_rhs, gsc_node_rhs, machine_currents
 from dfiglab.emt.jit import JIT_FLAGS, jit
 from dfiglab.emt.layout import *  # noqa: F403  (the layout constants, re-exported)
 from dfiglab.emt.layout import (
-    C_F1,
     C_EA_D,
     C_EA_Q,
+    C_F1,
     C_F2,
     C_VA_D,
     C_VA_Q,
@@ -50,7 +51,6 @@ from dfiglab.emt.layout import (
     P_BOUND,
     P_C11,
     P_C12,
-    P_C22,
     P_CINV,
     P_FLUXBOUND,
     P_G12,
@@ -99,16 +99,16 @@ from dfiglab.emt.layout import (
     R_EFQ,
     R_G12,
     R_G22,
-    R_IRD,
     R_IFD,
     R_IFQ,
+    R_IRD,
     R_IRQ,
     R_ISD,
     R_ISQ,
     R_THETA,
     R_THETA_SL,
-    R_VRD,
     R_VDC,
+    R_VRD,
     R_VRQ,
     R_VSD,
     R_VSQ,
@@ -136,7 +136,6 @@ from dfiglab.emt.layout import (
     Y_XPLL2,
     Y_XPLL3,
 )
-from dfiglab.emt.gsc_steps import gsc_control, gsc_grid_rhs, gsc_node_rhs, machine_currents
 from dfiglab.emt.pll_steps import wrap_angle
 
 __all__ = ["JIT_FLAGS", "grid_source", "plant_rhs", "run_samples",
