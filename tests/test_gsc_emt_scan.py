@@ -44,7 +44,7 @@ def _uncoupled_model(case, f_hz):
 
 def test_scan_of_the_turbine_matches_the_coupled_model_not_the_uncoupled_one():
     # measured: 0.16 dB / 1.6 deg against the coupled model; 4.7 dB / 102 deg against the
-    # model without the DC-link coupling
+    # model without the DC-link coupling; 7.9 dB / 108 deg against the stator path alone
     r = frequency_scan(CASE, ScanSpec(f_hz=F_HZ, tones_per_run=1))
     assert not r.failed
     db, deg = _worst(r.response, model_for_scan(CASE, r.response.f_hz))
@@ -59,7 +59,8 @@ def test_scan_of_the_turbine_matches_the_coupled_model_not_the_uncoupled_one():
 
 def test_scan_with_own_pll_and_ac_voltage_control():
     # the GSC's own PLL (2x the gains) and the AC-voltage PI on |v_PCC|, to 200 Hz at the
-    # paper's T_s = 0.1 ms (measured 0.24 dB / 4.0 deg, the latter Y21 at 5 Hz)
+    # paper's T_s = 0.1 ms: measured 0.26 dB / 3.3 deg (vs 8.4 dB / 111 deg for the model
+    # of the default GSC)
     c = with_overrides(CASE, {"gsc.pll": "own", "gsc.pll_kp_pu": 2.0, "gsc.pll_ki_pu": 2.0,
                               "gsc.q_control": "ac_voltage"})
     r = frequency_scan(c, ScanSpec(f_hz=(5.0, 20.0, 45.0, 75.0, 200.0), tones_per_run=1))

@@ -31,7 +31,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dfiglab.emt.gsc_steps import gsc_control, gsc_grid_rhs, gsc_node_rhs, machine_currents
+from dfiglab.emt.gsc_steps import (
+    gsc_control,
+    gsc_frame,
+    gsc_grid_rhs,
+    gsc_node_rhs,
+    machine_currents,
+)
 from dfiglab.emt.jit import JIT_FLAGS, jit
 from dfiglab.emt.layout import *  # noqa: F403  (the layout constants, re-exported)
 from dfiglab.emt.layout import (
@@ -261,11 +267,18 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
     samples later for one sample (integer computation delay + zero-order hold); the PLL's
     sample step (``pll_sample``: frequency at t_k, discrete update); then RK4 over one
     sample with the PLL's continuous part ``pll_rhs`` (:mod:`dfiglab.emt.pll_steps`).
+    With the grid-side converter (``P_GSC`` = 1; docs/gsc.md) its controller runs at the
+    same t_k after the RSC's (:func:`dfiglab.emt.gsc_steps.gsc_control`, frame angle of
+    t_k), its own PLL (``P_GSC_OWN``) takes its sample step after the RSC's, and the plant
+    adds i_f, v_dc and the own PLL's states (``y`` then has ``N_Y_GSC`` entries, ``ctrl``
+    ``N_CTRL_GSC``, ``buf`` 4 columns, ``out`` ``N_REC_GSC`` columns and ``rec`` 6, the
+    last two i_f alpha, beta).
 
     Divergence (checked at every sample): any plant, PLL or controller state not finite;
     |v_s|, |S| = |v_s| |i_s|, |omega_pll - omega_1| at t_k, and |i_s|, |i_r|, |psi_t|,
     |psi_r| (times omega_b) at t_{k+1} beyond their bounds (``P_VBOUND``, ``P_SBOUND``,
-    ``P_WBOUND``, ``P_BOUND``, ``P_FLUXBOUND``).
+    ``P_WBOUND``, ``P_BOUND``, ``P_FLUXBOUND``); with the GSC also its own PLL's frequency,
+    |i_f| (``P_IFBOUND``) and v_dc outside (1/``P_VDCBOUND``, ``P_VDCBOUND``).
 
     ``out[k // dec]`` receives the record row when ``k % dec == 0``; ``rec[k - rec_k0]``
     receives (v_s alpha, v_s beta, i_s alpha, i_s beta) for ``rec_k0 <= k < rec_k1``.
@@ -472,6 +485,9 @@ class Kernels:
 
 _KERNELS: dict[tuple, Kernels] = {}
 
+_GSC_STEPS = (machine_currents, gsc_frame, gsc_grid_rhs, gsc_node_rhs, gsc_control)
+"""The grid-side converter's step functions (:mod:`dfiglab.emt.gsc_steps`) in the loop."""
+
 
 def _fingerprint(*fns) -> str:
     """Stable id of the step functions' code (a changed step gets a new cache entry)."""
@@ -502,7 +518,9 @@ def kernels_for(pll_rhs, pll_sample) -> Kernels:
     caches each type on disk under its own name; built once per process and type)."""
     key = (pll_rhs, pll_sample)
     if key not in _KERNELS:
-        tag = _fingerprint(pll_rhs, pll_sample)
+        # the GSC steps too: numba's disk cache does not follow the functions a kernel
+        # calls, so a changed step must change the cached kernel's name
+        tag = _fingerprint(pll_rhs, pll_sample, *_GSC_STEPS)
         ns = dict(globals())
         ns["pll_rhs"], ns["pll_sample"] = pll_rhs, pll_sample
         ns["plant_rhs"] = _specialise(_plant_rhs, ns, tag)
