@@ -226,3 +226,77 @@ def test_divergence_of_the_dc_link_is_named():
     assert r.diverged
     assert "v_dc (DC-link voltage" in r.message, r.message
     assert "simulation.dc_voltage_bound_pu" in r.message, r.message
+
+
+def _random_case(seed):
+    """A seeded random turbine with the GSC (filter, PIs, DC link, delay, PLL, q axis,
+    grid and power all drawn), retried until it has a steady state."""
+    from dfiglab.operating import NoOperatingPointError
+
+    rng = np.random.default_rng(seed)
+    for _ in range(50):
+        upd = {"grid.scr": float(rng.uniform(2.5, 6.0)),
+               "grid.x_over_r": float(rng.uniform(2.0, 20.0)),
+               "operating.p_ref_pu": float(rng.uniform(-1.0, -0.2)),
+               "gsc.l_f_pu": float(rng.uniform(0.05, 0.6)),
+               "gsc.r_f_pu": float(rng.uniform(1e-3, 0.03)),
+               "gsc.kp_i": float(rng.uniform(0.3, 5.0)),
+               "gsc.ki_i": float(rng.uniform(0.0, 600.0)),
+               "gsc.dc_kp": float(rng.uniform(0.1, 3.0)),
+               "gsc.dc_ki": float(rng.uniform(0.0, 60.0)),
+               "gsc.dc_time_constant_s": float(rng.uniform(1e-3, 0.05)),
+               "gsc.delay_samples": float(rng.choice([0.5, 1.5, 2.5])),
+               "gsc.q_ref_pu": float(rng.uniform(-0.3, 0.3)),
+               "gsc.q_control": str(rng.choice(["reactive_power", "ac_voltage"])),
+               "gsc.ac_voltage_ref_pu": float(rng.uniform(0.95, 1.05)),
+               "gsc.pll": str(rng.choice(["shared", "own"])),
+               "gsc.pll_kp_pu": float(rng.uniform(0.2, 5.0)),
+               "pll.kp_pu": float(rng.uniform(0.2, 8.0))}
+        c = with_overrides(CASE, upd)
+        try:
+            simulation_operating_point(c)
+        except NoOperatingPointError:
+            continue
+        return c
+    raise AssertionError("no random case with a steady state")
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_random_cases_start_in_the_discrete_equilibrium(seed):
+    assert equilibrium_offset(_random_case(seed)) < 1e-12
+
+
+@pytest.mark.parametrize("seed", [101, 202])
+def test_random_case_plant_matches_independent_solve_ivp(seed):
+    """The same independent check on seeded random cases (stable or not: 20 ms)."""
+    case = simulation_case(_random_case(seed))
+    n = 200
+    p, st, out, phase = _run_kernel(case, n, phase_deg=1.0)
+    ts, w1 = case.converter.sample_time_s, case.omega1
+    i_s0, i_r0 = currents(p, st.y)
+    x = np.array([i_s0.real, i_s0.imag, i_r0.real, i_r0.imag, st.y[K.Y_IF_D],
+                  st.y[K.Y_IF_Q], st.y[K.Y_VDC], st.y[K.Y_VC_D], st.y[K.Y_VC_Q]])
+    err = 0.0
+    for k in range(n - 1):
+        rhs, v_s_fn = _reference_rhs(case, complex(out[k, K.R_VRD], out[k, K.R_VRQ]),
+                                     complex(out[k, K.R_EFD], out[k, K.R_EFQ]), phase)
+        t0 = k * ts
+        x = solve_ivp(rhs, (t0, t0 + ts), x, method="DOP853", rtol=1e-12, atol=1e-13).y[:, -1]
+        rot = np.exp(1j * w1 * (t0 + ts))
+        r = out[k + 1]
+        err = max(err, abs(complex(r[K.R_IFD], r[K.R_IFQ]) * rot - complex(x[4], x[5])),
+                  abs(complex(r[K.R_ISD], r[K.R_ISQ]) * rot - complex(x[0], x[1])),
+                  abs(r[K.R_VDC] - x[6]),
+                  abs(complex(r[K.R_VSD], r[K.R_VSQ]) * rot - v_s_fn(t0 + ts, x)))
+    assert err < 1e-7, err
+
+
+def test_strongly_unstable_turbine_stops_on_a_named_bound():
+    # pll.kp_pu 4x the GNC's critical 5.6: the run leaves the plausible range and stops
+    # with the quantity and the option named, the partial result kept (no NaN waveforms)
+    r = simulate_case(with_overrides(CASE, {"pll.kp_pu": 22.0}), 2.0,
+                      events=[SimEvent(0.02, grid_phase_step_deg=0.5)],
+                      raise_on_divergence=False)
+    assert r.diverged and "exceeds the bound" in r.message and "simulation." in r.message
+    assert r.simulated_s < 2.0
+    assert np.all(np.isfinite(r.timeseries.values))
