@@ -300,3 +300,13 @@ def test_strongly_unstable_turbine_stops_on_a_named_bound():
     assert r.diverged and "exceeds the bound" in r.message and "simulation." in r.message
     assert r.simulated_s < 2.0
     assert np.all(np.isfinite(r.timeseries.values))
+
+
+@pytest.mark.parametrize("pll", ["shared", "own"])
+def test_symmetrical_pll_starts_in_equilibrium(pll):
+    c = with_overrides(CASE, {"pll.discretization": "symmetrical", "gsc.pll": pll,
+                              "gsc.pll_kp_pu": 0.7})
+    assert equilibrium_offset(c) < 1e-12
+    ts = simulate_case(c, 0.5, decimation=10).timeseries
+    for name in ("v_sd", "i_rd", "i_fd", "i_fq", "v_dc", "e_fd"):
+        assert np.max(np.abs(ts.column(name) - ts.column(name)[0])) < 1e-9, name

@@ -151,3 +151,16 @@ def test_critical_pll_gain_gnc_vs_emt_within_2_percent(updates):
     emt = 0.5 * (a + b)
     assert emt == pytest.approx(kc, rel=0.02), (kc, emt)
     assert math.isfinite(emt) and np.isfinite(kc)
+
+
+def test_scan_with_the_symmetrical_pll():
+    # pll.discretization = symmetrical: the GSC's frame carries the PLL's amplitude factor
+    # e^{-rho} forward / e^{+rho} back (gsc_steps.gsc_frame) as the RSC's does. Measured
+    # 0.07 dB / 1.0 deg to 500 Hz; without the factor on the GSC's transforms the same scan
+    # misses by 10 dB / 73 deg
+    c = with_overrides(CASE, {"pll.discretization": "symmetrical"})
+    r = frequency_scan(c, ScanSpec(f_hz=(5.0, 20.0, 45.0, 75.0, 200.0, 500.0),
+                                   tones_per_run=1))
+    assert not r.failed
+    db, deg = _worst(r.response, model_for_scan(c, r.response.f_hz))
+    assert db < TOL_DB and deg < TOL_DEG, (db, deg)
