@@ -35,7 +35,6 @@ from dfiglab.emt.layout import (
     P_C12,
     P_C22,
     P_CINV,
-    P_GSC,
     P_GSC_OWN,
     P_HC2,
     P_IFQ_REF,
@@ -73,14 +72,14 @@ __all__ = ["machine_currents", "gsc_frame", "gsc_grid_rhs", "gsc_node_rhs", "gsc
 
 
 @jit()
-def machine_currents(p, y):
+def machine_currents(p, y, gsc):
     """(i_sd, i_sq, i_rd, i_rq) in the w1 frame from the fluxes: [i_s; i_r] = C [psi_t -
-    l_g i_f; psi_r] (C = [[c11, c12], [c12, c22]]; i_f = 0 without the GSC, the expressions
-    then exactly the stator-only ones)."""
+    l_g i_f; psi_r] (C = [[c11, c12], [c12, c22]]); ``gsc`` false (the kernel without the
+    GSC): the stator-only expressions exactly."""
     c11, c12, c22 = p[P_C11], p[P_C12], p[P_C22]
     ptd = y[Y_PSI_TD]
     ptq = y[Y_PSI_TQ]
-    if p[P_GSC] != 0.0:
+    if gsc:
         ptd = ptd - p[P_LG] * y[Y_IF_D]
         ptq = ptq - p[P_LG] * y[Y_IF_Q]
     return (c11 * ptd + c12 * y[Y_PSI_RD], c11 * ptq + c12 * y[Y_PSI_RQ],

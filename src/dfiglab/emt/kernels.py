@@ -186,9 +186,9 @@ def _plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, ef_d, ef_q):
 
     Returns the PCC voltage (v_sd, v_sq) in the w1 frame at (t, y) as a by-product.
     """
-    gsc = p[P_GSC] != 0.0
+    gsc = GSC_ON          # compile-time constant of the specialised kernel
     c11, c12 = p[P_C11], p[P_C12]
-    isd, isq, ird, irq = machine_currents(p, y)
+    isd, isq, ird, irq = machine_currents(p, y, gsc)
     vgd, vgq = grid_source(t, p, tone_f, tone_a)
     w1, wsl = p[P_W1], p[P_WSL]
     rt = p[P_RS] + p[P_RG]
@@ -296,7 +296,7 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
     tmp = np.empty(n_y)
     kpi, kii = p[P_KP_I], p[P_KI_I]
     kp_tustin = kpi + 0.5 * kii * ts
-    gsc = p[P_GSC] != 0.0
+    gsc = GSC_ON          # compile-time constant of the specialised kernel
     gsc_own = gsc and p[P_GSC_OWN] != 0.0
     ef_d = ctrl[C_EA_D] if gsc else 0.0
     ef_q = ctrl[C_EA_Q] if gsc else 0.0
@@ -308,7 +308,7 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
         # --- measurements at t_k (PCC voltage: left limit, previous converter voltages)
         vsd, vsq = plant_rhs(t, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a, k1,
                              ef_d, ef_q)
-        isd, isq, ird, irq = machine_currents(p, y)
+        isd, isq, ird, irq = machine_currents(p, y, gsc)
         if ird * ird + irq * irq > p[P_ITRIP] * p[P_ITRIP]:
             info[0] = ST_TRIP
             info[1] = k
@@ -444,7 +444,7 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
                 info[3] = k + 1
                 return ST_NONFINITE
         bound = p[P_BOUND]
-        isd, isq, ird, irq = machine_currents(p, y)
+        isd, isq, ird, irq = machine_currents(p, y, gsc)
         fb = p[P_FLUXBOUND]
         if isd * isd + isq * isq > bound * bound:
             what = Q_IS
@@ -485,6 +485,11 @@ class Kernels:
 
 _KERNELS: dict[tuple, Kernels] = {}
 
+GSC_ON = False
+"""Whether the specialised kernel holds the grid-side converter (rebound per kernel by
+:func:`kernels_for`; numba freezes it as a compile-time constant, so the kernel without the
+GSC carries none of its code)."""
+
 _GSC_STEPS = (machine_currents, gsc_frame, gsc_grid_rhs, gsc_node_rhs, gsc_control)
 """The grid-side converter's step functions (:mod:`dfiglab.emt.gsc_steps`) in the loop."""
 
@@ -511,17 +516,20 @@ def _specialise(template, namespace: dict, tag: str):
     return jit()(fn)
 
 
-def kernels_for(pll_rhs, pll_sample) -> Kernels:
+def kernels_for(pll_rhs, pll_sample, gsc: bool = False) -> Kernels:
     """The kernels with ``pll_rhs`` / ``pll_sample`` (:mod:`dfiglab.emt.pll_steps`) in the
     time loop: the templates ``_plant_rhs``, ``_rk4_interval``, ``_run_samples`` rebound to a
     namespace holding the two steps (module globals, not closures, so numba inlines them and
-    caches each type on disk under its own name; built once per process and type)."""
-    key = (pll_rhs, pll_sample)
+    caches each type on disk under its own name; built once per process and type). ``gsc``
+    selects the kernel with the grid-side converter (``p[P_GSC]`` = 1; a separate kernel,
+    so the one without it is the stator-only loop, as fast as before)."""
+    key = (pll_rhs, pll_sample, bool(gsc))
     if key not in _KERNELS:
         # the GSC steps too: numba's disk cache does not follow the functions a kernel
         # calls, so a changed step must change the cached kernel's name
-        tag = _fingerprint(pll_rhs, pll_sample, *_GSC_STEPS)
+        tag = _fingerprint(pll_rhs, pll_sample, *_GSC_STEPS) + ("g" if gsc else "")
         ns = dict(globals())
+        ns["GSC_ON"] = bool(gsc)
         ns["pll_rhs"], ns["pll_sample"] = pll_rhs, pll_sample
         ns["plant_rhs"] = _specialise(_plant_rhs, ns, tag)
         ns["rk4_interval"] = _specialise(_rk4_interval, ns, tag)
@@ -534,7 +542,7 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out, r
                 rec_k1, rec, info, pll_rhs, pll_sample):
     """Advance the plant and controller by ``n_samples`` samples with the given PLL steps
     (see ``_run_samples``; ``info`` has 4 entries). Returns the status (0 = ok)."""
-    return kernels_for(pll_rhs, pll_sample).run_samples(
+    return kernels_for(pll_rhs, pll_sample, p[P_GSC] != 0.0).run_samples(
         y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out, rec_k0, rec_k1, rec,
         info)
 
@@ -544,6 +552,6 @@ def plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, pll_rhs, ef=(0.0, 0.0)):
     benchmarks; ``ef`` the held GSC voltage (d, q) with the GSC; returns the PCC voltage
     (v_sd, v_sq) in the omega_1 frame)."""
     from dfiglab.emt.pll_steps import no_sample_update
-    return kernels_for(pll_rhs, no_sample_update).plant_rhs(t, y, vr_d, vr_q, p, tone_f,
+    return kernels_for(pll_rhs, no_sample_update, p[P_GSC] != 0.0).plant_rhs(t, y, vr_d, vr_q, p, tone_f,
                                                             tone_a, dy, float(ef[0]),
                                                             float(ef[1]))
