@@ -137,10 +137,12 @@ def test_own_gsc_pll_keeps_the_turbine_stable_in_both_methods():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("updates", [{}, {"grid.scr": 3.0, "gsc.q_ref_pu": 0.2}])
+@pytest.mark.parametrize("updates", [{}, {"grid.scr": 3.0, "gsc.q_ref_pu": 0.2},
+                                     {"gsc.q_control": "ac_voltage"}])
 def test_critical_pll_gain_gnc_vs_emt_within_2_percent(updates):
     # measured: GNC 5.609 / EMT 5.604 (SCR 2.5); GNC 5.415 / EMT 5.409 (SCR 3, GSC Q_ref
-    # 0.2 p.u.): -0.1 % both, the EMT bracket 0.35 % wide
+    # 0.2 p.u.): -0.1 % both; ac_voltage: GNC 6.468 / EMT 6.484, +0.25 %; the EMT bracket
+    # 0.35 % wide
     case = with_overrides(CASE, updates)
     kc = _gnc_critical_kp(case)
     a, b = 0.6 * kc, 1.5 * kc
