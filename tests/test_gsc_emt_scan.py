@@ -166,3 +166,13 @@ def test_scan_with_the_symmetrical_pll():
     assert not r.failed
     db, deg = _worst(r.response, model_for_scan(c, r.response.f_hz))
     assert db < TOL_DB and deg < TOL_DEG, (db, deg)
+
+
+def test_scan_spec_default_is_one_tone_a_run_with_the_gsc():
+    from dfiglab.params import PAPER_CASE, with_overrides
+    from dfiglab.scan import ScanSpec
+
+    on = with_overrides(PAPER_CASE, {"gsc.enabled": True, "grid.scr": 2.5})
+    assert ScanSpec().for_case(on).tones_per_run == 1
+    assert ScanSpec().for_case(PAPER_CASE).tones_per_run == 6
+    assert ScanSpec(tones_per_run=3).for_case(on).tones_per_run == 3

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -87,7 +87,9 @@ class ScanSpec:
     amplitude_pu : amplitude of each injected tone [p.u. of rated voltage].
     resolution_hz : frequency grid; the measurement window is 1/resolution_hz [s].
     settle_s : simulated time before the window (transient of the injection).
-    tones_per_run : scan frequencies sharing one run (multi-tone).
+    tones_per_run : scan frequencies sharing one run (multi-tone); None (default): 6 for the
+        stator path, 1 with the grid-side converter (its DC link multiplies voltage and
+        current, p = v . i, so two tones mix at their difference frequency: docs/scan.md).
     pll : None (default): the case's own PLL type ``pll.discretization`` in the simulator
         and in the model it is compared with; a name overrides it for both (one case, one
         system).
@@ -101,7 +103,7 @@ class ScanSpec:
     amplitude_pu: float = 0.005
     resolution_hz: float = 1.0
     settle_s: float = 0.6
-    tones_per_run: int = 6
+    tones_per_run: int | None = None
     pll: str | None = None
     pcc_voltage: str = "exact"
 
@@ -120,8 +122,11 @@ class ScanSpec:
                                  "allowed (0, 10]")
         if not 0 <= self.settle_s <= 10:
             raise ParameterError(f"scan.settle_s: {self.settle_s!r} is out of range, allowed [0, 10]")
-        if not isinstance(self.tones_per_run, int) or not 1 <= self.tones_per_run <= 50:
-            raise ParameterError("scan.tones_per_run: expected an integer in [1, 50]")
+        if self.tones_per_run is not None and (
+                isinstance(self.tones_per_run, bool) or not isinstance(self.tones_per_run, int)
+                or not 1 <= self.tones_per_run <= 50):
+            raise ParameterError("scan.tones_per_run: expected an integer in [1, 50] (or "
+                                 "none: 6, 1 with the grid-side converter)")
         off = np.abs(f / self.resolution_hz - np.round(f / self.resolution_hz))
         if np.any(off > 1e-9):
             raise ParameterError(f"scan.f_hz: every frequency must be a multiple of "
@@ -131,6 +136,12 @@ class ScanSpec:
     @property
     def window_s(self) -> float:
         return 1.0 / self.resolution_hz
+
+    def for_case(self, case: Case) -> ScanSpec:
+        """This spec with ``tones_per_run`` resolved for ``case`` (see the field)."""
+        if self.tones_per_run is not None:
+            return self
+        return replace(self, tones_per_run=1 if case.gsc.enabled else 6)
 
 
 @dataclass(frozen=True)
@@ -190,7 +201,7 @@ def plan_runs(spec: ScanSpec, f1_hz: float) -> list[ScanRun]:
     for fp in spec.f_hz:
         pair = {round(fp, 9), round(2 * f1_hz - fp, 9)}
         for g, u in zip(groups, used):
-            if len(g) < spec.tones_per_run and not (u & pair):
+            if len(g) < (spec.tones_per_run or 6) and not (u & pair):
                 g.append(fp)
                 u |= pair
                 break
@@ -335,6 +346,7 @@ def frequency_scan(case: Case, spec: ScanSpec = ScanSpec(), executor=None,
 
     simulation_case(case)          # a case the simulator refuses (a grid table) fails here, once
     t0 = time.perf_counter()
+    spec = spec.for_case(case)
     case = scan_case(case, spec)
     check_scan_frequencies(case, spec)
     runs = plan_runs(spec, case.machine.f1_hz)

@@ -100,11 +100,8 @@ def run(args: argparse.Namespace) -> int:
                                       case.machine.f1_hz))
         if args.pll is not None and args.pll not in pll_names():
             raise ParameterError(f"--pll: {args.pll!r} is not one of {', '.join(pll_names())}")
-        tones = args.tones_per_run
-        if tones is None:
-            tones = 1 if case.gsc.enabled else 6
         spec = ScanSpec(tuple(float(x) for x in f), args.amplitude, args.resolution,
-                        args.settle, tones, args.pll)
+                        args.settle, args.tones_per_run, args.pll).for_case(case)
         check_scan_frequencies(scan_case(case, spec), spec)
         formats = [fm for fm in parse_formats(args.format, "frequency_response", "csv")
                    if fm.name != "csv"]                   # scan.csv is always written
