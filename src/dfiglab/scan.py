@@ -407,6 +407,8 @@ def scan_errors(scan: FrequencyResponse, model: FrequencyResponse,
     if not np.array_equal(scan.f_hz, model.f_hz):
         raise ValueError("scan and model are on different frequencies")
     out = []
+    if scan.f_hz.size == 0:              # every run failed: nothing to compare
+        return out
     mdb = model.magnitude_db()
     largest = mdb.reshape(mdb.shape[0], -1).max(axis=1)
     for k, f in enumerate(scan.f_hz):

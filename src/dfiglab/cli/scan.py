@@ -70,7 +70,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "product p_r = v_r . i_r mixes tones, docs/scan.md)")
     p.add_argument("--pll", default=None, metavar="TYPE",
                    help="override the case's pll.discretization in the simulator and the "
-                        "model (continuous | sampled; default: the case's, continuous)")
+                        "model (a registered PLL type: continuous | sampled | symmetrical ...; "
+                        "default: the case's, continuous)")
     p.add_argument("--scheduler", default=None, metavar="ADDR",
                    help="existing Dask scheduler tcp://HOST:PORT (default: local cluster)")
     p.add_argument("--workers", type=int, default=2, help="local cluster workers")

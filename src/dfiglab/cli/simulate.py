@@ -28,8 +28,9 @@ def register(subparsers) -> None:
     p.add_argument("--decimation", type=int, default=None, metavar="N",
                    help="keep every N-th control sample (default: the scenario's, 1)")
     p.add_argument("--pll", default=None, metavar="TYPE",
-                   help="override the case's pll.discretization for this run (continuous | "
-                        "sampled; default: the scenario's, else the case's: continuous)")
+                   help="override the case's pll.discretization for this run (a registered "
+                        "PLL type: continuous | sampled | symmetrical ...; default: the "
+                        "scenario's, else the case's: continuous)")
     p.add_argument("--fft", nargs=2, type=float, default=None, metavar=("T0", "T1"),
                    help="spectrum window [s] (default: the scenario's, else the last 0.4 s)")
     p.add_argument("--window", choices=("hann", "flattop"), default="hann",
