@@ -164,8 +164,21 @@ def test_scan_with_the_symmetrical_pll():
     r = frequency_scan(c, ScanSpec(f_hz=(5.0, 20.0, 45.0, 75.0, 200.0, 500.0),
                                    tones_per_run=1))
     assert not r.failed
-    db, deg = _worst(r.response, model_for_scan(c, r.response.f_hz))
+    model = model_for_scan(c, r.response.f_hz)
+    db, deg = _worst(r.response, model)
     assert db < TOL_DB and deg < TOL_DEG, (db, deg)
+    # the paper's claim (3) in the time domain: with the GSC's DC-voltage loop the
+    # symmetrical PLL's frequency coupling is back, measured as modelled
+    y, ym = r.response.values, model.values
+    ratio = np.abs(y[:, 0, 1]) / np.abs(y[:, 0, 0])
+    ratio_m = np.abs(ym[:, 0, 1]) / np.abs(ym[:, 0, 0])
+    assert ratio.max() > 0.1, ratio          # 0.17 at 75 Hz (SISO: 0)
+    assert np.allclose(ratio, ratio_m, rtol=0.15), (ratio, ratio_m)
+    # ... and the same scan without the GSC is SISO: Y_pn at least 50 dB below Y_pp
+    off = with_overrides(c, {"gsc.enabled": False, "pll.kp_pu": 0.75, "grid.scr": 2.0})
+    r0 = frequency_scan(off, ScanSpec(f_hz=(20.0, 75.0, 200.0), tones_per_run=1))
+    y0 = r0.response.values
+    assert np.all(np.abs(y0[:, 0, 1]) < 10 ** (-50 / 20) * np.abs(y0[:, 0, 0]))
 
 
 def test_scan_spec_default_is_one_tone_a_run_with_the_gsc():
