@@ -109,6 +109,13 @@ def test_reproduction_md_gsc_tables_match_the_computation():
     rows = [r for r in rows if r[0] != "dc_kp"]
     assert rows == expected
     assert f"SCR >= {d['nose_scr']['with_gsc']:.3f}" in text
+    td = d["time_domain"]
+    co, un, st = td["coupled"], td["uncoupled"], td["stator_only"]
+    for number in (f"{co['max_error_db']:.2f} dB / {co['max_error_deg']:.1f} deg",
+                   f"{un['max_error_db']:.1f} dB / {un['max_error_deg']:.0f} deg",
+                   f"{st['max_error_db']:.1f} dB / {st['max_error_deg']:.0f} deg",
+                   f"{td['gnc_critical_kp_pll_pu']:.3f} p.u."):
+        assert number in text, number
     # the symmetrical-PLL paragraph's numbers
     from dfiglab.report_gsc import _range
     paper, gsc = d["symmetrical_pll"][0]["variants"], d["symmetrical_pll"][-1]["variants"]

@@ -101,3 +101,15 @@ def test_symmetrical_pll_claims_are_judged_from_the_numbers(section):
     assert "Claim 2" in text[1] and "does not hold" in text[1]
     assert "Claim 3" in text[2] and "does not hold" in text[2]
     assert "symmetrical PLL (the paper's ref. [17])" in gsc_html(section)
+
+
+def test_time_domain_check_backs_the_model(section):
+    td = section["time_domain"]
+    assert td["scan_failed_runs"] == 0 and td["scan_points"] == 15
+    # the tolerance for the coupled model, and the coupling is what makes it
+    assert td["coupled"]["max_error_db"] < 1.0 and td["coupled"]["max_error_deg"] < 5.0
+    assert td["uncoupled"]["max_error_deg"] > 45.0
+    assert [r["emt_stable"] for r in td["runs"]] == [r["gnc_stable"] for r in td["runs"]]
+    text = " ".join(gsc_conclusions(section))
+    assert "agrees with the GNC" in text
+    assert f"{td['coupled']['max_error_db']:.2f} dB" in text

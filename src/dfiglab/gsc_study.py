@@ -25,14 +25,20 @@ import math
 from collections.abc import Sequence
 
 from dfiglab.boundary import critical_value
+from dfiglab.device import DFIGDevice, ParallelDevice, admittance
+from dfiglab.gsc import GscDevice
 from dfiglab.operating import NoOperatingPointError, operating_point
 from dfiglab.params import Case, with_overrides
 from dfiglab.pll_comparison import compare_plls
 from dfiglab.stability import assess
 from dfiglab.system import build_system
 
-__all__ = ["UPPER_SEARCH", "LOWER_SEARCH", "GSC_SCRS", "DC_KP_VALUES", "nose_scr",
-           "critical_kp_pair", "gsc_section"]
+__all__ = ["UPPER_SEARCH", "LOWER_SEARCH", "GSC_SCRS", "DC_KP_VALUES", "SCAN_HZ", "nose_scr",
+           "critical_kp_pair", "time_domain_check", "gsc_section"]
+
+SCAN_HZ = (5.0, 8.0, 13.0, 20.0, 32.0, 45.0, 60.0, 75.0, 90.0, 130.0, 200.0, 320.0, 500.0,
+           700.0, 1000.0)
+"""Scan frequencies [Hz] of the time-domain check (one tone a run: docs/scan.md)."""
 
 UPPER_SEARCH = (1.0, 20.0)
 """K_pPLL range [p.u.] of the upper boundary (the paper's: a PLL too fast)."""
@@ -91,6 +97,50 @@ def critical_kp_pair(case: Case, mode: str) -> dict:
             "lower": _critical(c, *LOWER_SEARCH), "at_kp_1": _margin(c)}
 
 
+def _worst(scan, model) -> dict:
+    from dfiglab.scan import scan_errors
+
+    errs = [e for e in scan_errors(scan, model) if e.relevant]
+    return {"max_error_db": max(abs(e.error_db) for e in errs),
+            "max_error_deg": max(abs(e.error_deg) for e in errs)}
+
+
+def time_domain_check(case: Case) -> dict:
+    """The model of the turbine against the simulator (``case`` with ``gsc.enabled``):
+    the injection scan (:data:`SCAN_HZ`, elements within 30 dB of the largest) against the
+    coupled model, the model without the DC-link coupling and the stator path alone; and
+    the simulated growth after a 0.1 deg phase step at 0.95 and 1.05 x the GNC's critical
+    K_pPLL (R_s kept, as simulated; growth of ln RMS(P) over 3-8 s)."""
+    from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan
+    from dfiglab.subsync import emt_growth_rate
+
+    r = frequency_scan(case, ScanSpec(f_hz=SCAN_HZ))
+    f = r.response.f_hz
+    c_rs = with_overrides(case, {"model.include_stator_resistance": True})
+    op = build_system(c_rs).operating_point
+    uncoupled = ParallelDevice((DFIGDevice(c_rs, op), GscDevice(c_rs, op, coupled=False)))
+    out = {"scan_points": len(f), "scan_failed_runs": len(r.failed),
+           "coupled": _worst(r.response, model_for_scan(case, f)),
+           "uncoupled": _worst(r.response, admittance(uncoupled, f, "alphabeta")),
+           "stator_only": _worst(r.response, model_for_scan(
+               with_overrides(case, {"gsc.enabled": False}), f))}
+    cv = critical_value(c_rs, "pll.kp_pu", *UPPER_SEARCH, tol=1e-3, n_scan=12, scale="log")
+    out["gnc_critical_kp_pll_pu"] = cv.critical if cv.status == "found" else None
+    runs = []
+    if cv.status == "found":
+        for factor in (0.95, 1.05):
+            g = emt_growth_rate(with_overrides(case, {"pll.kp_pu": factor * cv.critical}),
+                                duration_s=8.0, fit_start_s=3.0)
+            # stable runs decay at least as fast as the slow stator-flux mode (-0.4/s here);
+            # unstable ones grow or sit on a limit cycle (~0): -0.1/s separates them
+            runs.append({"factor": factor, "kp_pll_pu": factor * cv.critical,
+                         "growth_per_s": g.growth_per_s, "diverged": g.diverged,
+                         "emt_stable": bool(not g.diverged and g.growth_per_s < -0.1),
+                         "gnc_stable": cv.stable_side == ("below" if factor < 1 else "above")})
+    out["runs"] = runs
+    return out
+
+
 def _dc_bandwidth(case: Case, dc_kp_values: Sequence[float]) -> list[dict]:
     g = case.gsc
     ratio = g.dc_ki / g.dc_kp
@@ -133,6 +183,7 @@ def gsc_section(case: Case, scrs: Sequence[float] = GSC_SCRS,
     out["model_options"] = build_system(first).describe()
     out["dc_bandwidth"] = {"scr": scrs[0], "rows": _dc_bandwidth(first, dc_kp_values)}
     out["symmetrical_pll"] = _pll_variants(off, on, scrs[0])
+    out["time_domain"] = time_domain_check(first)
     return out
 
 

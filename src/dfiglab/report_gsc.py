@@ -74,6 +74,30 @@ def gsc_conclusions(d: Mapping[str, Any]) -> list[str]:
                         f"{low_on['kp_pll_pu']:.3g} p.u. (without the GSC: {_kp(low_off)})")
             out.append(f"SCR {g['scr']:g}: with the GSC {lead}; with G_z1 it is "
                        f"{_kp(g['with_gsc']['gz1']['lower'])} p.u.")
+    td = d.get("time_domain")
+    if td:
+        out.append(f"Time domain (SCR {d['dc_bandwidth']['scr']:g}): the injection scan of the "
+                   f"turbine ({td['scan_points']} points, 5 Hz - 1 kHz) matches the coupled "
+                   f"model within {td['coupled']['max_error_db']:.2f} dB / "
+                   f"{td['coupled']['max_error_deg']:.1f} deg; without the DC-link coupling "
+                   f"the model misses by {td['uncoupled']['max_error_db']:.1f} dB / "
+                   f"{td['uncoupled']['max_error_deg']:.0f} deg, the stator path alone by "
+                   f"{td['stator_only']['max_error_db']:.1f} dB / "
+                   f"{td['stator_only']['max_error_deg']:.0f} deg.")
+        agree = all(r["emt_stable"] == r["gnc_stable"] for r in td["runs"])
+        if td["runs"]:
+            def kind(r):
+                if r["emt_stable"]:
+                    return "decays: stable"
+                if r["diverged"] or r["growth_per_s"] > 0.1:
+                    return "grows: unstable"
+                return "does not decay, a sustained oscillation: unstable"
+
+            runs = "; ".join(f"{r['factor']:g} x: growth {r['growth_per_s']:+.3g} 1/s "
+                             f"({kind(r)})" for r in td["runs"])
+            out.append(f"Simulated either side of the GNC's critical K_pPLL "
+                       f"({td['gnc_critical_kp_pll_pu']:.3f} p.u., R_s kept): {runs}: the "
+                       f"simulator {'agrees with' if agree else 'contradicts'} the GNC.")
     rows = d["dc_bandwidth"]["rows"]
     found = [r for r in rows if r["upper"]["status"] == "found"]
     if len(found) >= 2:
