@@ -189,3 +189,17 @@ def test_scan_spec_default_is_one_tone_a_run_with_the_gsc():
     assert ScanSpec().for_case(on).tones_per_run == 1
     assert ScanSpec().for_case(PAPER_CASE).tones_per_run == 6
     assert ScanSpec(tones_per_run=3).for_case(on).tones_per_run == 3
+
+
+def test_symmetrical_pll_with_the_gsc_boundaries_in_both_methods():
+    """The symmetrical PLL with the GSC (SCR 2.5) is stable on a K_pPLL interval only; runs
+    just inside and just outside both of its GNC ends behave as the GNC says (R_s kept)."""
+    from dfiglab.pll_comparison import stable_gain_range
+
+    c = with_overrides(CASE, {"pll.discretization": "symmetrical",
+                              "model.include_stator_resistance": True})
+    _, (lo, hi), status = stable_gain_range(c, 0.05, 20.0)
+    assert status == "found" and 0.3 < lo < hi < 3.0, (status, lo, hi)
+    for kp, unstable in ((0.9 * lo, True), (1.1 * lo, False), (0.95 * hi, False),
+                         (1.05 * hi, True)):
+        assert _emt_unstable(c, kp) == unstable, (kp, lo, hi)

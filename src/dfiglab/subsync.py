@@ -49,7 +49,7 @@ class GrowthEstimate:
 
 def emt_growth_rate(case: Case, duration_s: float = 6.0, window_s: float = 0.25,
                     fit_start_s: float = 2.0, disturbance_deg: float = 0.1,
-                    pll: str = "continuous") -> GrowthEstimate:
+                    pll: str | None = None) -> GrowthEstimate:
     """Simulate ``case`` after a grid phase step of ``disturbance_deg`` at 0.05 s and
     estimate the growth rate of the least-damped mode.
 
@@ -60,7 +60,8 @@ def emt_growth_rate(case: Case, duration_s: float = 6.0, window_s: float = 0.25,
     window_s : RMS window [s]; several periods of the oscillation in the dq frame.
     fit_start_s : start of the fitted part [s] (earlier, faster modes still ring).
     disturbance_deg : grid source phase step [deg].
-    pll : simulator PLL ("continuous" matches eq. (7) of the analytical model).
+    pll : simulator PLL; None (default): the case's own ``pll.discretization``, the PLL the
+        analytical model of the same case uses (one case, one system).
     """
     if not (0 < duration_s <= 60 and 0 < window_s < duration_s
             and 0 <= fit_start_s < duration_s - 2 * window_s):
