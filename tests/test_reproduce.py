@@ -50,8 +50,10 @@ def summary(reproduced):
 def test_files(reproduced):
     for name in ("fig3.png", "fig3.csv", "fig3_scan.csv", "fig6a.png", "fig6b.png", "fig7a.png",
                  "fig7b.png", "fig8_gz1.png", "fig8_gz2.png", "fig9a.png", "table2.csv",
-                 "table2.json", "summary.json", "index.html"):
+                 "table2.json", "summary.json", "index.html", "gsc_scan.png", "gsc_scan.csv"):
         assert (reproduced / name).stat().st_size > 0, name
+    html = (reproduced / "index.html").read_text()
+    assert "gsc_scan.png" in html and "With the grid-side converter" in html
 
 
 def test_progress_bar_reaches_every_step(reproduced):

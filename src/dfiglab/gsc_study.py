@@ -34,7 +34,7 @@ from dfiglab.stability import assess
 from dfiglab.system import build_system
 
 __all__ = ["UPPER_SEARCH", "LOWER_SEARCH", "GSC_SCRS", "DC_KP_VALUES", "SCAN_HZ", "nose_scr",
-           "critical_kp_pair", "time_domain_check", "gsc_section"]
+           "critical_kp_pair", "time_domain_check", "turbine_curves", "gsc_section"]
 
 SCAN_HZ = (5.0, 8.0, 13.0, 20.0, 32.0, 45.0, 60.0, 75.0, 90.0, 130.0, 200.0, 320.0, 500.0,
            700.0, 1000.0)
@@ -105,25 +105,44 @@ def _worst(scan, model) -> dict:
             "max_error_deg": max(abs(e.error_deg) for e in errs)}
 
 
-def time_domain_check(case: Case) -> dict:
+def _model_devices(case: Case) -> dict:
+    """The three models the scan is held against, R_s kept as the simulator keeps it."""
+    c_rs = with_overrides(case, {"model.include_stator_resistance": True})
+    sy = build_system(c_rs)
+    op = sy.operating_point
+    return {"turbine (coupled, docs/gsc.md)": sy.device,
+            "without the DC-link coupling": ParallelDevice(
+                (DFIGDevice(c_rs, op), GscDevice(c_rs, op, coupled=False))),
+            "stator path only (the paper's model)": build_system(
+                with_overrides(c_rs, {"gsc.enabled": False})).device}
+
+
+def turbine_curves(case: Case, f_hz) -> dict:
+    """Label -> alpha-beta admittance on ``f_hz`` [Hz] of the three models of the scan
+    check (:func:`time_domain_check`), for drawing."""
+    return {k: admittance(d, f_hz, "alphabeta") for k, d in _model_devices(case).items()}
+
+
+def time_domain_check(case: Case, figures: dict | None = None) -> dict:
     """The model of the turbine against the simulator (``case`` with ``gsc.enabled``):
     the injection scan (:data:`SCAN_HZ`, elements within 30 dB of the largest) against the
     coupled model, the model without the DC-link coupling and the stator path alone; and
     the simulated growth after a 0.1 deg phase step at 0.95 and 1.05 x the GNC's critical
-    K_pPLL (R_s kept, as simulated; growth of ln RMS(P) over 3-8 s)."""
-    from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan
+    K_pPLL (R_s kept, as simulated; growth of ln RMS(P) over 3-8 s). ``figures``, if
+    given, receives the scan ("scan") and the case ("case") for drawing."""
+    from dfiglab.scan import ScanSpec, frequency_scan
     from dfiglab.subsync import emt_growth_rate
 
     r = frequency_scan(case, ScanSpec(f_hz=SCAN_HZ))
     f = r.response.f_hz
     c_rs = with_overrides(case, {"model.include_stator_resistance": True})
-    op = build_system(c_rs).operating_point
-    uncoupled = ParallelDevice((DFIGDevice(c_rs, op), GscDevice(c_rs, op, coupled=False)))
+    models = [admittance(d, f, "alphabeta") for d in _model_devices(case).values()]
     out = {"scan_points": len(f), "scan_failed_runs": len(r.failed),
-           "coupled": _worst(r.response, model_for_scan(case, f)),
-           "uncoupled": _worst(r.response, admittance(uncoupled, f, "alphabeta")),
-           "stator_only": _worst(r.response, model_for_scan(
-               with_overrides(case, {"gsc.enabled": False}), f))}
+           "coupled": _worst(r.response, models[0]),
+           "uncoupled": _worst(r.response, models[1]),
+           "stator_only": _worst(r.response, models[2])}
+    if figures is not None:
+        figures.update(scan=r.response, case=case)
     cv = critical_value(c_rs, "pll.kp_pu", *UPPER_SEARCH, tol=1e-3, n_scan=12, scale="log")
     out["gnc_critical_kp_pll_pu"] = cv.critical if cv.status == "found" else None
     runs = []
@@ -156,7 +175,7 @@ def _dc_bandwidth(case: Case, dc_kp_values: Sequence[float]) -> list[dict]:
 
 
 def gsc_section(case: Case, scrs: Sequence[float] = GSC_SCRS,
-                dc_kp_values: Sequence[float] = DC_KP_VALUES) -> dict:
+                dc_kp_values: Sequence[float] = DC_KP_VALUES, figures: dict | None = None) -> dict:
     """The JSON-ready data of the section "with the grid-side converter" for ``case`` (the
     paper case; its ``[gsc]`` values are the turbine's GSC, ``gsc.enabled`` is set here).
 
@@ -165,7 +184,8 @@ def gsc_section(case: Case, scrs: Sequence[float] = GSC_SCRS,
     dict
         ``nose_scr`` (without / with the GSC), ``grids``: per SCR and per GSC off/on the
         :func:`critical_kp_pair` of none, gz1, gz2; ``dc_bandwidth`` at the first SCR;
-        ``model_options`` of the turbine.
+        ``model_options`` of the turbine, ``time_domain`` (:func:`time_domain_check`, whose
+        scan goes into ``figures`` if given).
     """
     off = with_overrides(case, {"gsc.enabled": False})
     on = with_overrides(case, {"gsc.enabled": True})
@@ -183,7 +203,7 @@ def gsc_section(case: Case, scrs: Sequence[float] = GSC_SCRS,
     out["model_options"] = build_system(first).describe()
     out["dc_bandwidth"] = {"scr": scrs[0], "rows": _dc_bandwidth(first, dc_kp_values)}
     out["symmetrical_pll"] = _pll_variants(off, on, scrs[0])
-    out["time_domain"] = time_domain_check(first)
+    out["time_domain"] = time_domain_check(first, figures)
     return out
 
 

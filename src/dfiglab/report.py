@@ -288,6 +288,17 @@ def _write_figures(out: Path, rep: Reproduction) -> dict[str, str]:
     if rep.fig9_waveform:
         ts, events = rep.fig9_waveform
         files["fig9a"] = _save(plot_timeseries(ts, events), out / "fig9a.png")
+    g = rep.gsc_figure
+    if g.get("scan") is not None and g.get("curves"):
+        scr = g["case"].grid.scr
+        write_frequency_response_csv(out / "gsc_scan.csv", g["scan"], {
+            "case": case_to_dict(g["case"]), "figure": "turbine with its GSC, scan",
+            "dfiglab_version": __version__})
+        files["gsc_scan_csv"] = "gsc_scan.csv"
+        files["gsc_scan"] = _save(plot_fig3(
+            g["curves"], scan=g["scan"],
+            title=rf"Turbine with its grid-side converter, SCR {scr:g}: $Y_{{\alpha\beta}}$ "
+                  "of three models and the time-domain scan"), out / "gsc_scan.png")
     modes = rep.data.get("modes")
     if modes:
         files["modes"] = _save(plot_paper_modes(modes), out / "modes.png")
@@ -414,7 +425,19 @@ def _figure_captions(summary: Mapping[str, Any]) -> list[tuple[str, str]]:
             ("modes", "Three methods, one mode: state-space eigenvalue, zero of det(I + Y Z<sub>g</sub>) "
                       "and GNC crossing for each paper case"),
             ("participation", f"Participation of the K<sub>pPLL</sub> = {kp2:g} p.u. mode (why it "
-                              "is unstable)")]
+                              "is unstable)"),
+            ("gsc_scan", _gsc_caption(summary.get("gsc")))]
+
+
+def _gsc_caption(d: Mapping[str, Any] | None) -> str:
+    td = (d or {}).get("time_domain")
+    if not td:
+        return ""
+    return (f"The turbine with its grid-side converter (not in the paper): markers, the "
+            f"injection scan ({td['scan_points']} points); within "
+            f"{_fmt(td['coupled']['max_error_db'], 2)} dB / {_fmt(td['coupled']['max_error_deg'], 1)}"
+            f" deg of the coupled model, {_fmt(td['uncoupled']['max_error_deg'], 0)} deg from the "
+            "model without the DC-link coupling")
 
 
 def _modes_table(modes: Mapping[str, Any] | None) -> str:

@@ -20,7 +20,7 @@ import numpy as np
 from dfiglab import __version__
 from dfiglab.admittance import admittance_parts_alphabeta
 from dfiglab.emt import SimOptions, simulate_scenario
-from dfiglab.gsc_study import gsc_section
+from dfiglab.gsc_study import gsc_section, turbine_curves
 from dfiglab.io.jsonable import to_jsonable
 from dfiglab.modes import paper_modes_table
 from dfiglab.operating import NoOperatingPointError, max_transfer_scr, operating_point
@@ -147,6 +147,7 @@ class Reproduction:
     fig9_waveform: tuple     # (TimeSeries, events) of the sampled-PLL run
     comparisons: tuple       # Comparison per published row
     data: dict               # the JSON-ready part (see summary())
+    gsc_figure: dict = field(default_factory=dict)   # "scan", "case", "curves" of the GSC check
 
     def summary(self) -> dict:
         """summary.json: plain data (floats, lists, dicts; NaN as None)."""
@@ -399,8 +400,11 @@ def reproduce(case: Case = PAPER_CASE, progress: Callable[[str], None] | None = 
                 scr5_variants=_scr5_variants(case), coupling=_coupling(case, f),
                 pq_plus=_pq_plus(case), pll_corner=_pll_corner(case))
     done(next(steps))
-    data["gsc"] = gsc_section(case)
+    gsc_figure: dict = {}
+    data["gsc"] = gsc_section(case, figures=gsc_figure)
+    if "case" in gsc_figure:
+        gsc_figure["curves"] = turbine_curves(gsc_figure["case"], frequency_axis_fig3())
     done(next(steps))
     data["wall_s"] = time.perf_counter() - t0
     return Reproduction(case, fig3, {"kp_1": g1, "kp_2_57": g257}, fig7_curves, fig8_curves,
-                        waveform, rows, data)
+                        waveform, rows, data, gsc_figure)

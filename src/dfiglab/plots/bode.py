@@ -23,7 +23,7 @@ PART_STYLE = {
 
 
 def plot_fig3(parts: Mapping[str, FrequencyResponse], scan: FrequencyResponse | None = None,
-              f_range_hz: tuple[float, float] = (1.0, 1000.0)) -> Figure:
+              f_range_hz: tuple[float, float] = (1.0, 1000.0), title: str | None = None) -> Figure:
     """Magnitude and phase of the four alpha-beta elements for each part (paper Fig. 3).
 
     Parameters
@@ -35,6 +35,8 @@ def plot_fig3(parts: Mapping[str, FrequencyResponse], scan: FrequencyResponse | 
         Measured points (time-domain scan), overlaid as markers.
     f_range_hz : (float, float)
         Positive-frequency window [Hz], drawn on a log axis.
+    title : str, optional
+        Figure title (default: the paper's Fig. 3).
 
     Returns
     -------
@@ -57,9 +59,9 @@ def plot_fig3(parts: Mapping[str, FrequencyResponse], scan: FrequencyResponse | 
             keep = (scan.f_hz >= f_range_hz[0]) & (scan.f_hz <= f_range_hz[1])
             v = scan.element(e)[keep]
             ax_m.semilogx(scan.f_hz[keep], 20 * np.log10(np.abs(v)), "o", ms=4, mfc="none",
-                          color="tab:orange", label="time-domain scan")
+                          color="black", label="time-domain scan")
             ax_p.semilogx(scan.f_hz[keep], np.degrees(np.angle(v)), "o", ms=4, mfc="none",
-                          color="tab:orange")
+                          color="black")
         ax_m.set_title(rf"$Y_{{{e}}}$")
         ax_m.set_ylabel("magnitude [dB]")
         ax_p.set_ylabel("phase [deg]")
@@ -70,7 +72,8 @@ def plot_fig3(parts: Mapping[str, FrequencyResponse], scan: FrequencyResponse | 
     for ax in axes[-1]:
         ax.set_xlabel("frequency [Hz] (alpha-beta)")
     axes[0, 0].legend(fontsize=8, loc="best")
-    fig.suptitle(r"Admittance $Y_{\alpha\beta}$ of DFIG + RSC with PLL by part (paper Fig. 3, eqs. 9-10)")
+    fig.suptitle(title or r"Admittance $Y_{\alpha\beta}$ of DFIG + RSC with PLL by part "
+                          "(paper Fig. 3, eqs. 9-10)")
     return fig
 
 
