@@ -72,6 +72,25 @@ __all__ = ["machine_currents", "gsc_frame", "gsc_grid_rhs", "gsc_node_rhs", "gsc
 
 
 @jit()
+def hold_through_delay(ctrl, c_d, c_q, buf, col, n, new_d, new_q):
+    """The converter delay of n whole samples: ``ctrl[c_d], ctrl[c_q]`` (the voltage held
+    over the next sample) <- the oldest entry of buffer columns ``col, col + 1``, which
+    shift by one and take the new voltage (n = 0: the new voltage at once). Shared by the
+    RSC (columns 0-1) and the GSC (columns 2-3)."""
+    if n == 0:
+        ctrl[c_d] = new_d
+        ctrl[c_q] = new_q
+        return
+    ctrl[c_d] = buf[0, col]
+    ctrl[c_q] = buf[0, col + 1]
+    for m in range(n - 1):
+        buf[m, col] = buf[m + 1, col]
+        buf[m, col + 1] = buf[m + 1, col + 1]
+    buf[n - 1, col] = new_d
+    buf[n - 1, col + 1] = new_q
+
+
+@jit()
 def machine_currents(p, y, gsc):
     """(i_sd, i_sq, i_rd, i_rq) in the w1 frame from the fluxes: [i_s; i_r] = C [psi_t -
     l_g i_f; psi_r] (C = [[c11, c12], [c12, c22]]); ``gsc`` false (the kernel without the
@@ -181,19 +200,7 @@ def gsc_control(p, y, ctrl, buf, vsd, vsq, th_rsc):
     ctrl[C_XF_D] += p[P_KI_F] * ts * ed
     ctrl[C_XF_Q] += p[P_KI_F] * ts * eq
     # back to the w1 frame with the angle frozen at t_k, through the delay buffer
-    ed_new = amp_b * (co * ud - si * uq)
-    eq_new = amp_b * (si * ud + co * uq)
-    nd = int(p[P_NDELAY_F])
-    if nd == 0:
-        ctrl[C_EA_D] = ed_new
-        ctrl[C_EA_Q] = eq_new
-    else:
-        ctrl[C_EA_D] = buf[0, 2]
-        ctrl[C_EA_Q] = buf[0, 3]
-        for m in range(nd - 1):
-            buf[m, 2] = buf[m + 1, 2]
-            buf[m, 3] = buf[m + 1, 3]
-        buf[nd - 1, 2] = ed_new
-        buf[nd - 1, 3] = eq_new
+    hold_through_delay(ctrl, C_EA_D, C_EA_Q, buf, 2, int(p[P_NDELAY_F]),
+                       amp_b * (co * ud - si * uq), amp_b * (si * ud + co * uq))
     return vd_c, vq_c
 

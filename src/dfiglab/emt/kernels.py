@@ -36,6 +36,7 @@ from dfiglab.emt.gsc_steps import (
     gsc_frame,
     gsc_grid_rhs,
     gsc_node_rhs,
+    hold_through_delay,
     machine_currents,
 )
 from dfiglab.emt.jit import JIT_FLAGS, jit
@@ -345,19 +346,8 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             ctrl[C_XI_D] += kii * ts * ed
             ctrl[C_XI_Q] += kii * ts * eq
         # --- back to the w1 frame with the PLL angle frozen at t_k
-        vrd_new = amp_b * (co * ud - si * uq)
-        vrq_new = amp_b * (si * ud + co * uq)
-        if ndelay == 0:
-            ctrl[C_VA_D] = vrd_new
-            ctrl[C_VA_Q] = vrq_new
-        else:
-            ctrl[C_VA_D] = buf[0, 0]
-            ctrl[C_VA_Q] = buf[0, 1]
-            for m in range(ndelay - 1):
-                buf[m, 0] = buf[m + 1, 0]
-                buf[m, 1] = buf[m + 1, 1]
-            buf[ndelay - 1, 0] = vrd_new
-            buf[ndelay - 1, 1] = vrq_new
+        hold_through_delay(ctrl, C_VA_D, C_VA_Q, buf, 0, ndelay,
+                           amp_b * (co * ud - si * uq), amp_b * (si * ud + co * uq))
         # --- grid-side converter: its controller at t_k (frame angle of t_k), new e_f
         if gsc:
             vqg_c = gsc_control(p, y, ctrl, buf, vsd, vsq, th)[1]
@@ -490,8 +480,10 @@ GSC_ON = False
 :func:`kernels_for`; numba freezes it as a compile-time constant, so the kernel without the
 GSC carries none of its code)."""
 
-_GSC_STEPS = (machine_currents, gsc_frame, gsc_grid_rhs, gsc_node_rhs, gsc_control)
-"""The grid-side converter's step functions (:mod:`dfiglab.emt.gsc_steps`) in the loop."""
+_GSC_STEPS = (machine_currents, gsc_frame, gsc_grid_rhs, gsc_node_rhs, gsc_control,
+              hold_through_delay)
+"""The step functions of :mod:`dfiglab.emt.gsc_steps` in the loop (GSC and the shared delay
+buffer): part of the cache fingerprint, numba does not see changes in callees."""
 
 
 def _fingerprint(*fns) -> str:
