@@ -64,10 +64,12 @@ def run_kernel_after_phase_step(case, n: int = 200, phase_deg: float = 2.0):
     p = pack_params(case, op, SimOptions(substeps=4), grid_phase_rad=phase)
     st = initial_state(case, p, op)
     y, ctrl, buf = st.y.copy(), st.ctrl.copy(), st.buf.copy()
-    out = np.zeros((n, K.N_REC))
+    gsc = case.gsc.enabled                 # the GSC's kernel records more columns
+    out = np.zeros((n, K.N_REC_GSC if gsc else K.N_REC))
     info = np.zeros(4, np.int64)
     assert K.run_samples(y, ctrl, buf, p, np.zeros(0), np.zeros((0, 2)), 0, n, 1, out,
-                         0, 0, np.zeros((0, 4)), info, *kernel_steps(case)) == K.ST_OK
+                         0, 0, np.zeros((0, 6 if gsc else 4)), info,
+                         *kernel_steps(case)) == K.ST_OK
     return p, st, out, phase
 
 

@@ -21,7 +21,6 @@ from dfiglab.emt import SimEvent, SimOptions, simulate_case
 from dfiglab.emt import kernels as K
 from dfiglab.emt.model import (
     currents,
-    initial_state,
     kernel_steps,
     pack_params,
     simulation_case,
@@ -81,16 +80,8 @@ def _reference_rhs(case, v_r_sync, e_f_sync, phase_rad):
 
 
 def _run_kernel(case, n, phase_deg=2.0):
-    op = simulation_operating_point(case)
-    phase = math.radians(phase_deg)
-    p = pack_params(case, op, SimOptions(substeps=4), grid_phase_rad=phase)
-    st = initial_state(case, p, op)
-    y, ctrl, buf = st.y.copy(), st.ctrl.copy(), st.buf.copy()
-    out = np.zeros((n, K.N_REC_GSC))
-    info = np.zeros(4, np.int64)
-    assert K.run_samples(y, ctrl, buf, p, np.zeros(0), np.zeros((0, 2)), 0, n, 1, out,
-                         0, 0, np.zeros((0, 6)), info, *kernel_steps(case)) == K.ST_OK
-    return p, st, out, phase
+    from tests.test_emt_kernel import run_kernel_after_phase_step
+    return run_kernel_after_phase_step(case, n, phase_deg)
 
 
 @pytest.mark.parametrize("updates", [
