@@ -43,8 +43,8 @@ def _uncoupled_model(case, f_hz):
 
 
 def test_scan_of_the_turbine_matches_the_coupled_model_not_the_uncoupled_one():
-    # measured: 0.16 dB / 1.6 deg against the coupled model; 4.7 dB / 102 deg against the
-    # model without the DC-link coupling; 7.9 dB / 108 deg against the stator path alone
+    # measured: 0.15 dB / 0.8 deg against the coupled model; 4.6 dB / 104 deg against the
+    # model without the DC-link coupling; 7.9 dB / 110 deg against the stator path alone
     r = frequency_scan(CASE, ScanSpec(f_hz=F_HZ, tones_per_run=1))
     assert not r.failed
     db, deg = _worst(r.response, model_for_scan(CASE, r.response.f_hz))

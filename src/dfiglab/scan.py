@@ -86,7 +86,9 @@ class ScanSpec:
     f_hz : scan frequencies (stationary frame) [Hz], each a multiple of ``resolution_hz``.
     amplitude_pu : amplitude of each injected tone [p.u. of rated voltage].
     resolution_hz : frequency grid; the measurement window is 1/resolution_hz [s].
-    settle_s : simulated time before the window (transient of the injection).
+    settle_s : simulated time before the window (transient of the injection) [s]; None
+        (default): 0.6 s for the stator path, 3 s with the grid-side converter (its slow
+        DC-link and stator-flux transients: at 1 Hz the 0.6 s default leaves 9 deg on Y21).
     tones_per_run : scan frequencies sharing one run (multi-tone); None (default): 6 for the
         stator path, 1 with the grid-side converter (its DC link multiplies voltage and
         current, p = v . i, so two tones mix at their difference frequency: docs/scan.md).
@@ -102,7 +104,7 @@ class ScanSpec:
     f_hz: tuple[float, ...] = field(default_factory=lambda: tuple(default_scan_frequencies()))
     amplitude_pu: float = 0.005
     resolution_hz: float = 1.0
-    settle_s: float = 0.6
+    settle_s: float | None = None
     tones_per_run: int | None = None
     pll: str | None = None
     pcc_voltage: str = "exact"
@@ -120,7 +122,7 @@ class ScanSpec:
         if not 0 < self.resolution_hz <= 10:
             raise ParameterError(f"scan.resolution_hz: {self.resolution_hz!r} is out of range, "
                                  "allowed (0, 10]")
-        if not 0 <= self.settle_s <= 10:
+        if self.settle_s is not None and not 0 <= self.settle_s <= 10:
             raise ParameterError(f"scan.settle_s: {self.settle_s!r} is out of range, allowed [0, 10]")
         if self.tones_per_run is not None and (
                 isinstance(self.tones_per_run, bool) or not isinstance(self.tones_per_run, int)
@@ -138,10 +140,12 @@ class ScanSpec:
         return 1.0 / self.resolution_hz
 
     def for_case(self, case: Case) -> ScanSpec:
-        """This spec with ``tones_per_run`` resolved for ``case`` (see the field)."""
-        if self.tones_per_run is not None:
-            return self
-        return replace(self, tones_per_run=1 if case.gsc.enabled else 6)
+        """This spec with ``tones_per_run`` and ``settle_s`` resolved for ``case`` (see the
+        fields)."""
+        gsc = case.gsc.enabled
+        return replace(self,
+                       tones_per_run=self.tones_per_run or (1 if gsc else 6),
+                       settle_s=(3.0 if gsc else 0.6) if self.settle_s is None else self.settle_s)
 
 
 @dataclass(frozen=True)

@@ -64,7 +64,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--amplitude", type=float, default=0.005, help="tone amplitude [p.u.]")
     p.add_argument("--resolution", type=float, default=1.0,
                    help="frequency grid [Hz]; the window is 1/resolution s (default 1)")
-    p.add_argument("--settle", type=float, default=0.6, help="settling time [s]")
+    p.add_argument("--settle", type=float, default=None,
+                   help="settling time [s] (default 0.6; 3 with the grid-side converter)")
     p.add_argument("--tones-per-run", type=int, default=None,
                    help="multi-tone injection (default 6; 1 with gsc.enabled: the DC link's "
                         "product p_r = v_r . i_r mixes tones, docs/scan.md)")
