@@ -9,7 +9,10 @@ frequencies ``s`` [rad/s]; the derivation and the choices are in docs/gsc.md::
     current PI  du^c = G_ci (di_f^c - di_ref),  di_f^c = di_f - G^f dv   (i_f flows into
                 the GSC: a higher e lowers i_f, so the PI acts on i_f - i_ref)
     DC voltage  di_ref,d = -G_dc dv_dc
-    q axis      di_ref,q = 0 (reactive_power) | -G_ac [(I - G^v) dv]_d (ac_voltage)
+    q axis      di_ref,q = 0 (reactive_power) | -G_ac [(I - G^v) dv + F_g u_g + F_r u_r]_d
+                (ac_voltage: the PI reads v_s(t_k^-), ``u_g = du^c + G^e dv`` the GSC's and
+                ``u_r = T_vr / G_d dv`` the RSC's controller output, F_x = D_x (e^{-(n_x +
+                1/2) s T_s} - G_dx), :func:`pcc_jump_coefficients`; docs/gsc.md)
     DC link     2 H_c s dv_dc = dp_g - dp_r,  dp_g = e_0^T di_f + i_f0^T de,
                 dp_r = (v_r0^T T_ir + i_r0^T T_vr) dv                 (the coupling)
 
@@ -42,12 +45,14 @@ from dfiglab.admittance import (
     rotor_response_s,
     symmetric_axis_hz,
 )
+from dfiglab.grid import grid_rl
 from dfiglab.operating import OperatingPoint
 from dfiglab.params import Case, ParameterError, with_overrides
 from dfiglab.pcc import CaseModel
 from dfiglab.pll import pll_model, pll_q_column
 
-__all__ = ["GscDevice", "GscResponse", "gsc_response_s", "gsc_pll_case", "check_gsc_case"]
+__all__ = ["GscDevice", "GscResponse", "gsc_response_s", "gsc_pll_case", "check_gsc_case",
+           "pcc_jump_coefficients", "ac_measurement_feedthrough"]
 
 _N = 6
 """Unknowns of the GSC loop: di_f (2), du^c (2), di_ref,d, di_ref,q."""
@@ -70,6 +75,68 @@ def check_gsc_case(case: Case) -> None:
             f"pll.discretization: {case.pll.discretization!r} cannot be combined with "
             "gsc.enabled = true (its measurement model is the stator path's alone); allowed "
             "with the GSC: a PLL type that reads the PCC voltage, e.g. continuous")
+
+
+def pcc_jump_coefficients(case: Case) -> tuple[float, float]:
+    """(D_g, D_r): the jump of the PCC voltage per unit step of the GSC's held voltage e_f
+    and of the RSC's held rotor voltage v_r (dimensionless, the same on d and q).
+
+    From the node formula of docs/gsc.md, ``v_s (1 + b) = A + b (e_f + ...)``, ``b = l_g (1 -
+    c_11 l_g) / l_f``, in which ``A`` holds ``-l_g c_12 psi_r'`` and ``psi_r' = v_r - ...``:
+    ``D_g = b / (1 + b)``, ``D_r = -l_g c_12 / (1 + b)``, with ``c_11 = l_r / det``, ``c_12 =
+    -l_m / det``, ``det = (l_s + l_g) l_r - l_m^2`` and ``l_g`` the line without its series
+    capacitor (whose voltage does not jump). Without the GSC (b = 0) ``D_r`` is the stator
+    path's ``D`` of :meth:`dfiglab.pll.SampledSrfPll.measurement_feedthrough`.
+
+    Parameters
+    ----------
+    case : Case
+
+    Returns
+    -------
+    (float, float)
+    """
+    m, wb = case.machine, case.bases.omega_rad_s
+    l_s, l_r, l_m = m.l_s_pu / wb, m.l_r_pu / wb, m.l_m_pu / wb
+    l_g = grid_rl(case)[1]
+    l_f = case.gsc.l_f_pu / wb
+    det = (l_s + l_g) * l_r - l_m**2
+    b = l_g * (1.0 - l_r / det * l_g) / l_f
+    return b / (1.0 + b), l_g * l_m / det / (1.0 + b)
+
+
+def _gsc_delay_case(case: Case) -> Case:
+    return with_overrides(case, {"converter.delay_samples": case.gsc.delay_samples})
+
+
+def ac_measurement_feedthrough(case: Case, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F_g, F_r), each (n,): the AC-voltage PI's left-limit measurement of the PCC voltage,
+    ``v_meas = v_s + F_g u_g + F_r u_r`` (u_g, u_r the GSC's and the RSC's controller output
+    in the system frame, ``e_f = G_dg u_g``, ``v_r = G_d u_r``).
+
+    ``F_x = D_x (e^{-(n_x + 1/2) s T_s} - G_dx)``: at t_k^- the converter holds u_{k-n-1}
+    (delay_samples = n + 1/2), the averaged model has G_dx u (docs/gsc.md, "Sampled
+    AC-voltage measurement"; the stator path's analogue is
+    :meth:`dfiglab.pll.SampledSrfPll.measurement_feedthrough`). Both vanish at s = 0 and as
+    T_s -> 0.
+
+    Parameters
+    ----------
+    case : Case
+    s : ndarray, shape (n,)
+        Complex dq frequencies [rad/s].
+
+    Returns
+    -------
+    (ndarray, ndarray), each shape (n,)
+    """
+    s = np.asarray(s, dtype=complex)
+    d_g, d_r = pcc_jump_coefficients(case)
+    ts = case.converter.sample_time_s
+    f_g = d_g * (np.exp(-(case.gsc.delay_samples + 0.5) * ts * s)
+                 - delay(_gsc_delay_case(case), s))
+    f_r = d_r * (np.exp(-(case.converter.delay_samples + 0.5) * ts * s) - delay(case, s))
+    return f_g, f_r
 
 
 def _frame(pll, x_d0: float, x_q0: float, h: np.ndarray) -> np.ndarray:
@@ -114,7 +181,7 @@ def _loop_matrix(case: Case, op: OperatingPoint, s: np.ndarray):
     g_v = _frame(pll, op.v_sd0, op.v_sq0, h)
     g_f = _frame(pll, op.i_fd0, op.i_fq0, h)
     g_e = _frame(pll, op.e_fd0, op.e_fq0, h)
-    gdg = delay(with_overrides(case, {"converter.delay_samples": g.delay_samples}), s)
+    gdg = delay(_gsc_delay_case(case), s)
     ci_inv = _pi_inverse(g.kp_i, g.ki_i, s)
     dc_inv = _pi_inverse(g.dc_kp, g.dc_ki, s)
     h_c = case.gsc_dc_time_constant_s
@@ -142,9 +209,12 @@ def _loop_matrix(case: Case, op: OperatingPoint, s: np.ndarray):
     b_p[:, 4, 0] = 1.0
     # row 5, q axis
     if g.q_control == "ac_voltage":
-        # G_ac^-1 di_ref,q = -[(I - G^v) dv]_d
+        # G_ac^-1 di_ref,q = -[(I - G^v) dv + F_g u_g]_d (- F_r [u_r]_d, added by the caller)
+        # with u_g = du^c + G^e dv: the sampled measurement closes a loop through du^c_d
+        f_g = ac_measurement_feedthrough(case, s)[0]
         a[:, 5, 5] = _pi_inverse(g.ac_kp, g.ac_ki, s)
-        b[:, 5, :] = -(eye - g_v)[:, 0, :]
+        a[:, 5, 2] = f_g
+        b[:, 5, :] = -(eye - g_v)[:, 0, :] - f_g[:, None] * g_e[:, 0, :]
     else:
         a[:, 5, 5] = 1.0
     return a, b, b_p, dc_inv
@@ -176,11 +246,18 @@ def gsc_response_s(case: Case, op: OperatingPoint, s: np.ndarray, coupled: bool 
             "the GSC's AC-voltage PI (gsc.q_control = ac_voltage, gsc.ac_ki > 0) has a pole "
             "at dq 0 (alpha-beta f_1): do not evaluate exactly there")
     a, b, b_p, dc_inv = _loop_matrix(case, op, s)
+    ac = case.gsc.q_control == "ac_voltage"
+    if coupled or ac:
+        t_vr, t_ir = rotor_response_s(case, s, op)
+    if ac:
+        # the RSC's held voltage in the AC PI's sample: -F_r [u_r]_d, u_r = T_vr / G_d dv
+        f_r = ac_measurement_feedthrough(case, s)[1]
+        b = b.copy()
+        b[:, 5, :] -= (f_r / delay(case, s))[:, None] * t_vr[:, 0, :]
     # one factorisation for both right-hand sides: z = z_0 - z_p dp_r
     z_all = np.linalg.solve(a, np.concatenate([b, b_p], axis=2))
     z0, z_p = z_all[:, :, 0:2], z_all[:, :, 2:3]
     if coupled:
-        t_vr, t_ir = rotor_response_s(case, s, op)
         v_r0 = np.array([op.v_rd0, op.v_rq0])
         i_r0 = np.array([op.i_rd0, op.i_rq0])
         dp_r = np.einsum("k,nkj->nj", v_r0, t_ir) + np.einsum("k,nkj->nj", i_r0, t_vr)
@@ -202,16 +279,25 @@ def _has_voltage_integrator(case: Case) -> bool:
 def _loop_rhp_zeros(case: Case, op: OperatingPoint) -> int:
     """RHP zeros of det A (the GSC's own poles) by the winding along the dq axis, each row
     divided by a stable scalar of its growth so that det -> a constant at +-j inf (the q
-    row, a scalar without RHP zeros, taken out)."""
-    l_f = case.gsc.l_f_pu / case.bases.omega_rad_s
+    row multiplied by G_ac, which has no RHP zero or pole)."""
+    g = case.gsc
+    l_f = g.l_f_pu / case.bases.omega_rad_s
 
     def fn(f):
         s = 2j * np.pi * f
         a = _loop_matrix(case, op, s)[0]
-        # row 5 holds only G_ac^-1 = s/(K_p s + K_i) (AC-voltage mode): det A = G_ac^-1 x the
-        # minor, and G_ac^-1 has no RHP zero (its zero at s = 0 is the declared axis pole)
+        # AC-voltage mode: row 5 is (F_g in column 2, G_ac^-1 = s/(K_p s + K_i) in column 5);
+        # times G_ac = K_p + K_i/s it is (F_g G_ac, 1), regular at s = 0 (the declared axis
+        # pole) since F_g(0) = 0 with F_g/s -> -D_g T_s/2 (every delay model has G_d'(0) =
+        # -tau); G_ac's zero -K_i/K_p is in the LHP, so the RHP count is unchanged
         a[:, 5, :] = 0.0
         a[:, 5, 5] = 1.0
+        if g.q_control == "ac_voltage":
+            f_g = ac_measurement_feedthrough(case, s)[0]
+            s0 = np.abs(s) < 1e-9
+            f_over_s = np.where(s0, -0.5 * pcc_jump_coefficients(case)[0]
+                                * case.converter.sample_time_s, f_g / np.where(s0, 1.0, s))
+            a[:, 5, 2] = g.ac_kp * f_g + g.ac_ki * f_over_s
         scale = np.ones((s.shape[0], _N), dtype=complex)
         scale[:, 0:2] = (l_f * (s + 1e3))[:, None]
         scale[:, 4] = (s + 1e3) / 1e3
