@@ -59,7 +59,7 @@ def test_scan_of_the_turbine_matches_the_coupled_model_not_the_uncoupled_one():
 
 def test_scan_with_own_pll_and_ac_voltage_control():
     # the GSC's own PLL (2x the gains) and the AC-voltage PI on |v_PCC|, to 200 Hz at the
-    # paper's T_s = 0.1 ms: measured 0.26 dB / 3.3 deg (vs 8.4 dB / 111 deg for the model
+    # paper's T_s = 0.1 ms: measured 0.14 dB / 1.9 deg (vs 8.4 dB / 111 deg for the model
     # of the default GSC)
     c = with_overrides(CASE, {"gsc.pll": "own", "gsc.pll_kp_pu": 2.0, "gsc.pll_ki_pu": 2.0,
                               "gsc.q_control": "ac_voltage"})
@@ -72,17 +72,36 @@ def test_scan_with_own_pll_and_ac_voltage_control():
     assert db_o > 1.0 or deg_o > 10.0, (db_o, deg_o)
 
 
-def test_ac_voltage_control_to_1_khz_is_a_sampling_effect():
-    # ac_voltage at T_s = 0.1 ms: Y12/Y21 off by 0.6 dB / 6 deg at 500 Hz and 1.9 dB /
-    # 5.6 deg at 1 kHz (the AC PI reads v_s(t_k^-) with a proportional path to e_f, and
-    # v_s steps at every hold update; the continuous model omits it). The same delay
-    # sampled at 50 kHz: 0.4 dB / 0.6 deg at 1 kHz
-    c = with_overrides(CASE, {"gsc.q_control": "ac_voltage", "converter.sample_time_s": 2e-5,
-                              "converter.delay_samples": 7.5, "gsc.delay_samples": 7.5})
-    r = frequency_scan(c, ScanSpec(f_hz=(200.0, 1000.0), tones_per_run=1))
-    assert not r.failed
-    db, deg = _worst(r.response, model_for_scan(c, r.response.f_hz))
-    assert db < TOL_DB and deg < TOL_DEG, (db, deg)
+def test_ac_voltage_control_to_1_khz_is_a_sampling_effect(monkeypatch):
+    # the AC PI reads v_s(t_k^-), and v_s steps at every hold update of e_f and v_r; the
+    # model's sampled measurement v_meas = v_s + F_g u_g + F_r u_r (docs/gsc.md) closes it.
+    # Measured at T_s = 0.1 ms, 500 Hz + 1 kHz: 0.17 dB / 0.8 deg (continuous measurement:
+    # 1.9 dB / 5.8 deg on Y12/Y21); the same delay sampled at 50 kHz: 0.005 dB / 0.03 deg
+    # (continuous measurement 0.39 dB / 0.55 deg)
+    import dfiglab.gsc as gsc_mod
+
+    orig = gsc_mod.ac_measurement_feedthrough
+
+    def continuous(case, s):
+        return tuple(np.zeros_like(f) for f in orig(case, s))
+
+    slow = with_overrides(CASE, {"gsc.q_control": "ac_voltage"})
+    fast = with_overrides(slow, {"converter.sample_time_s": 2e-5,
+                                 "converter.delay_samples": 7.5, "gsc.delay_samples": 7.5})
+    worst = {}
+    for name, c in (("slow", slow), ("fast", fast)):
+        r = frequency_scan(c, ScanSpec(f_hz=(500.0, 1000.0), tones_per_run=1))
+        assert not r.failed
+        worst[name] = _worst(r.response, model_for_scan(c, r.response.f_hz))
+        with monkeypatch.context() as m:
+            m.setattr(gsc_mod, "ac_measurement_feedthrough", continuous)
+            worst[name + "_cont"] = _worst(r.response, model_for_scan(c, r.response.f_hz))
+    db, deg = worst["slow"]
+    assert db < 0.5 and deg < 2.0, worst
+    assert worst["slow_cont"][0] > 1.5, worst          # the continuous measurement misses
+    db, deg = worst["fast"]
+    assert db < 0.05 and deg < 0.3, worst              # and the gap shrinks with T_s
+    assert worst["fast_cont"][0] > 5 * db, worst
 
 
 @pytest.mark.slow
@@ -90,7 +109,7 @@ def test_scan_of_the_turbine_dense():
     f = tuple(float(x) for x in (3, 5, 7, 10, 14, 19, 26, 35, 41, 44, 47, 53, 56, 62, 70, 85,
                                  110, 150, 210, 300, 420, 600, 800, 1000))
     for upd, f_max in (({}, 1000.0), ({"gsc.pll": "own"}, 1000.0),
-                       ({"gsc.q_control": "ac_voltage"}, 200.0)):
+                       ({"gsc.q_control": "ac_voltage"}, 1000.0)):
         c = with_overrides(CASE, upd)
         r = frequency_scan(c, ScanSpec(f_hz=tuple(x for x in f if x <= f_max),
                                        tones_per_run=1))
