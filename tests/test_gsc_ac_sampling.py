@@ -2,8 +2,8 @@
 AC-voltage measurement"): with three inductive branches at the PCC the voltage jumps at
 every hold update of e_f and v_r, so the PI's input is v_meas = v_s + F_g u_g + F_r u_r,
 F_x = D_x (e^{-(n_x + 1/2) s T_s} - G_dx). Checked against the simulator (injection scan,
-the PCC-voltage jump of the kernel's node formula), in the limit T_s -> 0, and the GSC's
-open-loop count against an independent rectangle contour.
+the PCC-voltage jump of the kernel's node formula, the critical AC-voltage gain), in the
+limit T_s -> 0, and the GSC's open-loop count against an independent rectangle contour.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import pytest
 
 import dfiglab.gsc as gsc_mod
 from dfiglab import PAPER_CASE, with_overrides
+from dfiglab.boundary import critical_value
 from dfiglab.emt import kernels as K
 from dfiglab.emt.model import (
     SimOptions,
@@ -31,6 +32,7 @@ from dfiglab.gsc import (
 )
 from dfiglab.operating import operating_point
 from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan, scan_errors
+from dfiglab.subsync import emt_growth_rate
 
 CASE = with_overrides(PAPER_CASE, {"grid.scr": 2.5, "gsc.enabled": True,
                                    "gsc.q_control": "ac_voltage"})
@@ -67,6 +69,28 @@ def test_scan_with_ac_voltage_control_matches_to_1_khz(updates, monkeypatch):
     assert db_c > 1.5 and deg_c > TOL_DEG, (db_c, deg_c)
 
 
+def _kernel_jumps(case):
+    """(J_g, J_r), each (2, 2): the kernel's PCC voltage (d, q) per unit step of the held
+    e_f (d, q) and v_r (d, q), at the initial state of ``case`` (a simulation case)."""
+    op = simulation_operating_point(case)
+    p = pack_params(case, op, SimOptions())
+    st = initial_state(case, p, op)
+    rhs = kernel_steps(case)[0]
+    gsc = bool(p[K.P_GSC])
+    vr = np.array([st.ctrl[K.C_VA_D], st.ctrl[K.C_VA_Q]])
+    ef = np.array([st.ctrl[K.C_EA_D], st.ctrl[K.C_EA_Q]]) if gsc else np.zeros(2)
+
+    def vs(vr_, ef_):
+        dy = np.zeros_like(st.y)
+        return np.array(K.plant_rhs(0.0, st.y.copy(), *vr_, p, np.zeros(0), np.zeros((0, 2)),
+                                    dy, rhs, ef=tuple(ef_)))
+
+    v0, h = vs(vr, ef), 1e-3
+    j_g = np.array([(vs(vr, ef + h * e) - v0) / h for e in np.eye(2)]).T if gsc else None
+    j_r = np.array([(vs(vr + h * e, ef) - v0) / h for e in np.eye(2)]).T
+    return j_g, j_r
+
+
 def test_jump_coefficients_against_the_kernel():
     """Step one converter's held voltage at a fixed plant state: the PCC voltage of the
     kernel's node formula jumps by D_g (e_f) or D_r (v_r) times the step, on d and q alike
@@ -79,40 +103,14 @@ def test_jump_coefficients_against_the_kernel():
             "grid.x_over_r": float(rng.uniform(3.0, 20.0)),
             "grid.series_compensation": float(rng.choice([0.0, 0.3]))}
         case = simulation_case(with_overrides(CASE, upd))
-        op = simulation_operating_point(case)
-        p = pack_params(case, op, SimOptions())
-        st = initial_state(case, p, op)
-        rhs = kernel_steps(case)[0]
-        vr = (st.ctrl[K.C_VA_D], st.ctrl[K.C_VA_Q])
-        ef = (st.ctrl[K.C_EA_D], st.ctrl[K.C_EA_Q])
-        none = (np.zeros(0), np.zeros((0, 2)))
-
-        def vs(vr_, ef_):
-            dy = np.zeros_like(st.y)
-            return np.array(K.plant_rhs(0.0, st.y.copy(), *vr_, p, *none, dy, rhs, ef=ef_))
-
-        v0 = vs(vr, ef)
+        j_g, j_r = _kernel_jumps(case)
         d_g, d_r = pcc_jump_coefficients(case)
-        for k in (0, 1):
-            step = np.zeros(2)
-            step[k] = 1e-3
-            jump_g = (vs(vr, tuple(np.add(ef, step))) - v0) / 1e-3
-            jump_r = (vs(tuple(np.add(vr, step)), ef) - v0) / 1e-3
-            np.testing.assert_allclose(jump_g, d_g * step / 1e-3, rtol=1e-8, atol=1e-10)
-            np.testing.assert_allclose(jump_r, d_r * step / 1e-3, rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(j_g, d_g * np.eye(2), rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(j_r, d_r * np.eye(2), rtol=1e-8, atol=1e-10)
     # the stator path alone: D = l_g l_m / ((l_s + l_g) l_r - l_m^2), its kernel's jump
-    off = simulation_case(with_overrides(CASE, {"gsc.enabled": False}))
-    op = simulation_operating_point(off)
-    p = pack_params(off, op, SimOptions())
-    st = initial_state(off, p, op)
-    rhs = kernel_steps(off)[0]
-    vr = np.array([st.ctrl[K.C_VA_D], st.ctrl[K.C_VA_Q]])
-    dy = np.zeros_like(st.y)
-    v0 = np.array(K.plant_rhs(0.0, st.y.copy(), *vr, p, np.zeros(0), np.zeros((0, 2)), dy,
-                              rhs))
-    v1 = np.array(K.plant_rhs(0.0, st.y.copy(), *(vr + [1e-3, 0.0]), p, np.zeros(0),
-                              np.zeros((0, 2)), dy, rhs))
-    d_stator = (v1 - v0)[0] / 1e-3
+    j_r = _kernel_jumps(simulation_case(with_overrides(CASE, {"gsc.enabled": False})))[1]
+    d_stator = j_r[0, 0]
+    np.testing.assert_allclose(j_r, d_stator * np.eye(2), rtol=1e-8, atol=1e-10)
     # with the GSC: D_r = D (1 - D_g), the filter branch takes its share of the jump
     d_g, d_r = pcc_jump_coefficients(simulation_case(CASE))
     assert d_r / (1.0 - d_g) == pytest.approx(d_stator, rel=1e-9)
@@ -136,9 +134,7 @@ def test_limit_of_a_fast_sample_is_the_continuous_measurement(monkeypatch):
             np.testing.assert_allclose(f_r, -0.5 * d_r * s * ts, rtol=0.02)
         y = gsc_response_s(c, op, s).admittance
         with monkeypatch.context() as m:
-            orig = gsc_mod.ac_measurement_feedthrough
-            m.setattr(gsc_mod, "ac_measurement_feedthrough",
-                      lambda case, s_: tuple(np.zeros_like(f) for f in orig(case, s_)))
+            _continuous_measurement(m)
             y_c = gsc_response_s(c, op, s).admittance
         gaps.append(np.max(np.abs(y - y_c)) / np.max(np.abs(y_c)))
     assert 0.01 < gaps[0] < 0.1, gaps                       # measured 0.028
@@ -206,3 +202,32 @@ def test_open_loop_count_against_a_rectangle_contour(updates, unstable, monkeypa
     if updates.get("gsc.ac_kp") == 300.0:
         _continuous_measurement(monkeypatch)
         assert _rectangle_count(case, op) == 0
+
+
+def _emt_unstable(case):
+    """As tests/test_gsc_emt_scan.py: growth of ln RMS(P) over 3-8 s after a 0.1 deg phase
+    step above -0.1/s (stable runs decay with the slow stator-flux mode, about -0.5/s)."""
+    g = emt_growth_rate(case, duration_s=8.0, fit_start_s=3.0)
+    return g.diverged or g.growth_per_s > -0.1
+
+
+@pytest.mark.parametrize("ts", [1e-4, 2e-4])
+def test_critical_ac_gain_gnc_vs_emt(ts, monkeypatch):
+    # the GNC's critical gsc.ac_kp with the sampled measurement vs the simulator's
+    # (bisection to 0.2 %): T_s 0.1 ms 9.671 vs 9.683 (-0.1 %), T_s 0.2 ms 6.730 vs 6.755
+    # (-0.4 %); with the continuous measurement 9.402 (-2.9 %) and 6.404 (-5.2 %)
+    case = with_overrides(CASE, {"converter.sample_time_s": ts})
+    c_rs = with_overrides(case, {"model.include_stator_resistance": True})
+    cv = critical_value(c_rs, "gsc.ac_kp", 0.5, 100.0, tol=1e-3, n_scan=12)
+    assert cv.status == "found" and cv.stable_side == "below", cv
+    kc = cv.critical
+    assert not _emt_unstable(with_overrides(case, {"gsc.ac_kp": 0.99 * kc}))
+    assert _emt_unstable(with_overrides(case, {"gsc.ac_kp": 1.01 * kc}))
+    # the continuous measurement calls the stable run at 0.99 kc unstable
+    _continuous_measurement(monkeypatch)
+    gsc_mod._loop_rhp_zeros.cache_clear()
+    try:
+        cv0 = critical_value(c_rs, "gsc.ac_kp", 0.5, 100.0, tol=1e-3, n_scan=12)
+    finally:
+        gsc_mod._loop_rhp_zeros.cache_clear()
+    assert cv0.status == "found" and cv0.critical < 0.98 * kc, (cv0, kc)

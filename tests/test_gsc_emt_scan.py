@@ -160,7 +160,8 @@ def test_own_gsc_pll_keeps_the_turbine_stable_in_both_methods():
                                      {"gsc.q_control": "ac_voltage"}])
 def test_critical_pll_gain_gnc_vs_emt_within_2_percent(updates):
     # measured: GNC 5.609 / EMT 5.604 (SCR 2.5); GNC 5.415 / EMT 5.409 (SCR 3, GSC Q_ref
-    # 0.2 p.u.): -0.1 % both; ac_voltage: GNC 6.468 / EMT 6.484, +0.25 %; the EMT bracket
+    # 0.2 p.u.): -0.1 % both; ac_voltage: GNC 6.482 / EMT 6.484, +0.03 % (6.468, +0.25 %, with
+    # the continuous AC-voltage measurement, docs/gsc.md); the EMT bracket
     # 0.35 % wide
     case = with_overrides(CASE, updates)
     kc = _gnc_critical_kp(case)
