@@ -362,4 +362,7 @@ class GscDevice(CaseModel):
              "gsc_delay_samples": g.delay_samples}
         if g.pll == "own":
             d.update(gsc_pll_kp_pu=g.pll_kp_pu, gsc_pll_ki_pu=g.pll_ki_pu)
+        if g.q_control == "ac_voltage":
+            # the AC PI's input: v_s(t_k^-), the held converter voltages' jumps included
+            d["gsc_ac_measurement"] = "sampled"
         return d
