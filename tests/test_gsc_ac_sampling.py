@@ -30,9 +30,11 @@ from dfiglab.gsc import (
     gsc_response_s,
     pcc_jump_coefficients,
 )
-from dfiglab.operating import operating_point
+from dfiglab.operating import NoOperatingPointError, operating_point
 from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan, scan_errors
+from dfiglab.stability import generalized_nyquist
 from dfiglab.subsync import emt_growth_rate
+from dfiglab.system import build_system
 
 CASE = with_overrides(PAPER_CASE, {"grid.scr": 2.5, "gsc.enabled": True,
                                    "gsc.q_control": "ac_voltage"})
@@ -231,3 +233,45 @@ def test_critical_ac_gain_gnc_vs_emt(ts, monkeypatch):
     finally:
         gsc_mod._loop_rhp_zeros.cache_clear()
     assert cv0.status == "found" and cv0.critical < 0.98 * kc, (cv0, kc)
+
+
+def _random_stable_cases(n, seed):
+    """Seeded ac_voltage turbines the GNC calls stable (a scan needs a steady state to
+    measure): random grid, filter, both delays, AC and PLL gains, sample time."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        u = {"grid.scr": float(rng.uniform(2.5, 6.0)),
+             "grid.x_over_r": float(rng.choice([5.0, 10.0, 1e3])),
+             "gsc.l_f_pu": float(rng.uniform(0.1, 0.5)),
+             "gsc.delay_samples": float(rng.choice([0.5, 1.5, 2.5])),
+             "converter.delay_samples": float(rng.choice([0.5, 1.5, 2.5])),
+             "gsc.ac_kp": float(np.exp(rng.uniform(np.log(0.2), np.log(5.0)))),
+             "gsc.pll": str(rng.choice(["shared", "own"])),
+             "gsc.pll_kp_pu": float(rng.uniform(0.5, 3.0)),
+             "converter.sample_time_s": float(rng.choice([1e-4, 1.5e-4])),
+             "gsc.ac_voltage_ref_pu": float(rng.uniform(0.97, 1.03))}
+        u["gsc.ac_ki"] = 100.0 * u["gsc.ac_kp"]
+        c = with_overrides(CASE, u)
+        try:
+            sy = build_system(with_overrides(c, {"model.include_stator_resistance": True}))
+        except NoOperatingPointError:
+            continue
+        if generalized_nyquist(sy.device, sy.grid).stable:
+            out.append(c)
+    return out
+
+
+def test_scan_matches_on_seeded_random_ac_voltage_turbines(monkeypatch):
+    # measured (seed 5, 7 points 5 Hz - 1 kHz): 0.69 / 0.15 / 0.59 / 0.38 dB, at most
+    # 1.8 deg; the continuous measurement 1.4 / 0.99 / 0.63 / 2.7 dB, 6.7 - 13.6 deg
+    f = (5.0, 13.0, 45.0, 90.0, 200.0, 500.0, 1000.0)
+    for c in _random_stable_cases(4, 5):
+        r = frequency_scan(c, ScanSpec(f_hz=f, tones_per_run=1))
+        assert not r.failed
+        db, deg = _worst(r.response, model_for_scan(c, r.response.f_hz))
+        assert db < TOL_DB and deg < TOL_DEG, (c.gsc, db, deg)
+        with monkeypatch.context() as m:
+            _continuous_measurement(m)
+            deg_c = _worst(r.response, model_for_scan(c, r.response.f_hz))[1]
+        assert deg_c > 2.0 * deg, (c.gsc, deg, deg_c)
