@@ -58,8 +58,8 @@ def _continuous_measurement(monkeypatch):
 @pytest.mark.parametrize("updates", [{}, {"gsc.pll": "own", "gsc.pll_kp_pu": 2.0,
                                           "gsc.pll_ki_pu": 2.0}], ids=["shared", "own"])
 def test_scan_with_ac_voltage_control_matches_to_1_khz(updates, monkeypatch):
-    # measured (T_s = 0.1 ms, 15 points 5 Hz - 1 kHz, one tone a run): shared 0.17 dB /
-    # 2.3 deg, own (2x gains) 0.17 dB / 1.9 deg; with the continuous measurement 1.9 dB /
+    # measured (T_s = 0.1 ms, 15 points 5 Hz - 1 kHz, one tone a run): shared 0.18 dB /
+    # 0.84 deg, own (2x gains) 0.17 dB / 0.89 deg; with the continuous measurement 1.9 dB /
     # 5.8 deg and 2.1 dB / 7.0 deg (the error grows with f: 0.23 dB at 200 Hz, 1.9 at 1 kHz)
     c = with_overrides(CASE, updates)
     r = frequency_scan(c, ScanSpec(f_hz=F_HZ, tones_per_run=1))

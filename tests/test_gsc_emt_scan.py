@@ -59,7 +59,7 @@ def test_scan_of_the_turbine_matches_the_coupled_model_not_the_uncoupled_one():
 
 def test_scan_with_own_pll_and_ac_voltage_control():
     # the GSC's own PLL (2x the gains) and the AC-voltage PI on |v_PCC|, to 200 Hz at the
-    # paper's T_s = 0.1 ms: measured 0.14 dB / 1.9 deg (vs 8.4 dB / 111 deg for the model
+    # paper's T_s = 0.1 ms: measured 0.06 dB / 0.43 deg (vs 8.4 dB / 111 deg for the model
     # of the default GSC)
     c = with_overrides(CASE, {"gsc.pll": "own", "gsc.pll_kp_pu": 2.0, "gsc.pll_ki_pu": 2.0,
                               "gsc.q_control": "ac_voltage"})
@@ -75,9 +75,9 @@ def test_scan_with_own_pll_and_ac_voltage_control():
 def test_ac_voltage_control_to_1_khz_is_a_sampling_effect(monkeypatch):
     # the AC PI reads v_s(t_k^-), and v_s steps at every hold update of e_f and v_r; the
     # model's sampled measurement v_meas = v_s + F_g u_g + F_r u_r (docs/gsc.md) closes it.
-    # Measured at T_s = 0.1 ms, 500 Hz + 1 kHz: 0.17 dB / 0.8 deg (continuous measurement:
-    # 1.9 dB / 5.8 deg on Y12/Y21); the same delay sampled at 50 kHz: 0.005 dB / 0.03 deg
-    # (continuous measurement 0.39 dB / 0.55 deg)
+    # Measured at T_s = 0.1 ms, 500 Hz + 1 kHz: 0.18 dB / 0.84 deg (continuous measurement:
+    # 1.9 dB / 5.8 deg on Y12/Y21); the same delay sampled at 50 kHz: 0.008 dB / 0.04 deg
+    # (continuous measurement 0.39 dB / 0.57 deg)
     import dfiglab.gsc as gsc_mod
 
     orig = gsc_mod.ac_measurement_feedthrough
