@@ -312,3 +312,16 @@ def test_sampled_pll_is_regular_at_dq_zero_also_with_ki_zero(kp257, ki_pu):
         y = admittance_full_s(c, np.array([0.0 + 0j, 1e-7j]))
         assert np.all(np.isfinite(y))
         np.testing.assert_allclose(y[0], y[1], rtol=1e-5, atol=1e-7)   # O(s) change
+
+
+def test_sampled_pll_jump_uses_the_line_inductance_with_a_series_capacitor():
+    """The PCC voltage jumps with the held converter voltage through the line inductance;
+    the capacitor's voltage is continuous, so F of the sampled PLL uses the simulator's l_g
+    (grid.grid_rl), not Im Z_g(f_1) = X_L (1 - k)."""
+    from dfiglab.admittance import _grid_inductance
+    from dfiglab.grid import grid_rl
+    from dfiglab.params import PAPER_CASE, with_overrides
+
+    for k in (0.0, 0.3, 0.7):
+        c = with_overrides(PAPER_CASE, {"grid.series_compensation": k, "grid.x_over_r": 5.0})
+        assert abs(_grid_inductance(c) - grid_rl(c)[1]) <= 1e-15

@@ -208,8 +208,12 @@ def pll_input_feedthrough(case: Case, s: np.ndarray) -> np.ndarray:
 
 
 def _grid_inductance(case: Case) -> float:
-    """l_g [p.u. s] of the Thevenin grid (the PCC measurement point of the PLL)."""
-    return case.grid.impedance_pu.imag / case.bases.omega_rad_s
+    """l_g [p.u. s] of the Thevenin grid's line (the PCC measurement point of the PLL): its
+    inductance alone, without a series capacitor (whose voltage does not jump when the
+    converter voltage steps, so the PCC voltage's jump sees l_g only, as in the simulator's
+    ``grid.grid_rl``): X_L = Im Z_g(f_1) / (1 - k)."""
+    k = case.grid.series_compensation
+    return case.grid.impedance_pu.imag / (1.0 - k) / case.bases.omega_rad_s
 
 
 def pll_matrices(case: Case, op: OperatingPoint, s: np.ndarray
