@@ -249,3 +249,53 @@ def test_dc_capacitance_sets_the_time_constant():
         with_overrides(GSC, {"gsc.dc_capacitance_f": -1.0})
     with pytest.raises(ParameterError, match="gsc.q_control"):
         with_overrides(GSC, {"gsc.q_control": "voltage"})
+
+
+_GSC_KEYS = ["gsc.l_f_pu", "gsc.r_f_pu", "gsc.kp_i", "gsc.ki_i", "gsc.delay_samples",
+             "gsc.dc_time_constant_s", "gsc.dc_kp", "gsc.dc_ki", "gsc.q_ref_pu",
+             "gsc.ac_voltage_ref_pu", "gsc.ac_kp", "gsc.ac_ki", "gsc.pll_kp_pu",
+             "gsc.pll_ki_pu"]
+
+
+_TURBINE = dict(data=st.data(), mode=st.sampled_from(["reactive_power", "ac_voltage"]),
+                pll=st.sampled_from(["shared", "own"]), scr=st.floats(2.2, 20.0))
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**_TURBINE)
+def test_analyze_json_on_random_turbines_is_clean(data, mode, pll, scr):
+    """Any in-range [gsc] values: `analyze --json` (GNC, eq. 16, poles) exits 0 with finite
+    numbers or 2 with one line (no traceback, no NaN/Infinity in the JSON). Found: eq. (16)
+    evaluated the AC-voltage integrator's pole at f_1 exactly."""
+    _check_random_turbine(data, mode, pll, scr, caps=_USUAL)
+
+
+_USUAL = {"gsc.kp_i": 20.0, "gsc.ki_i": 2e4, "gsc.dc_kp": 20.0, "gsc.dc_ki": 1e3,
+          "gsc.ac_kp": 20.0, "gsc.ac_ki": 5e3}
+"""Upper ends for the default suite: the whole table's ranges (e.g. K_i = 1e6 with a
+delayed current loop, a GSC with 13 open-loop RHP poles) make the pole search grow its
+region to its bound (~25 s a case); the slow test covers them."""
+
+
+@pytest.mark.slow
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(**_TURBINE)
+def test_analyze_json_on_many_random_turbines_is_clean(data, mode, pll, scr):
+    _check_random_turbine(data, mode, pll, scr)
+
+
+def _check_random_turbine(data, mode, pll, scr, caps=None):
+    from dfiglab.params import PARAMETERS
+    from tests.input_checks import check_cli
+
+    argv = ["analyze", "--json", "--set", "gsc.enabled=true", "--set", f"gsc.q_control={mode}",
+            "--set", f"gsc.pll={pll}", "--set", f"grid.scr={scr!r}"]
+    for key in data.draw(st.lists(st.sampled_from(_GSC_KEYS), max_size=4, unique=True)):
+        spec = PARAMETERS[key]
+        lo = spec.low if spec.low is not None else 0.0
+        hi = spec.high if spec.high is not None else 10 * lo + 1.0
+        hi = min(hi, (caps or {}).get(key, hi))
+        x = data.draw(st.floats(lo, hi) if key != "gsc.delay_samples"
+                      else st.sampled_from([0.5, 1.5, 2.5, 3.5]))
+        argv += ["--set", f"{key}={x!r}"]
+    assert check_cli(argv, numbers_exist=True) is None, argv

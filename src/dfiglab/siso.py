@@ -166,6 +166,10 @@ def intersections(device, grid, f_min_hz: float = 1.0, f_max_hz: float = 5000.0,
     if r is not None:
         keep = (f_ab >= r[0]) & (f_ab <= r[1])
         f_ab, seq_neg = f_ab[keep], seq_neg[keep]
+    # never evaluate on a declared pole on the axis (e.g. the GSC's AC-voltage integrator at f_1)
+    for pole in (*device.axis_poles_ab_hz(), *grid.axis_poles_ab_hz()):
+        keep = np.abs(f_ab - pole) > 1e-6
+        f_ab, seq_neg = f_ab[keep], seq_neg[keep]
 
     def terms(x, neg):
         z_p, zg_p, z_n, zg_n, _, _ = _siso_terms(device, grid, x, grid_22)
