@@ -326,9 +326,79 @@ print(ss.nstates, "states; the rightmost poles:", sorted(control.poles(ss), key=
 """),
 ]
 
+TURBINE = [
+    md("""
+# The whole turbine: stator path and grid-side converter
+The paper models the stator path (RSC + machine) only. With `gsc.enabled = true` the device at
+the PCC is the complete Type-III turbine: the grid-side converter (filter, current PI,
+DC-voltage loop, PLL) in parallel with the stator, coupled through the DC link
+(`docs/gsc.md`). Every number below is computed.
+"""),
+    code("""
+%matplotlib inline
+from dfiglab import PAPER_CASE, with_overrides
+from dfiglab.gsc_study import nose_scr
+from dfiglab.operating import NoOperatingPointError, operating_point
+
+turbine = with_overrides(PAPER_CASE, {"gsc.enabled": True})
+try:
+    operating_point(turbine)
+except NoOperatingPointError as exc:
+    print("at the paper's SCR 2:", exc)
+print(f"the turbine needs SCR >= {nose_scr(turbine):.3f} at rated stator power")
+
+turbine = with_overrides(turbine, {"grid.scr": 2.5})
+op = operating_point(turbine)
+print(f"rotor power {op.rotor_power_pu:+.4f} p.u. = GSC DC power {op.gsc_dc_power_pu:+.4f} p.u.; "
+      f"GSC current {op.i_fd0:+.4f} {op.i_fq0:+.4f}j p.u.")
+assert abs(op.rotor_power_pu - op.gsc_dc_power_pu) < 1e-9
+"""),
+    md("## Does the GSC change the verdict? Critical K_pPLL with and without it"),
+    code("""
+from dfiglab.boundary import critical_value
+
+for enabled in (False, True):
+    for mode in ("none", "gz1"):
+        c = with_overrides(turbine, {"gsc.enabled": enabled, "reshaping.mode": mode})
+        cv = critical_value(c, "pll.kp_pu", 1.0, 20.0, tol=5e-3, n_scan=12, scale="log")
+        value = f"{cv.critical:.3f} p.u." if cv.status == "found" else cv.status
+        print(f"GSC {'on ' if enabled else 'off'}, reshaping {mode:4s}: critical K_pPLL {value}")
+"""),
+    md("## The turbine's admittance against the stator path's, and a scan of the simulated turbine"),
+    code("""
+import numpy as np
+
+from dfiglab.device import admittance
+from dfiglab.plots.bode import plot_fig3
+from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan, scan_errors
+from dfiglab.system import build_system
+
+f = np.geomspace(1.0, 1000.0, 400) * 1.0001     # off 100 Hz (a pole without R_s)
+curves = {"turbine": admittance(build_system(turbine).device, f),
+          "stator path only": admittance(build_system(with_overrides(turbine, {"gsc.enabled": False})).device, f)}
+scan = frequency_scan(turbine, ScanSpec(f_hz=(5.0, 20.0, 75.0, 200.0, 700.0)))
+errs = [e for e in scan_errors(scan.response, model_for_scan(turbine, scan.response.f_hz)) if e.relevant]
+print(f"scan vs model: {max(abs(e.error_db) for e in errs):.2f} dB, {max(abs(e.error_deg) for e in errs):.2f} deg")
+plot_fig3(curves, scan=scan.response, title="Turbine with its GSC (SCR 2.5) and the time-domain scan")
+"""),
+    md("""
+## The symmetrical PLL and the DC-voltage loop
+The paper's introduction: a symmetrical PLL makes the stator path SISO, but an asymmetric loop
+such as the GSC's DC-voltage control brings the frequency coupling back.
+"""),
+    code("""
+from dfiglab.pll_comparison import compare_plls
+
+for enabled in (False, True):
+    r = compare_plls(with_overrides(turbine, {"gsc.enabled": enabled}), variants=("srf", "symmetrical"))
+    print(f"GSC {'on ' if enabled else 'off'}: max |Y_pn|/|Y_pp| over 1-100 Hz: "
+          + ", ".join(f"{v} {x.coupling_max:.3g}" for v, x in r.items()))
+"""),
+]
+
 NOTEBOOKS = {"01_paper_in_ten_minutes": PAPER, "02_your_own_dfig": OWN,
              "03_scan_and_measured_data": SCAN, "04_sweep_on_dask": SWEEP,
-             "05_modal_analysis": MODES}
+             "05_modal_analysis": MODES, "06_the_whole_turbine": TURBINE}
 
 
 def build() -> dict[str, nbformat.NotebookNode]:

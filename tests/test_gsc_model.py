@@ -299,3 +299,16 @@ def _check_random_turbine(data, mode, pll, scr, caps=None):
                       else st.sampled_from([0.5, 1.5, 2.5, 3.5]))
         argv += ["--set", f"{key}={x!r}"]
     assert check_cli(argv, numbers_exist=True) is None, argv
+
+
+def test_no_steady_state_message_gives_the_turbines_own_limit():
+    """The rotor power depends on the PCC voltage: the message quotes the turbine's SCR limit
+    (the bisection of operating.nose_scr), not the fixed-power quadratic's."""
+    from dfiglab.operating import nose_scr
+
+    on = with_overrides(PAPER_CASE, {"gsc.enabled": True})
+    lim = nose_scr(on)
+    with pytest.raises(NoOperatingPointError) as exc:
+        operating_point(on)
+    assert f"SCR >= {lim:.4g}" in str(exc.value) and "stator and the rotor power" in str(exc.value)
+    operating_point(with_overrides(on, {"grid.scr": lim}))

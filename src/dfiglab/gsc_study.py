@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from dfiglab.boundary import critical_value
 from dfiglab.device import DFIGDevice, ParallelDevice, admittance
 from dfiglab.gsc import GscDevice
-from dfiglab.operating import NoOperatingPointError, operating_point
+from dfiglab.operating import nose_scr, operating_point
 from dfiglab.params import Case, with_overrides
 from dfiglab.pll_comparison import compare_plls
 from dfiglab.stability import assess
@@ -49,28 +49,6 @@ GSC_SCRS = (2.5, 3.0)
 DC_KP_VALUES = (0.1, 0.25, 0.5, 1.0, 2.0, 4.0)
 """``gsc.dc_kp`` values of the DC-voltage bandwidth study (default 0.5)."""
 _MODES = ("none", "gz1", "gz2")
-
-
-def nose_scr(case: Case, low: float = 1.0, high: float = 10.0, rtol: float = 1e-4) -> float | None:
-    """Smallest SCR (case's X/R) in [low, high] with a steady state, by bisection (at most
-    40 operating points); None if there is none up to ``high``."""
-    def exists(scr: float) -> bool:
-        try:
-            operating_point(with_overrides(case, {"grid.scr": scr}))
-            return True
-        except NoOperatingPointError:
-            return False
-
-    if exists(low):
-        return low
-    if not exists(high):
-        return None
-    for _ in range(40):
-        if high - low <= rtol * high:
-            break
-        mid = 0.5 * (low + high)
-        low, high = (low, mid) if exists(mid) else (mid, high)
-    return high
 
 
 def _critical(case: Case, low: float, high: float) -> dict:

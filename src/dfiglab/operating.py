@@ -22,7 +22,8 @@ from dataclasses import asdict, dataclass
 
 from dfiglab.params import Case
 
-__all__ = ["OperatingPoint", "NoOperatingPointError", "operating_point", "max_transfer_scr"]
+__all__ = ["OperatingPoint", "NoOperatingPointError", "operating_point", "max_transfer_scr",
+           "nose_scr"]
 
 
 class NoOperatingPointError(ValueError):
@@ -177,9 +178,12 @@ def _with_gsc(case: Case, z_g: complex) -> tuple[float, dict, complex]:
         s_tot = v * (st["i_s"] + i_f).conjugate()
         try:
             v_new = _stator_voltage_magnitude(s_tot.real, s_tot.imag, z_g, v_g, case.grid.scr)
-        except NoOperatingPointError as e:
-            raise NoOperatingPointError(f"with the grid-side converter (gsc.enabled) the PCC "
-                                        f"carries the stator and the rotor power: {e}") from None
+        except NoOperatingPointError:
+            raise NoOperatingPointError(
+                f"no steady state with the grid-side converter (gsc.enabled): the PCC would "
+                f"carry the stator and the rotor power, P = {s_tot.real:.4g} p.u., Q = "
+                f"{s_tot.imag:.4g} p.u., through |Z_g| = {abs(z_g):.4g} p.u. (SCR "
+                f"{case.grid.scr:g}) from |V_g| = {v_g:g} p.u.") from None
         if abs(v_new - v) <= 1e-15 * v:
             v = v_new
             break
@@ -240,7 +244,15 @@ def operating_point(case: Case, z_grid_pu: complex | None = None) -> OperatingPo
     """
     z_g = case.grid.impedance_pu if z_grid_pu is None else complex(z_grid_pu)
     if case.gsc.enabled:
-        v, st, i_f = _with_gsc(case, z_g)
+        try:
+            v, st, i_f = _with_gsc(case, z_g)
+        except NoOperatingPointError as e:
+            if z_grid_pu is not None:          # a tabulated grid: no SCR to search
+                raise
+            lim = nose_scr(case)
+            hint = ("" if lim is None or lim <= case.grid.scr else
+                    f"; the turbine needs SCR >= {lim:.4g} at this X/R")
+            raise NoOperatingPointError(f"{e}{hint}") from None
     else:
         p, q = case.operating.p_ref_pu, case.operating.q_ref_pu
         v = _stator_voltage_magnitude(p, q, z_g, case.grid.voltage_pu, case.grid.scr)
@@ -253,3 +265,34 @@ def operating_point(case: Case, z_grid_pu: complex | None = None) -> OperatingPo
         v_rd0=v_r.real, v_rq0=v_r.imag, psi_sd0=psi_s.real, psi_sq0=psi_s.imag,
         grid_angle_rad=math.atan2(v_g.imag, v_g.real), i_fd0=i_f.real, i_fq0=i_f.imag,
         e_fd0=e_f.real, e_fq0=e_f.imag)
+
+
+def nose_scr(case: Case, low: float = 1.0, high: float = 10.0, rtol: float = 1e-4) -> float | None:
+    """Smallest SCR (the case's X/R, |V_g|, powers) in [low, high] with a steady state, by
+    bisection (at most 40 steps); None if there is none up to ``high``. With the GSC the
+    rotor power depends on the PCC voltage, so this is the turbine's own limit (the fixed
+    power limit of :func:`max_transfer_scr` does not apply)."""
+    from dfiglab.params import with_overrides
+
+    def exists(scr: float) -> bool:
+        c = with_overrides(case, {"grid.scr": scr})
+        try:
+            if c.gsc.enabled:
+                _with_gsc(c, c.grid.impedance_pu)
+            else:
+                _stator_voltage_magnitude(c.operating.p_ref_pu, c.operating.q_ref_pu,
+                                          c.grid.impedance_pu, c.grid.voltage_pu, scr)
+            return True
+        except NoOperatingPointError:
+            return False
+
+    if exists(low):
+        return low
+    if not exists(high):
+        return None
+    for _ in range(40):
+        if high - low <= rtol * high:
+            break
+        mid = 0.5 * (low + high)
+        low, high = (low, mid) if exists(mid) else (mid, high)
+    return high
