@@ -139,25 +139,30 @@ def test_claim1_offdiagonals_vanish_with_the_symmetrical_pll(rng):
         assert np.max(np.abs(y_srf[:, 0, 1]) / np.abs(y_srf[:, 0, 0])) > 1e-2
 
 
+def _scan_coupling_db(case, freqs):
+    """Scan ``case``, check it against the model (1 dB / 5 deg on the relevant elements) and
+    return the coupling 20 log10(max off-diagonal / min diagonal) per frequency [dB]."""
+    r = frequency_scan(case, ScanSpec(f_hz=freqs))
+    assert not r.failed and r.pll == case.pll.discretization
+    errs = [e for e in scan_errors(r.response, model_for_scan(case, r.response.f_hz))
+            if e.relevant]
+    assert max(abs(e.error_db) for e in errs) < 1.0
+    assert max(abs(e.error_deg) for e in errs) < 5.0
+    y = r.response.values
+    off = np.maximum(np.abs(y[:, 0, 1]), np.abs(y[:, 1, 0]))
+    diag = np.minimum(np.abs(y[:, 0, 0]), np.abs(y[:, 1, 1]))
+    return 20 * np.log10(off / diag)
+
+
 def test_claim1_scan_of_the_simulator_agrees_and_is_uncoupled():
     """Injection scan of the simulator with the symmetrical PLL (K_pPLL = 0.75 p.u., a
     stable point for both PLLs): scan vs model within the scan tests' 1 dB / 5 deg
     (measured 0.004 dB / 0.01 deg); off-diagonals below -60 dB of the diagonals (measured
     -65 .. -98 dB) where the SRF-PLL's are within 5 dB of them (measured -4 .. +2 dB)."""
     freqs = (9.0, 23.0, 47.0, 77.0, 139.0)
-    ratio_db = {}
-    for pll in ("symmetrical", "continuous"):
-        case = with_overrides(PAPER_CASE, {"pll.discretization": pll, "pll.kp_pu": 0.75})
-        r = frequency_scan(case, ScanSpec(f_hz=freqs))
-        assert not r.failed and r.pll == pll
-        errs = [e for e in scan_errors(r.response, model_for_scan(case, r.response.f_hz))
-                if e.relevant]
-        assert max(abs(e.error_db) for e in errs) < 1.0
-        assert max(abs(e.error_deg) for e in errs) < 5.0
-        y = r.response.values
-        off = np.maximum(np.abs(y[:, 0, 1]), np.abs(y[:, 1, 0]))
-        diag = np.minimum(np.abs(y[:, 0, 0]), np.abs(y[:, 1, 1]))
-        ratio_db[pll] = 20 * np.log10(off / diag)
+    ratio_db = {pll: _scan_coupling_db(with_overrides(
+        PAPER_CASE, {"pll.discretization": pll, "pll.kp_pu": 0.75}), freqs)
+        for pll in ("symmetrical", "continuous")}
     assert np.all(ratio_db["symmetrical"] < -60.0)
     assert np.all(ratio_db["continuous"] > -5.0)
 
@@ -169,16 +174,7 @@ def test_claim1_scan_holds_off_the_paper_case():
     -63 .. -86 dB)."""
     case = with_overrides(PAPER_CASE, {**SYM, "operating.q_ref_pu": 0.2, "grid.x_over_r": 5.0,
                                        "grid.scr": 3.0, "pll.kp_pu": 1.5})
-    r = frequency_scan(case, ScanSpec(f_hz=(5.0, 23.0, 47.0, 77.0, 139.0, 488.0)))
-    assert not r.failed
-    errs = [e for e in scan_errors(r.response, model_for_scan(case, r.response.f_hz))
-            if e.relevant]
-    assert max(abs(e.error_db) for e in errs) < 1.0
-    assert max(abs(e.error_deg) for e in errs) < 5.0
-    y = r.response.values
-    off = np.maximum(np.abs(y[:, 0, 1]), np.abs(y[:, 1, 0]))
-    diag = np.minimum(np.abs(y[:, 0, 0]), np.abs(y[:, 1, 1]))
-    assert np.all(20 * np.log10(off / diag) < -55.0)
+    assert np.all(_scan_coupling_db(case, (5.0, 23.0, 47.0, 77.0, 139.0, 488.0)) < -55.0)
 
 
 def test_claim3_the_gsc_dc_voltage_loop_brings_the_coupling_back():
