@@ -58,9 +58,11 @@ _N = 6
 """Unknowns of the GSC loop: di_f (2), du^c (2), di_ref,d, di_ref,q."""
 
 
+@functools.lru_cache(maxsize=256)
 def gsc_pll_case(case: Case) -> Case:
     """The case whose ``pll`` section is the GSC's PLL: the case itself (``gsc.pll =
-    shared``) or its PLL type with the gains ``gsc.pll_kp_pu``, ``gsc.pll_ki_pu``."""
+    shared``) or its PLL type with the gains ``gsc.pll_kp_pu``, ``gsc.pll_ki_pu`` (cached,
+    as :func:`_gsc_delay_case`)."""
     g = case.gsc
     if g.pll == "shared":
         return case
@@ -105,7 +107,11 @@ def pcc_jump_coefficients(case: Case) -> tuple[float, float]:
     return b / (1.0 + b), l_g * l_m / det / (1.0 + b)
 
 
+@functools.lru_cache(maxsize=256)
 def _gsc_delay_case(case: Case) -> Case:
+    """The case whose converter delay is the GSC's (so :func:`dfiglab.admittance.delay` gives
+    G_dg with the same hold and delay models). Cached: the response is evaluated many times
+    per case (refinement, pole search), and building a validated case costs ~75 us."""
     return with_overrides(case, {"converter.delay_samples": case.gsc.delay_samples})
 
 
