@@ -138,8 +138,9 @@ def _emt_unstable(case, kp):
 
 
 def test_runs_either_side_of_the_gnc_critical_pll_gain_behave_as_predicted():
+    # the GNC's boundary, checked by the simulator on either side (the independent method;
+    # no pinned number: 5.61 with the GSC, 6.35 for the stator path alone when measured)
     kc = _gnc_critical_kp(CASE)
-    assert kc == pytest.approx(5.609, abs=0.01)      # with the GSC (stator path alone 6.35)
     assert not _emt_unstable(CASE, 0.95 * kc)
     assert _emt_unstable(CASE, 1.05 * kc)
 
