@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from dfiglab.boundary import critical_value, gnc_verdict
-from dfiglab.frames import dq_to_sequence
+from dfiglab.device import admittance
 from dfiglab.nyquist import generalized_nyquist
 from dfiglab.params import Case, with_overrides
 from dfiglab.siso import equivalent_siso, intersections
@@ -134,7 +134,7 @@ def coupling_ratio(device, f_hz: np.ndarray) -> np.ndarray:
     ndarray, shape (n,)
     """
     f = np.asarray(f_hz, dtype=float)
-    y = dq_to_sequence(device.admittance_s(2j * np.pi * (f - device.f1_hz)))
+    y = admittance(device, f, "alphabeta").values
     return np.abs(y[:, 0, 1]) / np.abs(y[:, 0, 0])
 
 
@@ -184,8 +184,7 @@ def pll_conductance(case: Case, f_hz: np.ndarray) -> np.ndarray:
     f = np.asarray(f_hz, dtype=float)
     ys = []
     for c in (case, with_overrides(case, {_KP: 1e-9, "pll.ki_pu": 0.0})):
-        dev = build_system(c).device
-        ys.append(dq_to_sequence(dev.admittance_s(2j * np.pi * (f - dev.f1_hz)))[:, 0, 0])
+        ys.append(admittance(build_system(c).device, f, "alphabeta").values[:, 0, 0])
     return np.real(ys[0] - ys[1])
 
 
