@@ -31,7 +31,7 @@ from dfiglab.gsc import (
     pcc_jump_coefficients,
 )
 from dfiglab.operating import NoOperatingPointError, operating_point
-from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan, scan_errors
+from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan, worst_error
 from dfiglab.stability import generalized_nyquist
 from dfiglab.subsync import emt_growth_rate
 from dfiglab.system import build_system
@@ -41,11 +41,6 @@ CASE = with_overrides(PAPER_CASE, {"grid.scr": 2.5, "gsc.enabled": True,
 F_HZ = (5.0, 8.0, 13.0, 20.0, 32.0, 45.0, 60.0, 75.0, 90.0, 130.0, 200.0, 320.0, 500.0,
         700.0, 1000.0)
 TOL_DB, TOL_DEG = 1.0, 5.0
-
-
-def _worst(scan, model):
-    errs = [e for e in scan_errors(scan, model) if e.relevant]      # within 30 dB of the max
-    return max(abs(e.error_db) for e in errs), max(abs(e.error_deg) for e in errs)
 
 
 def _continuous_measurement(monkeypatch):
@@ -64,10 +59,10 @@ def test_scan_with_ac_voltage_control_matches_to_1_khz(updates, monkeypatch):
     c = with_overrides(CASE, updates)
     r = frequency_scan(c, ScanSpec(f_hz=F_HZ, tones_per_run=1))
     assert not r.failed
-    db, deg = _worst(r.response, model_for_scan(c, r.response.f_hz))
+    db, deg = worst_error(r.response, model_for_scan(c, r.response.f_hz))
     assert db < TOL_DB and deg < TOL_DEG, (db, deg)
     _continuous_measurement(monkeypatch)
-    db_c, deg_c = _worst(r.response, model_for_scan(c, r.response.f_hz))
+    db_c, deg_c = worst_error(r.response, model_for_scan(c, r.response.f_hz))
     assert db_c > 1.5 and deg_c > TOL_DEG, (db_c, deg_c)
 
 
@@ -269,9 +264,9 @@ def test_scan_matches_on_seeded_random_ac_voltage_turbines(monkeypatch):
     for c in _random_stable_cases(4, 5):
         r = frequency_scan(c, ScanSpec(f_hz=f, tones_per_run=1))
         assert not r.failed
-        db, deg = _worst(r.response, model_for_scan(c, r.response.f_hz))
+        db, deg = worst_error(r.response, model_for_scan(c, r.response.f_hz))
         assert db < TOL_DB and deg < TOL_DEG, (c.gsc, db, deg)
         with monkeypatch.context() as m:
             _continuous_measurement(m)
-            deg_c = _worst(r.response, model_for_scan(c, r.response.f_hz))[1]
+            deg_c = worst_error(r.response, model_for_scan(c, r.response.f_hz))[1]
         assert deg_c > 2.0 * deg, (c.gsc, deg, deg_c)

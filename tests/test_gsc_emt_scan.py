@@ -19,7 +19,7 @@ from dfiglab import PAPER_CASE, with_overrides
 from dfiglab.boundary import critical_value
 from dfiglab.device import DFIGDevice, ParallelDevice, admittance
 from dfiglab.gsc import GscDevice
-from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan, scan_errors
+from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan, worst_error
 from dfiglab.subsync import emt_growth_rate
 from dfiglab.system import build_system
 
@@ -27,11 +27,6 @@ CASE = with_overrides(PAPER_CASE, {"grid.scr": 2.5, "gsc.enabled": True})
 F_HZ = (5.0, 8.0, 13.0, 20.0, 32.0, 45.0, 60.0, 75.0, 90.0, 130.0, 200.0, 320.0, 500.0,
         700.0, 1000.0)
 TOL_DB, TOL_DEG = 1.0, 5.0
-
-
-def _worst(scan, model):
-    errs = [e for e in scan_errors(scan, model) if e.relevant]
-    return max(abs(e.error_db) for e in errs), max(abs(e.error_deg) for e in errs)
 
 
 def _uncoupled_model(case, f_hz):
@@ -47,12 +42,12 @@ def test_scan_of_the_turbine_matches_the_coupled_model_not_the_uncoupled_one():
     # model without the DC-link coupling; 7.9 dB / 110 deg against the stator path alone
     r = frequency_scan(CASE, ScanSpec(f_hz=F_HZ, tones_per_run=1))
     assert not r.failed
-    db, deg = _worst(r.response, model_for_scan(CASE, r.response.f_hz))
+    db, deg = worst_error(r.response, model_for_scan(CASE, r.response.f_hz))
     assert db < TOL_DB and deg < TOL_DEG, (db, deg)
-    db_u, deg_u = _worst(r.response, _uncoupled_model(CASE, r.response.f_hz))
+    db_u, deg_u = worst_error(r.response, _uncoupled_model(CASE, r.response.f_hz))
     assert db_u > 3.0 and deg_u > 45.0, (db_u, deg_u)
     # and the GSC itself matters: the stator path alone is further still
-    db_s, deg_s = _worst(r.response, model_for_scan(with_overrides(CASE, {"gsc.enabled": False}),
+    db_s, deg_s = worst_error(r.response, model_for_scan(with_overrides(CASE, {"gsc.enabled": False}),
                                                     r.response.f_hz))
     assert db_s > 3.0, (db_s, deg_s)
 
@@ -65,10 +60,10 @@ def test_scan_with_own_pll_and_ac_voltage_control():
                               "gsc.q_control": "ac_voltage"})
     r = frequency_scan(c, ScanSpec(f_hz=(5.0, 20.0, 45.0, 75.0, 200.0), tones_per_run=1))
     assert not r.failed
-    db, deg = _worst(r.response, model_for_scan(c, r.response.f_hz))
+    db, deg = worst_error(r.response, model_for_scan(c, r.response.f_hz))
     assert db < TOL_DB and deg < TOL_DEG, (db, deg)
     # the model with the shared PLL and constant q current is a different device here
-    db_o, deg_o = _worst(r.response, model_for_scan(CASE, r.response.f_hz))
+    db_o, deg_o = worst_error(r.response, model_for_scan(CASE, r.response.f_hz))
     assert db_o > 1.0 or deg_o > 10.0, (db_o, deg_o)
 
 
@@ -92,10 +87,10 @@ def test_ac_voltage_control_to_1_khz_is_a_sampling_effect(monkeypatch):
     for name, c in (("slow", slow), ("fast", fast)):
         r = frequency_scan(c, ScanSpec(f_hz=(500.0, 1000.0), tones_per_run=1))
         assert not r.failed
-        worst[name] = _worst(r.response, model_for_scan(c, r.response.f_hz))
+        worst[name] = worst_error(r.response, model_for_scan(c, r.response.f_hz))
         with monkeypatch.context() as m:
             m.setattr(gsc_mod, "ac_measurement_feedthrough", continuous)
-            worst[name + "_cont"] = _worst(r.response, model_for_scan(c, r.response.f_hz))
+            worst[name + "_cont"] = worst_error(r.response, model_for_scan(c, r.response.f_hz))
     db, deg = worst["slow"]
     assert db < 0.5 and deg < 2.0, worst
     assert worst["slow_cont"][0] > 1.5, worst          # the continuous measurement misses
@@ -114,7 +109,7 @@ def test_scan_of_the_turbine_dense():
         r = frequency_scan(c, ScanSpec(f_hz=tuple(x for x in f if x <= f_max),
                                        tones_per_run=1))
         assert not r.failed
-        db, deg = _worst(r.response, model_for_scan(c, r.response.f_hz))
+        db, deg = worst_error(r.response, model_for_scan(c, r.response.f_hz))
         assert db < TOL_DB and deg < TOL_DEG, (upd, db, deg)
 
 
@@ -186,7 +181,7 @@ def test_scan_with_the_symmetrical_pll():
                                    tones_per_run=1))
     assert not r.failed
     model = model_for_scan(c, r.response.f_hz)
-    db, deg = _worst(r.response, model)
+    db, deg = worst_error(r.response, model)
     assert db < TOL_DB and deg < TOL_DEG, (db, deg)
     # the paper's claim (3) in the time domain: with the GSC's DC-voltage loop the
     # symmetrical PLL's frequency coupling is back, measured as modelled

@@ -76,11 +76,10 @@ def critical_kp_pair(case: Case, mode: str) -> dict:
 
 
 def _worst(scan, model) -> dict:
-    from dfiglab.scan import scan_errors
+    from dfiglab.scan import worst_error
 
-    errs = [e for e in scan_errors(scan, model) if e.relevant]
-    return {"max_error_db": max(abs(e.error_db) for e in errs),
-            "max_error_deg": max(abs(e.error_deg) for e in errs)}
+    db, deg = worst_error(scan, model)
+    return {"max_error_db": db, "max_error_deg": deg}
 
 
 def _model_devices(case: Case) -> dict:

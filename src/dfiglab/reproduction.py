@@ -37,7 +37,7 @@ from dfiglab.published import (
     published_values,
 )
 from dfiglab.response import FrequencyResponse
-from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan, scan_errors
+from dfiglab.scan import ScanSpec, frequency_scan, model_for_scan, worst_error
 from dfiglab.scenarios import load_scenario
 from dfiglab.spectrum import find_peaks, space_vector, spectrum
 from dfiglab.stability import assess, equivalent_siso, intersections
@@ -122,11 +122,9 @@ def fig3_data(case: Case = PAPER_CASE, with_scan: bool = False) -> Fig3Data:
         return Fig3Data(parts)
     scan = frequency_scan(case, ScanSpec())
     resp = scan.response
-    errs = [e for e in scan_errors(resp, model_for_scan(case, resp.f_hz)) if e.relevant]
+    db, deg = worst_error(resp, model_for_scan(case, resp.f_hz))
     stats = {"scan_points": int(resp.n_freq), "scan_simulated_s": scan.simulated_s,
-             "scan_wall_s": scan.wall_s,
-             "scan_max_error_db": max(abs(e.error_db) for e in errs),
-             "scan_max_error_deg": max(abs(e.error_deg) for e in errs)}
+             "scan_wall_s": scan.wall_s, "scan_max_error_db": db, "scan_max_error_deg": deg}
     return Fig3Data(parts, resp, tuple(scan.failed), stats)
 
 

@@ -425,3 +425,13 @@ def scan_errors(scan: FrequencyResponse, model: FrequencyResponse,
                                     20 * math.log10(abs(s)) if abs(s) > 0 else -math.inf,
                                     edb, edeg, bool(mdb[k, i, j] >= largest[k] - relevance_db)))
     return out
+
+
+def worst_error(scan: FrequencyResponse, model: FrequencyResponse,
+                relevance_db: float = 30.0) -> tuple[float, float]:
+    """(max |error| [dB], max |error| [deg]) of :func:`scan_errors` over the elements within
+    ``relevance_db`` of the largest at each frequency (the scan checks' one reading)."""
+    errs = [e for e in scan_errors(scan, model, relevance_db) if e.relevant]
+    if not errs:
+        raise ValueError("worst_error: no scan point to compare")
+    return max(abs(e.error_db) for e in errs), max(abs(e.error_deg) for e in errs)
