@@ -49,7 +49,7 @@ from dfiglab.grid import grid_rl
 from dfiglab.operating import OperatingPoint
 from dfiglab.params import Case, ParameterError, with_overrides
 from dfiglab.pcc import CaseModel
-from dfiglab.pll import pll_model, pll_q_column
+from dfiglab.pll import pll_model
 
 __all__ = ["GscDevice", "GscResponse", "gsc_response_s", "gsc_pll_case", "check_gsc_case",
            "pcc_jump_coefficients", "ac_measurement_feedthrough"]
@@ -145,14 +145,6 @@ def ac_measurement_feedthrough(case: Case, s: np.ndarray) -> tuple[np.ndarray, n
     return f_g, f_r
 
 
-def _frame(pll, x_d0: float, x_q0: float, h: np.ndarray) -> np.ndarray:
-    """G^x of eq. (6) for the PLL type ``pll`` (its ``frame_matrix`` if it has one)."""
-    fm = getattr(pll, "frame_matrix", None)
-    if fm is not None:
-        return fm(x_d0, x_q0, h)
-    return pll_q_column(x_q0, x_d0, h)
-
-
 def _pi_inverse(kp: float, ki: float, s: np.ndarray) -> np.ndarray:
     """1/(K_p + K_i/s) = s/(K_p s + K_i), finite at s = 0."""
     if ki == 0.0:
@@ -184,9 +176,9 @@ def _loop_matrix(case: Case, op: OperatingPoint, s: np.ndarray):
     pll_case = gsc_pll_case(case)
     pll = pll_model(pll_case)
     h = pll.h(pll_case, op, s)
-    g_v = _frame(pll, op.v_sd0, op.v_sq0, h)
-    g_f = _frame(pll, op.i_fd0, op.i_fq0, h)
-    g_e = _frame(pll, op.e_fd0, op.e_fq0, h)
+    g_v = pll.frame_matrix(op.v_sd0, op.v_sq0, h)
+    g_f = pll.frame_matrix(op.i_fd0, op.i_fq0, h)
+    g_e = pll.frame_matrix(op.e_fd0, op.e_fq0, h)
     gdg = delay(_gsc_delay_case(case), s)
     ci_inv = _pi_inverse(g.kp_i, g.ki_i, s)
     dc_inv = _pi_inverse(g.dc_kp, g.dc_ki, s)
