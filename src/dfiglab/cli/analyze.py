@@ -100,9 +100,10 @@ def _print_text(d: dict) -> None:
             for part in parts:
                 print("  device " + ", ".join(f"{k} {v}" for k, v in part.items()
                                              if k != "device") + f" ({part['device']})")
-    gsc_keys = ("i_fd0", "i_fq0", "e_fd0", "e_fq0")
-    if all(op.get(k) == 0.0 for k in gsc_keys):          # no grid-side converter
-        op = {k: v for k, v in op.items() if k not in gsc_keys}
+    parts = (d.get("model_options") or {}).get("parts", ())
+    if not any(p.get("device") == "grid_side_converter" for p in parts):
+        # the GSC's current and voltage only when the GSC is modelled (they are 0 then)
+        op = {k: v for k, v in op.items() if k not in ("i_fd0", "i_fq0", "e_fd0", "e_fq0")}
     print("operating point [p.u.]: " + ", ".join(f"{k} {v:+.4f}" for k, v in op.items()))
     g = d["gnc"]
     verdict = "STABLE" if d["stable"] else "UNSTABLE"
