@@ -455,10 +455,15 @@ def test_series_compensated_line_gets_one_consistent_headline(client):
         assert o["growth_per_s"] > 0
         assert min(abs(o["f_hz"] - (f1 + p.f_hz)) for p in ref) < 0.1
     assert any(0 < x < f1 for x in v["oscillation_hz"])     # sub-synchronous: the capacitor
+    # the page says what the model leaves out, as analyze does (issue 21)
+    from dfiglab.verdict import headline
+    note = headline(with_overrides(PAPER_CASE, s)).as_dict()["model_scope_note"]
+    assert note and "rotor speed fixed" in note and v["model_scope_note"] == note
     # where eq. (16) agrees (K_pPLL 2.57, unstable) the margin is shown, and negative
     _, d = views(client, **{"pll.kp_pu": 2.57})
     v = d["verdict"]
     assert v["margin_not_applicable_reason"] is None and v["margin_deg"] < 0
+    assert v["model_scope_note"] is None          # the PLL mode: not sub-synchronous
     assert [round(o["f_hz"]) for o in v["oscillations"]] == [144]        # +143.7 Hz
     assert round(v["oscillations"][0]["mirror_hz"]) == -44
 

@@ -47,7 +47,8 @@ def headline_view(assessment, poles) -> dict[str, Any]:
     ``oscillation_hz`` (those frequencies with their mirrors, sorted), ``margin_deg`` [deg]
     (None unless it applies), ``margin_not_applicable_reason``, ``basis`` (the counts the
     verdict rests on) and ``map_incomplete`` (the bounded pole map located fewer RHP poles
-    than counted).
+    than counted) and ``model_scope_note`` (what the model leaves out, for an unstable
+    sub-synchronous mode: the same note as ``dfiglab analyze``; None otherwise).
     """
     from dfiglab.verdict import headline
 
@@ -60,4 +61,5 @@ def headline_view(assessment, poles) -> dict[str, Any]:
             "margin_deg": None if h.margin_deg is None else _finite(h.margin_deg),
             "margin_not_applicable_reason": h.margin_not_applicable_reason,
             "basis": {k: _json(v) for k, v in h.basis.items()},
-            "map_incomplete": poles is not None and not poles.complete}
+            "map_incomplete": poles is not None and not poles.complete,
+            "model_scope_note": h.as_dict()["model_scope_note"]}

@@ -167,6 +167,7 @@ function render(d, settings) {
   const notes = [];
   if (v.margin_deg === null && v.margin_not_applicable_reason) notes.push(`eq. (16) margin not applicable: ${v.margin_not_applicable_reason}`);
   if (v.disagreement) notes.push(v.disagreement);
+  if (v.model_scope_note) notes.push(v.model_scope_note);
   if (v.map_incomplete) notes.push("the explorer's pole map is bounded (|f_dq| ≤ 1 kHz to start, 2 growth rounds) and located fewer RHP poles than counted; dfiglab analyze searches further");
   $("margin-why").textContent = notes.join(" — ");
   const osc = $("osc");
