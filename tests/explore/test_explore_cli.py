@@ -77,34 +77,12 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux /proc")
-def test_ctrl_c_during_a_simulation_stops_the_worker_too():
-    import json
-    proc = _start("--port", "0")
-    try:
-        url, token, _ = _url(proc)
-        req = urllib.request.Request(url + "api/simulate", method="POST",
-                                     data=json.dumps({"settings": {"pll.kp_pu": 2.6}}).encode(),
-                                     headers={"Content-Type": "application/json",
-                                              "Authorization": f"token {token}"})
-        with urllib.request.urlopen(req, timeout=20) as r:
-            assert r.status == 202
-        time.sleep(0.5)
-        kids = _children(proc.pid)
-        assert kids                                         # the worker process (+ tracker)
-    finally:
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 0 and "Traceback" not in err, err
-    t0 = time.monotonic()
-    while any(_alive(k) for k in kids) and time.monotonic() - t0 < 10:
-        time.sleep(0.1)
-    assert not any(_alive(k) for k in kids)
-
-
-@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux /proc")
-def test_sigterm_during_a_simulation_stops_cleanly_without_leaking_semaphores():
-    """Issue 19: SIGTERM killed the process (status -15) before the worker's queues were
-    released: "resource_tracker: There appear to be 6 leaked semaphore objects"."""
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_a_signal_during_a_simulation_stops_the_worker_cleanly(sig):
+    """Ctrl-C or SIGTERM while a simulation runs: the worker process stops too, the status is
+    0 and no semaphore leaks (issue 19: SIGTERM killed the process, status -15, before the
+    worker's queues were released: "resource_tracker: There appear to be 6 leaked semaphore
+    objects")."""
     import json
     proc = _start("--port", "0")
     try:
@@ -117,17 +95,17 @@ def test_sigterm_during_a_simulation_stops_cleanly_without_leaking_semaphores():
             assert r.status == 202
         time.sleep(1.0)
         kids = _children(proc.pid)
-        assert kids
+        assert kids                                         # the worker process (+ tracker)
     finally:
-        proc.send_signal(signal.SIGTERM)
+        proc.send_signal(sig)
         out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, (proc.returncode, err)
     assert "leaked" not in err and "resource_tracker" not in err and "Traceback" not in err, err
-    assert "stopped" in err
     t0 = time.monotonic()
     while any(_alive(k) for k in kids) and time.monotonic() - t0 < 10:
         time.sleep(0.1)
     assert not any(_alive(k) for k in kids)
+    assert "stopped" in err
 
 
 def test_the_printed_url_holds_a_token_and_requests_without_it_are_refused():
