@@ -15,6 +15,32 @@ with warnings.catch_warnings():
     warnings.simplefilter("ignore")
     from starlette.testclient import TestClient
 
+class StubJobs:
+    """Stand-in job manager (no worker process). ``accept``: submissions get a queued job
+    (the HTTP property tests); otherwise a submission fails the test (tests that never
+    simulate)."""
+
+    def __init__(self, accept: bool = False):
+        self.accept = accept
+        self.n = 0
+
+    def submit(self, case_dict, options, client=""):
+        if not self.accept:
+            raise AssertionError("no simulation expected here")
+        from dfiglab.explore.jobs import JobState
+        self.n += 1
+        return JobState(f"job{self.n}", self.n)
+
+    def get(self, job_id):
+        return None
+
+    def cancel(self, job_id):
+        return None
+
+    def close(self):
+        pass
+
+
 BASE_URL = "http://127.0.0.1:8765"
 """Where the test client pretends the app is served (an allowed Host)."""
 

@@ -17,28 +17,12 @@ from hypothesis import strategies as st
 from dfiglab.explore.app import create_app
 from dfiglab.explore.settings import field_specs, flat_settings
 from dfiglab.params import PAPER_CASE, case_from_dict, with_overrides
-from tests.explore_support import authorized_client
-
-
-class _NoJobs:
-    """Stand-in job manager for tests that never simulate (no worker process)."""
-
-    def submit(self, case_dict, options, client=""):
-        raise AssertionError("no simulation expected here")
-
-    def get(self, job_id):
-        return None
-
-    def cancel(self, job_id):
-        return None
-
-    def close(self):
-        pass
+from tests.explore_support import StubJobs, authorized_client
 
 
 @pytest.fixture(scope="module")
 def client():
-    with authorized_client(create_app(jobs=_NoJobs())) as c:
+    with authorized_client(create_app(jobs=StubJobs())) as c:
         yield c
 
 
@@ -354,8 +338,9 @@ def test_simulation_job_end_to_end():
         assert c.get(f"/api/simulate/{j}").json()["state"] == "cancelled"
 
 
-class _RecordingJobs(_NoJobs):
+class _RecordingJobs(StubJobs):
     def __init__(self):
+        super().__init__()
         self.submitted = []
 
     def submit(self, case_dict, options, client=""):
@@ -423,7 +408,7 @@ def test_simulator_pll_choices_come_from_the_registry(client):
     from dfiglab import pll_registry
     pll_registry.register(pll_registry.PllType("toy_explore", "a toy PLL for this test"))
     try:
-        with authorized_client(create_app(jobs=_NoJobs())) as c:
+        with authorized_client(create_app(jobs=StubJobs())) as c:
             names = [p["name"] for p in c.get("/api/schema").json()["simulator_plls"]]
         assert "toy_explore" in names
     finally:

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from dfiglab.explore.app import create_app
 from dfiglab.explore.settings import flat_settings
 from dfiglab.params import PAPER_CASE
-from tests.explore_support import BASE_URL, TestClient
+from tests.explore_support import BASE_URL, StubJobs, TestClient
 
 TOKEN = "prop-token-0123456789abcdef"
 PATHS = ["/", "/api/schema", "/api/views", "/api/case/toml", "/api/case/load",
@@ -26,28 +26,9 @@ NOT_JSON_OK = {"/", "/static/explorer.js", "/api/case/toml", "/network"}
 """Paths whose 200 answer is not JSON (the page, a script, the TOML download)."""
 
 
-class _Jobs:
-    def __init__(self):
-        self.n = 0
-
-    def submit(self, case_dict, options, client=""):
-        from dfiglab.explore.jobs import JobState
-        self.n += 1
-        return JobState(f"job{self.n}", self.n)
-
-    def get(self, job_id):
-        return None
-
-    def cancel(self, job_id):
-        return None
-
-    def close(self):
-        pass
-
-
 @pytest.fixture(scope="module")
 def client():
-    with TestClient(create_app(jobs=_Jobs(), token=TOKEN), base_url=BASE_URL,
+    with TestClient(create_app(jobs=StubJobs(accept=True), token=TOKEN), base_url=BASE_URL,
                     follow_redirects=False) as c:
         yield c
 
