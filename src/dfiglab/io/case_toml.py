@@ -26,6 +26,7 @@ _SECTION_TITLES = {
     "model": "analytical-model options",
     "gsc": "grid-side converter in parallel with the stator (docs/gsc.md); off by default",
     "outer": "rotor-side outer P, Q (or voltage) loops (docs/turbine.md); off by default",
+    "drive_train": "two-mass drive train, rotor speed as a state (docs/turbine.md); off by default",
 }
 
 

@@ -19,6 +19,7 @@ from typing import Any
 from dfiglab.gsc_params import GSC_PARAMETERS, GscParams
 from dfiglab.params.converter import CONVERTER_PARAMETERS, ConverterParams
 from dfiglab.params.current_control import CURRENT_CONTROL_PARAMETERS, CurrentControlParams
+from dfiglab.params.drive_train import DRIVE_TRAIN_PARAMETERS, DriveTrainParams
 from dfiglab.params.grid import GRID_PARAMETERS, GridParams
 from dfiglab.params.machine import MACHINE_PARAMETERS, MachineParams
 from dfiglab.params.model import MODEL_PARAMETERS, ModelOptions
@@ -34,7 +35,7 @@ __all__ = ["Case", "Bases", "PARAMETERS", "SECTIONS"]
 PARAMETERS: dict[str, ParamSpec] = {s.key: s for s in (
     *MACHINE_PARAMETERS, *CONVERTER_PARAMETERS, *CURRENT_CONTROL_PARAMETERS, *PLL_PARAMETERS,
     *RESHAPING_PARAMETERS, *GRID_PARAMETERS, *OPERATING_PARAMETERS, *MODEL_PARAMETERS,
-    *GSC_PARAMETERS, *OUTER_PARAMETERS,
+    *GSC_PARAMETERS, *OUTER_PARAMETERS, *DRIVE_TRAIN_PARAMETERS,
 )}
 """Every case key with unit, meaning, what "p.u." means for it and its allowed range, in the
 order of the sections (each section module declares its own rows). The ranges bound what is
@@ -72,6 +73,7 @@ class Case:
     model: ModelOptions = field(default_factory=ModelOptions)
     gsc: GscParams = field(default_factory=GscParams)
     outer: OuterParams = field(default_factory=OuterParams)
+    drive_train: DriveTrainParams = field(default_factory=DriveTrainParams)
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
@@ -92,6 +94,12 @@ class Case:
             if self.machine.r_s_pu == 0.0:
                 raise ParameterError("outer.enabled: true needs machine.r_s_pu > 0 (the outer "
                                      "loops are modelled with R_s kept); allowed: r_s_pu > 0")
+            object.__setattr__(self, "model", replace(self.model, include_stator_resistance=True))
+        if self.drive_train.enabled and not self.model.include_stator_resistance:
+            # the drive train's open-loop pole count needs a damped stator flux (docs/turbine.md)
+            if self.machine.r_s_pu == 0.0:
+                raise ParameterError("drive_train.enabled: true needs machine.r_s_pu > 0 (the "
+                                     "drive train is modelled with R_s kept); allowed: r_s_pu > 0")
             object.__setattr__(self, "model", replace(self.model, include_stator_resistance=True))
 
     # --- derived quantities (computed once per immutable case, never given) ---
@@ -136,4 +144,5 @@ class Case:
 
 SECTIONS: tuple[str, ...] = tuple(f.name for f in fields(Case) if f.name != "name")
 """The sections of a case, in file order: ``machine``, ``converter``, ``current_control``,
-``pll``, ``reshaping``, ``grid``, ``operating``, ``model``, ``gsc``, ``outer``."""
+``pll``, ``reshaping``, ``grid``, ``operating``, ``model``, ``gsc``, ``outer``,
+``drive_train``."""
