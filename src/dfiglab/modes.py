@@ -339,11 +339,13 @@ def modes_summary(case: Case, discrete: bool = False, pll: str | None = None,
 def model_scope(case: Case) -> dict:
     """What the linear model of ``case`` includes below ~20 Hz (docs/turbine.md): the outer
     P/Q loops (``outer.enabled``) or fixed rotor current references (the paper's model), and
-    the rotor speed, fixed in every model here (no drive train)."""
-    return {"outer_loops": case.outer.enabled,
+    the rotor speed: a state of the two-mass drive train (``drive_train.enabled``) or fixed."""
+    d = case.drive_train
+    return {"outer_loops": case.outer.enabled, "drive_train": d.enabled,
             "rotor_current_references": "outer P/Q loops" if case.outer.enabled
             else "fixed in the PLL frame (the paper's model)",
-            "rotor_speed": "fixed (no drive train)", "see": "docs/turbine.md"}
+            "rotor_speed": f"a state (two-mass drive train, torque control {d.torque_control})"
+            if d.enabled else "fixed (no drive train)", "see": "docs/turbine.md"}
 
 
 @dataclass(frozen=True)

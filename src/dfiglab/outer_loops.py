@@ -240,11 +240,13 @@ class OuterLoopDFIGDevice(CaseModel):
                 "outer_q_pi": [o.q_kp, o.q_ki], "outer_filter_hz": o.filter_hz}
 
 
-def outer_block_matrices(case: Case, op: OperatingPoint):
+def outer_block_matrices(case: Case, op: OperatingPoint, with_reference: bool = False):
     """(A, B, C, D, states) of the outer loops as a state-space block, inputs
     (v_s_d, v_s_q, i_s_d, i_s_q), outputs (i_ref_d, i_ref_q) in the PLL frame: per axis a
     filter state x (x' = w_f (m - x)) and, with K_i > 0, an integrator z (z' = K_i x);
-    i_ref = K_p x + z (the same K F of eq. (T1))."""
+    i_ref = K_p x + z (the same K F of eq. (T1)). ``with_reference``: a fifth input, the
+    P loop's reference r (unfiltered, the drive train's torque reference, eq. (D4)):
+    i_ref_d = K_p (x_p - r) + z_p, z_p' = K_i (x_p - r)."""
     m_v, m_i = measurement_matrices(case, op)
     wf = 2 * np.pi * case.outer.filter_hz
     meas = np.hstack([m_v, m_i])                        # (2, 4)
@@ -263,5 +265,12 @@ def outer_block_matrices(case: Case, op: OperatingPoint):
             c[ax, j] = 1.0
             names.append(f"outer_z_{'pq'[ax]}")
             j += 1
-    return a, b, c, np.zeros((2, 4)), tuple(names)
+    d = np.zeros((2, 4))
+    if with_reference:
+        (kp, ki), _ = _axes(case)
+        b = np.hstack([b, np.zeros((n, 1))])
+        d = np.hstack([d, [[-kp], [0.0]]])
+        if ki > 0.0:
+            b[2, 4] = -ki                      # z_p is the first integrator (state 2)
+    return a, b, c, d, tuple(names)
 

@@ -41,7 +41,7 @@ References
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -59,7 +59,7 @@ __all__ = ["STATE_GROUPS", "Block", "LinearModel", "connect", "device_model",
            "closed_loop_model", "plant_block", "model_options"]
 
 STATE_GROUPS: tuple[str, ...] = ("machine", "current_loop", "pll", "delay", "reshaping", "grid",
-                                 "outer_loop")
+                                 "outer_loop", "drive_train")
 """Groups of states for participation sums. A series R-L grid has no state of its own (its
 flux is part of ``psi_t = psi_s + l_g i_s``); a series capacitor adds v_c to "grid"."""
 
@@ -321,8 +321,19 @@ def _outer_block(case: Case, op: OperatingPoint) -> Block | None:
     if not case.outer.enabled:
         return None
     from dfiglab.outer_loops import OUTER_STATE_GROUP, outer_block_matrices
-    a, b, c, d, states = outer_block_matrices(case, op)
-    return Block(a, b, c, d, states, _dq("v_s") + _dq("i_s"), _dq("i_ref"), OUTER_STATE_GROUP)
+    ref = case.drive_train.enabled             # the drive train's torque reference (eq. (D4))
+    a, b, c, d, states = outer_block_matrices(case, op, with_reference=ref)
+    return Block(a, b, c, d, states, _dq("v_s") + _dq("i_s") + (("t_ref",) if ref else ()),
+                 _dq("i_ref"), OUTER_STATE_GROUP)
+
+
+def _drive_train_block(case: Case, op: OperatingPoint) -> Block | None:
+    """The two-mass drive train (``drive_train.enabled``, :mod:`dfiglab.drive_train`)."""
+    if not case.drive_train.enabled:
+        return None
+    from dfiglab.drive_train import DRIVE_TRAIN_STATE_GROUP, drive_train_block_matrices
+    a, b, c, d, states, inputs, outputs = drive_train_block_matrices(case, op)
+    return Block(a, b, c, d, states, inputs, outputs, DRIVE_TRAIN_STATE_GROUP)
 
 
 def _check_representable(case: Case, grid: Grid | None, with_grid: bool) -> None:
@@ -393,10 +404,14 @@ def _assemble(case: Case, op: OperatingPoint | None, with_grid: bool,
     delay = _delay_block(case)
     shaping = _reshaping_block(case, mode)
     outer = _outer_block(case, op)
+    drive = _drive_train_block(case, op)
+    v_r = "v_rc" if drive else "v_r"            # the drive train adds the slip EMF (eq. (D1))
+    if delay and drive:
+        delay = replace(delay, outputs=_dq(v_r))
     blocks = [plant_block(case, with_grid, grid=branch), _pll_block(case, op),
-              _current_block(case, op, shaping is not None, "v_rot" if delay else "v_r",
-                             outer is not None)]
-    blocks += [b for b in (delay, shaping, outer) if b is not None]
+              _current_block(case, op, shaping is not None, "v_rot" if delay else v_r,
+                             outer is not None or drive is not None)]
+    blocks += [b for b in (delay, shaping, outer, drive) if b is not None]
     external = _dq("v_g") if with_grid else _dq("v_s")
     outputs = _dq("i_s") + (_dq("v_s") if with_grid else ()) + _dq("i_r")
     a, b, c, d, states, groups = connect(blocks, external, outputs)

@@ -158,7 +158,14 @@ def build_system(case: Case, reshaping: str | None = None, device: Device | None
     op = operating_point(case, equivalent, branches)
     if device is None:
         l_g = equivalent.inductance_pu_s
-        if case.outer.enabled:
+        if case.drive_train.enabled:
+            if branches:     # the converters' DC-link coupling reads the fixed-speed rotor
+                raise ParameterError("drive_train.enabled: true cannot be combined with a "
+                                     "converter in parallel (gsc.enabled = true); allowed: "
+                                     "gsc.enabled = false")
+            from dfiglab.drive_train import DriveTrainDFIGDevice
+            stator = DriveTrainDFIGDevice(case, op)
+        elif case.outer.enabled:
             if branches:     # the converters' DC-link coupling reads the fixed-reference rotor
                 raise ParameterError("outer.enabled: true cannot be combined with a converter "
                                      "in parallel (gsc.enabled = true: its DC-link coupling "

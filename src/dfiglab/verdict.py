@@ -302,8 +302,15 @@ def _subsynchronous_scope(device) -> str | None:
     still fixed. None for a device not modelled from a case (a measurement holds whatever
     the turbine has)."""
     from dfiglab.device import DFIGDevice, device_parts
+    from dfiglab.drive_train import DriveTrainDFIGDevice
     from dfiglab.outer_loops import OuterLoopDFIGDevice
     parts = device_parts(device)
+    for p in parts:
+        if isinstance(p, DriveTrainDFIGDevice):
+            loops = "outer P/Q loops" if p.case.outer.enabled else "no outer loops (outer.enabled)"
+            return (f"model scope: {loops}; rotor speed a state of the two-mass drive train "
+                    f"(torque control {p.case.drive_train.torque_control}); no RSC decoupling "
+                    "terms, no farm transformer; docs/turbine.md")
     if any(isinstance(p, OuterLoopDFIGDevice) for p in parts):
         return ("model scope: outer P/Q loops included; rotor speed fixed (no drive train); "
                 "docs/turbine.md")
