@@ -311,6 +311,8 @@ def test_refusals_name_the_field():
         with_overrides(PAPER_CASE, {"drive_train.torque_control": "pitch"})
     with pytest.raises(ParameterError, match="drive_train.h_turbine_s"):
         with_overrides(PAPER_CASE, {"drive_train.h_turbine_s": -1.0})
+    from dfiglab.batched.inputs import state_space_refusal
+    assert state_space_refusal(with_overrides(PAPER_CASE, BASE)).startswith("drive_train.enabled")
     sy = build_system(with_overrides(PAPER_CASE, BASE))
     assert sy.case.model.include_stator_resistance
     with pytest.raises(UnsupportedElementError, match="drive train"):

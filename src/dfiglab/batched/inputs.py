@@ -51,6 +51,9 @@ def state_space_refusal(case: Case) -> str | None:
     if case.outer.enabled:
         return ("outer.enabled: the batched model has the paper's controls only (rotor "
                 "current references fixed); outer loops go through the per-point path")
+    if case.drive_train.enabled:
+        return ("drive_train.enabled: the batched model has the rotor speed fixed; the drive "
+                "train goes through the per-point path")
     if case.converter.hold_model == "sampled":
         return "converter.hold_model: 'sampled' has no finite state-space realisation"
     if case.pll.discretization != "continuous":
