@@ -1,12 +1,16 @@
 """Critical series compensation with and without the RSC's outer loops (docs/turbine.md).
 
-Prints the tables of docs/turbine.md section 4 (about a minute): critical k = X_C/X_L by
+Prints the tables of docs/turbine.md section 4 (a few minutes; ``--outer`` or
+``--complete`` for one of them): critical k = X_C/X_L by
 bisection on the GNC verdict (exact delay), the sub-synchronous mode just above it from
 the state-space model (Pade delay) with its participation per state group, for the paper
 machine on a line with X/R = 10, along an MPPT-like speed-power curve, against the rotor
-current-loop gain and the outer loops' gains.
+current-loop gain and the outer loops' gains; then the complete turbine (section 4c): the
+drive train with the rotor speed as a state and the MPPT torque (with and without the outer
+loops) along the MPPT curve, against the current-loop gain, outer gains, SCR, a farm
+transformer and a speed PI.
 
-    PYTHONPATH=src python examples/turbine_ssci_study.py
+    PYTHONPATH=src python examples/turbine_ssci_study.py [--outer | --complete]
 """
 
 from __future__ import annotations
@@ -65,7 +69,7 @@ def row(label, overrides):
     print("| " + " | ".join(out) + " |", flush=True)
 
 
-if __name__ == "__main__":
+def outer_table():
     print("| case | k_crit paper model | mode at 1.5 k_crit | participation | "
           "k_crit with outer loops | mode at 1.5 k_crit | participation |")
     print("|---|---|---|---|---|---|---|")
@@ -81,3 +85,57 @@ if __name__ == "__main__":
                                         "outer.q_kp": 0.5 * scale, "outer.q_ki": 25 * scale})
     row("SCR 4", {"grid.scr": 4.0})
     row("voltage control (q axis)", {"outer.q_control": "voltage"})
+
+
+# --- the complete turbine: drive train (rotor speed a state, MPPT torque) ----------------
+K_OPT = 1.0 / 1.2**2        # rated torque (1 p.u.) at 1.2 p.u. speed: T = -K_OPT w^2
+
+
+def complete_row(label, overrides, k_scale=1.0):
+    """k_crit (times ``k_scale``: a farm transformer's k on the line's reactance) and the
+    mode at 1.5 k_crit for the paper model, the drive train (MPPT), the outer loops with the
+    drive train (MPPT through the P loop)."""
+    out = [label]
+    for extra in ({}, {"drive_train.enabled": True},
+                  {"drive_train.enabled": True, "outer.enabled": True}):
+        c = with_overrides(PAPER_CASE, {**LINE, **overrides, **extra})
+        k = critical_k(c)
+        if k is None or k == 0.0:
+            out += ["stable to 0.9" if k is None else "unstable at 1e-5", ""]
+            continue
+        g, f, groups = mode_above(c, 1.5 * k)
+        part = ", ".join(f"{n} {p:.2f}" for n, p in sorted(groups.items(), key=lambda x: -x[1]))
+        out += [f"{k * k_scale:.5f}", f"{f:.2f} Hz, {g:+.2f} 1/s ({part})"]
+    print("| " + " | ".join(out) + " |", flush=True)
+
+
+def complete_table():
+    from dfiglab.drive_train import mppt_operating_overrides
+    print("| case | k_crit paper model | mode at 1.5 k_crit | k_crit with drive train (MPPT) | "
+          "mode | k_crit drive train + outer loops | mode |")
+    print("|---|---|---|---|---|---|---|")
+    for w in (0.8, 0.9, 1.0, 1.1, 1.2):
+        ov = mppt_operating_overrides(PAPER_CASE, w, K_OPT)
+        p = ov["operating.p_ref_pu"]
+        complete_row(f"MPPT speed {w:g} p.u. (wind {w / 1.2:.2f} of rated), P {p:.3f}", ov)
+    for kp in (5.0, 30.0):
+        complete_row(f"K_pI printed {kp:g}", {"current_control.kp_printed": kp})
+    for scale in (0.2, 5.0):
+        complete_row(f"outer gains x{scale:g}", {"outer.p_kp": 0.5 * scale, "outer.p_ki": 25 * scale,
+                                                 "outer.q_kp": 0.5 * scale, "outer.q_ki": 25 * scale})
+    for scr in (3.0, 4.0):
+        complete_row(f"SCR {scr:g}", {"grid.scr": scr})
+    # a farm transformer (0.15 p.u., X/R 10 like the line) in series with the line (SCR 2:
+    # X_L = 0.5): the grid's X = 0.65, its k = X_C / 0.65; printed as X_C / X_L
+    complete_row("transformer X_T 0.15 p.u. (k on the line's X_L)", {"grid.scr": 1 / 0.65},
+                 k_scale=0.65 / 0.5)
+    complete_row("speed PI instead of MPPT", {"drive_train.torque_control": "speed_pi"})
+
+
+if __name__ == "__main__":
+    import sys
+    if "--complete" not in sys.argv[1:]:
+        outer_table()
+    if "--outer" not in sys.argv[1:]:
+        print()
+        complete_table()

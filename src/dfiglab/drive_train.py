@@ -52,7 +52,7 @@ from dfiglab.winding import refine_path, turns_to_count, winding_angle
 __all__ = ["DRIVE_TRAIN_STATE_GROUP", "torque_rows", "rotor_flux0", "electrical_torque0",
            "speed0", "mechanical_inverse_s", "torque_control_s", "torsional_frequency_hz",
            "electrical_response_s", "drive_train_admittance_s", "drive_train_open_loop_rhp_poles",
-           "DriveTrainDFIGDevice", "drive_train_block_matrices"]
+           "DriveTrainDFIGDevice", "drive_train_block_matrices", "mppt_operating_overrides"]
 
 DRIVE_TRAIN_STATE_GROUP = "drive_train"
 """Participation group of the drive train's states (speeds, twist, speed integrator)."""
@@ -141,6 +141,18 @@ def torsional_frequency_hz(case: Case) -> float:
     d = case.drive_train
     return float(np.sqrt(d.k_shaft_pu * case.bases.omega_rad_s * (d.h_turbine_s + d.h_generator_s)
                          / (2 * d.h_turbine_s * d.h_generator_s)) / (2 * np.pi))
+
+
+def mppt_operating_overrides(case: Case, speed_pu: float, k_opt_pu: float) -> dict:
+    """The case keys of a point on the MPPT curve T = -k_opt w^2 (eq. (D4)) at generator
+    speed ``speed_pu`` [p.u.]: rotor frequency w f_1 and stator power P_s = T (the stator
+    carries the torque at synchronous speed; the rotor the slip share, R_s losses aside).
+    Along the curve the wind speed is proportional to w (the optimal tip-speed ratio)."""
+    if not (0.0 < speed_pu < 3.0 and k_opt_pu > 0.0):
+        raise ParameterError(f"speed_pu, k_opt_pu: {speed_pu!r}, {k_opt_pu!r}; allowed "
+                             "0 < speed_pu < 3, k_opt_pu > 0")
+    return {"machine.rotor_frequency_hz": speed_pu * case.machine.f1_hz,
+            "operating.p_ref_pu": -k_opt_pu * speed_pu**2}
 
 
 def _current_reference_gain(case: Case, op: OperatingPoint) -> np.ndarray:

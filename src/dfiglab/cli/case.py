@@ -96,7 +96,7 @@ def cases_markdown() -> str:
             vals.append(f"`{toml_value(float(v) if v == 'inf' else v)}`")
         out.append(f"| `{key}` | {spec.unit} | {spec.range_text} | " + " | ".join(vals)
                    + f" | {spec.meaning.replace('|', '/')} | {spec.per_unit or '-'} |")
-    out += ["", GENERIC_2MW_SOURCE]
+    out += ["", GENERIC_2MW_SOURCE, COMPLETE_SOURCES]
     return "\n".join(out) + "\n"
 
 
@@ -124,6 +124,34 @@ Controls (not given by the source, chosen by the usual rules and stated here):
 At these settings the case is stable up to K_pPLL = 20 p.u.; on a weaker grid
 (SCR 2.2, X/R 20) the GNC critical K_pPLL is about 10 p.u., which
 tests/test_generic_case.py checks against the simulator.
+"""
+
+
+COMPLETE_SOURCES = """## The complete turbines: `paper_complete`, `generic_2mw_complete`, `ge_1p5mw`
+
+Outer P/Q loops (`[outer]`) and the two-mass drive train with MPPT torque (`[drive_train]`)
+on; equations, block diagram and what is neglected: docs/turbine.md. Write one as a
+commented file with `dfiglab case init my_turbine.toml --case ge_1p5mw`.
+
+- `paper_complete`: the paper's machine and controls (Table I) on SCR 2, X/R 10.
+- `generic_2mw_complete`: the `generic_2mw` machine and controls above.
+- `ge_1p5mw`: the 1.5 MW, 575 V, 60 Hz turbine of the MathWorks DFIG examples (Simscape
+  Electrical, "Wind Turbine Doubly-Fed Induction Generator (Phasor Type)" block and the
+  "Wind Farm - DFIG Detailed Model" example): S_b = 1.5 MW / 0.9 = 1.667 MVA, R_s = 0.023,
+  L_ls = 0.18, R_r' = 0.016, L_lr' = 0.16, L_m = 2.9 p.u., 3 pole pairs, V_dc = 1150 V,
+  rated speed 1.2 p.u. (rotor 72 Hz) at P = -0.9 p.u. (1.5 MW), rotor-side current PI
+  K_p = 0.3, K_i = 8 (stator-referred p.u.), on SCR 2.5, X/R 10.
+
+Drive train (all three): H_t = 4.32 s, H_g = 0.685 s, K_shaft = 1.11 p.u./rad,
+D_shaft = 1.5 p.u., generator friction 0.01 p.u., the same MathWorks block's drive-train
+and generator data; MPPT torque through the operating point; speed PI 3, 0.6 1/s (the same
+block's speed regulator). **What could not be checked:** the MathWorks values above are
+quoted from its documentation as I know it; no copy of the block's parameter page was among
+the stored documents searched this session (docs/turbine.md lists the searches), so each
+number should be checked against the MathWorks documentation before it is cited. Abad et
+al. give no drive train for the 2 MW machine: `generic_2mw_complete` uses the 1.5 MW
+turbine's per-unit shaft data (inertia constants and stiffness in p.u. scale roughly with
+rating). The outer loops use the tuning rule of docs/turbine.md (not a published data set).
 """
 
 

@@ -1,4 +1,7 @@
-"""The built-in cases: the paper's (Table I of [1]_) and a generic 2 MW machine ([2]_).
+"""The built-in cases: the paper's (Table I of [1]_), a generic 2 MW machine ([2]_) and the
+complete turbines (outer loops and drive train on): the paper's 1.5 MW machine, the 1.5 MW
+machine of the MathWorks DFIG examples ([3]_) and the 2 MW machine (docs/cases.md,
+docs/turbine.md).
 
 References
 ----------
@@ -7,6 +10,10 @@ References
 .. [2] G. Abad, J. Lopez, M. A. Rodriguez, L. Marroyo and G. Iwanski, *Doubly Fed Induction
    Machine: Modeling and Control for Wind Energy Generation*, Wiley-IEEE Press, 2011
    (the 2 MW example machine).
+.. [3] The MathWorks, Simscape Electrical (Specialized Power Systems) documentation, "Wind
+   Turbine Doubly-Fed Induction Generator (Phasor Type)" block and the "Wind Farm - DFIG
+   Detailed Model" example (1.5 MW, 575 V, 60 Hz turbine; docs/cases.md says which values
+   could be checked).
 """
 
 from __future__ import annotations
@@ -15,11 +22,15 @@ import math
 
 from dfiglab.params.case import Case
 from dfiglab.params.current_control import CurrentControlParams
+from dfiglab.params.drive_train import DriveTrainParams
 from dfiglab.params.grid import GridParams
 from dfiglab.params.machine import MachineParams
 from dfiglab.params.model import ModelOptions
+from dfiglab.params.operating import OperatingParams
+from dfiglab.params.outer import OuterParams
 
-__all__ = ["PAPER_CASE", "GENERIC_2MW_CASE", "BUILTIN_CASES"]
+__all__ = ["PAPER_CASE", "GENERIC_2MW_CASE", "PAPER_COMPLETE_CASE", "GENERIC_2MW_COMPLETE_CASE",
+           "GE_1P5MW_CASE", "BUILTIN_CASES"]
 
 PAPER_CASE = Case()
 """The built-in case of Table I in [1]_ at rated power, SCR 2, K_pPLL = 1 p.u."""
@@ -51,5 +62,41 @@ GENERIC_2MW_CASE = Case(
 """A generic 2 MW, 690 V, 50 Hz DFIG (Abad et al. [2]_), at rated power on an SCR 2.5,
 X/R 10 grid, R_s kept in the model (docs/cases.md)."""
 
-BUILTIN_CASES: dict[str, Case] = {"paper": PAPER_CASE, "generic_2mw": GENERIC_2MW_CASE}
+_COMPLETE = {"outer": OuterParams(enabled=True), "drive_train": DriveTrainParams(enabled=True),
+             "model": ModelOptions(include_stator_resistance=True)}
+
+PAPER_COMPLETE_CASE = Case(name="paper_complete", grid=GridParams(scr=2.0, x_over_r=10.0),
+                           **_COMPLETE)
+"""The paper's 1.5 MW machine and controls (Table I of [1]_) with the outer P/Q loops and the
+two-mass drive train (MPPT torque) on, SCR 2 with X/R 10 (docs/turbine.md)."""
+
+GENERIC_2MW_COMPLETE_CASE = Case(
+    name="generic_2mw_complete", machine=GENERIC_2MW_CASE.machine,
+    current_control=GENERIC_2MW_CASE.current_control, grid=GENERIC_2MW_CASE.grid, **_COMPLETE)
+"""The 2 MW machine of [2]_ (as ``generic_2mw``) with the outer loops and the drive train
+(the 1.5 MW turbine's per-unit shaft data: [2]_ gives none; docs/cases.md)."""
+
+# The 1.5 MW turbine of the MathWorks DFIG examples [3]_: 575 V, 60 Hz, 1.5 MW / 0.9 power
+# factor = 1.6667 MVA base, machine R_s = 0.023, L_ls = 0.18, R_r' = 0.016, L_lr' = 0.16,
+# L_m = 2.9 p.u., 3 pole pairs, H_g = 0.685 s, friction 0.01 p.u.; drive train H_t = 4.32 s,
+# K = 1.11 p.u./rad, D = 1.5 p.u.; rated speed 1.2 p.u. (72 Hz rotor); RSC current PI
+# K_p = 0.3, K_i = 8 (p.u., stator-referred); speed regulator 3, 0.6; DC link 1150 V.
+GE_1P5MW_CASE = Case(
+    name="ge_1p5mw",
+    machine=MachineParams(rated_voltage_v=575.0, rated_power_w=1.5e6 / 0.9, f1_hz=60.0,
+                          rotor_frequency_hz=72.0, pole_pairs=3, dc_voltage_v=1150.0,
+                          l_ls_pu=0.18, l_lr_pu=0.16, l_m_pu=2.9, r_s_pu=0.023, r_r_pu=0.016),
+    current_control=CurrentControlParams(kp_printed=0.3, ki_printed=8.0, gain_basis="referred"),
+    grid=GridParams(scr=2.5, x_over_r=10.0),
+    operating=OperatingParams(p_ref_pu=-0.9),
+    **{**_COMPLETE, "drive_train": DriveTrainParams(enabled=True, d_generator_pu=0.01)},
+)
+"""The 1.5 MW, 575 V, 60 Hz turbine of the MathWorks DFIG examples [3]_ at rated power
+(1.5 MW = 0.9 p.u. of 1.667 MVA) and 1.2 p.u. speed, with the outer loops (the tuning rule of
+docs/turbine.md) and the drive train, SCR 2.5, X/R 10 (docs/cases.md)."""
+
+BUILTIN_CASES: dict[str, Case] = {"paper": PAPER_CASE, "generic_2mw": GENERIC_2MW_CASE,
+                                  "paper_complete": PAPER_COMPLETE_CASE,
+                                  "generic_2mw_complete": GENERIC_2MW_COMPLETE_CASE,
+                                  "ge_1p5mw": GE_1P5MW_CASE}
 """Cases selectable by name (``--case NAME``, ``load_case(NAME)``, a file's ``base = NAME``)."""
