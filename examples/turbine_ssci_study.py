@@ -10,7 +10,7 @@ drive train with the rotor speed as a state and the MPPT torque (with and withou
 loops) along the MPPT curve, against the current-loop gain, outer gains, SCR, a farm
 transformer and a speed PI.
 
-    PYTHONPATH=src python examples/turbine_ssci_study.py [--outer | --complete]
+    PYTHONPATH=src python examples/turbine_ssci_study.py [--outer | --complete | --ge]
 """
 
 from __future__ import annotations
@@ -52,7 +52,8 @@ def mode_above(case, k):
     ana = modal_analysis(closed_loop_model(sy.case, sy.operating_point, sy.grid))
     m = max(ana.modes, key=lambda x: x.real_per_s)
     groups = {g: p for g, p in ana.group_participation(m).items() if p > 0.05}
-    return m.real_per_s, abs(m.f_dq_hz + (50.0 if m.f_dq_hz < 0 else -50.0)), groups
+    f1 = c.machine.f1_hz
+    return m.real_per_s, abs(m.f_dq_hz + (f1 if m.f_dq_hz < 0 else -f1)), groups
 
 
 def row(label, overrides):
@@ -125,15 +126,59 @@ def complete_table():
                                                  "outer.q_kp": 0.5 * scale, "outer.q_ki": 25 * scale})
     for scr in (3.0, 4.0):
         complete_row(f"SCR {scr:g}", {"grid.scr": scr})
-    # a farm transformer (0.15 p.u., X/R 10 like the line) in series with the line (SCR 2:
-    # X_L = 0.5): the grid's X = 0.65, its k = X_C / 0.65; printed as X_C / X_L
-    complete_row("transformer X_T 0.15 p.u. (k on the line's X_L)", {"grid.scr": 1 / 0.65},
-                 k_scale=0.65 / 0.5)
+    # a farm transformer (0.15 p.u., X/R 10 like the line) in series with an SCR 3 line
+    # (X_L = 1/3; SCR 2 with it is beyond the P-V nose): the grid's X = 0.4833, its
+    # k = X_C / 0.4833; printed as X_C / X_L (compare the SCR 3 row)
+    complete_row("SCR 3 line + transformer X_T 0.15 p.u. (k on the line's X_L)",
+                 {"grid.scr": 1 / (1 / 3 + 0.15)}, k_scale=(1 / 3 + 0.15) * 3)
     complete_row("speed PI instead of MPPT", {"drive_train.torque_control": "speed_pi"})
+
+
+def ge_table():
+    """The MathWorks 1.5 MW turbine (``ge_1p5mw``: its machine and rotor-current PI K_p 0.3,
+    K_i 8), complete (outer loops, drive train, MPPT T = -0.625 w^2: 0.9 p.u. at 1.2 p.u.
+    speed), along the MPPT curve and against the current PI; and the paper machine with
+    that current PI (the element that moves k_crit, docs/turbine.md section 4c)."""
+    from dfiglab.drive_train import mppt_operating_overrides
+    from dfiglab.params.builtin import GE_1P5MW_CASE
+    print("| case | k_crit | mode at 1.5 k_crit | participation |")
+    print("|---|---|---|---|")
+
+    def one(label, case):
+        k = critical_k(case)
+        if k is None or k == 0.0:
+            print(f"| {label} | {'stable to 0.9' if k is None else 'unstable at 1e-5'} | | |")
+            return
+        g, f, groups = mode_above(case, 1.5 * k)
+        part = ", ".join(f"{n} {p:.2f}" for n, p in sorted(groups.items(), key=lambda x: -x[1]))
+        print(f"| {label} | {k:.4f} | {f:.2f} Hz, {g:+.2f} 1/s | {part} |", flush=True)
+
+    for w in (0.8, 1.0, 1.2):
+        ov = mppt_operating_overrides(GE_1P5MW_CASE, w, 0.9 / 1.2**2)
+        one(f"ge_1p5mw complete, MPPT speed {w:g} p.u., P {ov['operating.p_ref_pu']:.3f}",
+            with_overrides(GE_1P5MW_CASE, ov))
+    one("ge_1p5mw, paper controls (no outer loops, speed fixed)",
+        with_overrides(GE_1P5MW_CASE, {"outer.enabled": False, "drive_train.enabled": False}))
+    for kp in (0.15, 0.6, 1.2):
+        one(f"ge_1p5mw complete, current K_p {kp:g} (K_i 8)",
+            with_overrides(GE_1P5MW_CASE, {"current_control.kp_printed": kp}))
+    for ki in (2.0, 30.0):
+        one(f"ge_1p5mw complete, current K_i {ki:g} (K_p 0.3)",
+            with_overrides(GE_1P5MW_CASE, {"current_control.ki_printed": ki}))
+    pi = {"current_control.gain_basis": "referred", "current_control.kp_printed": 0.3,
+          "current_control.ki_printed": 8.0}
+    one("paper machine + the MathWorks current PI (0.3, 8), paper controls",
+        with_overrides(PAPER_CASE, {**LINE, **pi}))
+    one("paper_complete + the MathWorks current PI (0.3, 8)",
+        with_overrides(PAPER_CASE, {**LINE, **pi, "outer.enabled": True,
+                                    "drive_train.enabled": True}))
 
 
 if __name__ == "__main__":
     import sys
+    if "--ge" in sys.argv[1:]:
+        ge_table()
+        sys.exit(0)
     if "--complete" not in sys.argv[1:]:
         outer_table()
     if "--outer" not in sys.argv[1:]:
