@@ -10,7 +10,7 @@ drive train with the rotor speed as a state and the MPPT torque (with and withou
 loops) along the MPPT curve, against the current-loop gain, outer gains, SCR, a farm
 transformer and a speed PI.
 
-    PYTHONPATH=src python examples/turbine_ssci_study.py [--outer | --complete | --ge]
+    PYTHONPATH=src python examples/turbine_ssci_study.py [--outer | --complete | --ge | --torsional]
 """
 
 from __future__ import annotations
@@ -174,8 +174,56 @@ def ge_table():
                                     "drive_train.enabled": True}))
 
 
+def torsional_mode(case):
+    """(mode, group participation, least-damped mode) of the closed loop: the mode with the
+    largest drive-train participation (state space, Pade delay)."""
+    sy = build_system(with_overrides(case, {"converter.delay_model": "pade"}))
+    ana = modal_analysis(closed_loop_model(sy.case, sy.operating_point, sy.grid))
+    up = [m for m in ana.modes if m.f_dq_hz > 0]
+    m = max(up, key=lambda x: ana.group_participation(x).get("drive_train", 0.0))
+    return m, ana.group_participation(m), max(ana.modes, key=lambda x: x.real_per_s)
+
+
+def torsional_table():
+    """docs/turbine.md section 4d: the torsional mode against series compensation, the PLL
+    gain, the outer loops and reshaping; then the PLL mode at the P-V nose (inductive SCR 2,
+    K_pPLL 2.57) with the drive train, GNC closed-loop RHP count per reshaping mode."""
+    print("| K_pPLL | outer loops | k | reshaping none | gz1 | gz2 |")
+    print("|---|---|---|---|---|---|")
+    for pll in (1.0, 2.57):
+        for outer in (False, True):
+            for k in (0.0, 0.001, 0.05):
+                row = []
+                for mode in ("none", "gz1", "gz2"):
+                    c = with_overrides(PAPER_CASE, {**LINE, "drive_train.enabled": True,
+                                                    "outer.enabled": outer, "pll.kp_pu": pll,
+                                                    "grid.series_compensation": k,
+                                                    "reshaping.mode": mode})
+                    m, gp, lead = torsional_mode(c)
+                    parts = ", ".join(f"{g} {p:.2f}" for g, p in
+                                      sorted(gp.items(), key=lambda x: -x[1]) if p > 0.05)
+                    row.append(f"{m.f_dq_hz:.3f} Hz, {m.real_per_s:+.3f} 1/s ({parts}); "
+                               f"lead {lead.real_per_s:+.2f} 1/s")
+                print(f"| {pll} | {'on' if outer else 'off'} | {k:g} | " + " | ".join(row)
+                      + " |", flush=True)
+    print()
+    print("| P-V nose, K_pPLL 2.57, drive train | reshaping none | gz1 | gz2 |")
+    print("|---|---|---|---|")
+    for outer in (False, True):
+        counts = []
+        for mode in ("none", "gz1", "gz2"):
+            sy = build_system(with_overrides(PAPER_CASE, {"pll.kp_pu": 2.57, "outer.enabled": outer,
+                                                          "drive_train.enabled": True,
+                                                          "reshaping.mode": mode}))
+            counts.append(f"{generalized_nyquist(sy.device, sy.grid).closed_loop_rhp_poles} RHP")
+        print(f"| outer loops {'on' if outer else 'off'} | " + " | ".join(counts) + " |")
+
+
 if __name__ == "__main__":
     import sys
+    if "--torsional" in sys.argv[1:]:
+        torsional_table()
+        sys.exit(0)
     if "--ge" in sys.argv[1:]:
         ge_table()
         sys.exit(0)

@@ -296,6 +296,11 @@ class Headline:
         return _subsynchronous_scope(self.assessment.system.device)
 
 
+_PI_NOTE = ("the critical series compensation depends most on the rotor-current PI gains "
+            "(current_control.*), little on the outer loops and the drive train; "
+            "docs/turbine.md section 4c")
+
+
 def _subsynchronous_scope(device) -> str | None:
     """What a sub-synchronous result of ``device`` leaves out: the paper's model holds the
     rotor current references and the rotor speed fixed; with ``outer.enabled`` the speed is
@@ -309,15 +314,14 @@ def _subsynchronous_scope(device) -> str | None:
         if isinstance(p, DriveTrainDFIGDevice):
             loops = "outer P/Q loops" if p.case.outer.enabled else "no outer loops (outer.enabled)"
             return (f"model scope: {loops}; rotor speed a state of the two-mass drive train "
-                    f"(torque control {p.case.drive_train.torque_control}); no RSC decoupling "
-                    "terms, no farm transformer; docs/turbine.md")
+                    f"(torque control {p.case.drive_train.torque_control}); {_PI_NOTE}")
     if any(isinstance(p, OuterLoopDFIGDevice) for p in parts):
-        return ("model scope: outer P/Q loops included; rotor speed fixed (no drive train); "
-                "docs/turbine.md")
+        return ("model scope: outer P/Q loops included; rotor speed fixed (no drive train: "
+                f"drive_train.enabled); {_PI_NOTE}")
     if any(isinstance(p, DFIGDevice) for p in parts):
         return ("model scope: the paper's model (rotor current references fixed in the PLL "
-                "frame, rotor speed fixed, no outer loops: outer.enabled; no drive train); "
-                "docs/turbine.md")
+                "frame, rotor speed fixed, no outer loops: outer.enabled; no drive train: "
+                f"drive_train.enabled); {_PI_NOTE}")
     return None
 
 
