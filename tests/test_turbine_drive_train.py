@@ -189,6 +189,25 @@ def test_closed_form_equals_direct_circuit_solve_on_random_cases():
     assert len(seen) == 6              # every torque control with and without outer loops
 
 
+def test_torque_at_the_operating_point_is_the_air_gap_power_and_follows_mppt():
+    """T_0 of eq. (D2) against the stator power balance P_s = R_s |I_s|^2 + w_1 Im(psi_s* i_s)
+    (steady state v_s = R_s i_s + j w_1 psi_s, w_b = w_1: 1 p.u. torque = 1 p.u. air-gap
+    power), along the MPPT curve T = -k_opt w^2 of mppt_operating_overrides (the stator
+    carries the torque at synchronous speed: T_0 = P_s - R_s |I_s|^2 = -k_opt w^2 - losses)."""
+    from dfiglab.drive_train import electrical_torque0, mppt_operating_overrides
+    k_opt = 1.0 / 1.44
+    for w in (0.8, 1.0, 1.2):
+        c = with_overrides(PAPER_CASE, {**BASE, **mppt_operating_overrides(PAPER_CASE, w, k_opt)})
+        op = build_system(c).operating_point
+        i2 = op.i_sd0**2 + op.i_sq0**2
+        t0 = electrical_torque0(c, op)
+        assert abs(op.stator_power_pu.real - (c.machine.r_s_pu * i2 + t0)) < 1e-9
+        assert abs(op.stator_power_pu.real + k_opt * w**2) < 1e-9
+        assert abs(c.machine.rotor_frequency_hz - w * c.machine.f1_hz) < 1e-12
+    with pytest.raises(ParameterError, match="speed_pu"):
+        mppt_operating_overrides(PAPER_CASE, -1.0, k_opt)
+
+
 def test_the_drive_train_matters_below_a_few_hz():
     """Near the torsional mode the speed changes the admittance (not a term that cancels)."""
     sy = build_system(with_overrides(PAPER_CASE, BASE))
