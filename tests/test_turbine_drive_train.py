@@ -37,7 +37,7 @@ CONTROLS = ("mppt", "speed_pi", "fixed")
 
 def _random_cases(n: int, seed: int, compensation: float = 0.5):
     """Seeded random cases with an operating point: shaft data, torque control, outer
-    loops on/off (Q control), SCR, X/R, speed, power, PLL gain, series compensation (0 or
+    loops on/off (Q or voltage control), SCR, X/R, speed, power, PLL gain, series compensation (0 or
     up to ``compensation``), reshaping."""
     rng = np.random.default_rng(seed)
     out = []
@@ -53,6 +53,7 @@ def _random_cases(n: int, seed: int, compensation: float = 0.5):
               "drive_train.speed_kp": float(rng.uniform(0.5, 10.0)),
               "drive_train.speed_ki": float(rng.choice([0.0, rng.uniform(0.1, 5.0)])),
               "outer.enabled": bool(len(out) % 2),
+              "outer.q_control": str(rng.choice(["reactive_power", "voltage"])),
               "machine.rotor_frequency_hz": float(rng.uniform(38.0, 62.0)),
               "grid.scr": float(rng.uniform(2.2, 5)), "grid.x_over_r": float(rng.uniform(3, 30)),
               "operating.p_ref_pu": float(rng.uniform(-1, -0.3)),
