@@ -54,3 +54,33 @@ def test_ge_1p5mw_base_and_torsional_mode_on_a_60_hz_base():
     part = np.abs(v[dt]).sum(axis=0) / np.abs(v).sum(axis=0)
     lam = w[np.argmax(np.where(w.imag > 0, part, -1.0))]
     assert abs(lam.imag / (2 * np.pi) - f) < 0.02 * f
+
+
+def _critical_k_state_space(case, low=1e-4, high=0.9, rel=0.02):
+    """Smallest k with an RHP closed-loop eigenvalue (log bisection, 2 %; state space)."""
+    def unstable(k):
+        c = with_overrides(case, {"grid.series_compensation": k, "converter.delay_model": "pade"})
+        sy = build_system(c)
+        return np.linalg.eigvals(closed_loop_model(sy.case, sy.operating_point, sy.grid).a
+                                 ).real.max() > 1e-6
+    assert not unstable(low) and unstable(high)
+    while high / low > 1 + rel:
+        mid = np.sqrt(low * high)
+        low, high = (low, mid) if unstable(mid) else (mid, high)
+    return high
+
+
+def test_the_current_pi_sets_the_critical_compensation():
+    """docs/turbine.md section 4c, as stated there: the paper machine's critical k is below
+    1 % with the paper's current PI and more than ten times higher with the MathWorks
+    turbine's (K_p 0.3, K_i 8); with K_i held, a higher K_p is less stable (the literature's
+    trend)."""
+    from dfiglab import PAPER_CASE
+    line = {"grid.x_over_r": 10.0}
+    pi = {"current_control.gain_basis": "referred", "current_control.kp_printed": 0.3,
+          "current_control.ki_printed": 8.0}
+    k_paper = _critical_k_state_space(with_overrides(PAPER_CASE, line))
+    k_mw = _critical_k_state_space(with_overrides(PAPER_CASE, {**line, **pi}))
+    k_mw_hi = _critical_k_state_space(with_overrides(PAPER_CASE, {**line, **pi,
+                                                                  "current_control.kp_printed": 0.6}))
+    assert k_paper < 0.01 and k_mw > 10 * k_paper and k_mw_hi < k_mw
