@@ -35,7 +35,7 @@ BASE = {"drive_train.enabled": True, "grid.x_over_r": 10.0, "converter.delay_mod
 CONTROLS = ("mppt", "speed_pi", "fixed")
 
 
-def _random_cases(n: int, seed: int, compensation: float = 0.5):
+def _random_cases(n: int, seed: int, compensation: float = 0.5, decoupling_only: bool = False):
     """Seeded random cases with an operating point: shaft data, torque control, outer
     loops on/off (Q or voltage control), SCR, X/R, speed, power, PLL gain, series compensation (0 or
     up to ``compensation``), reshaping."""
@@ -60,7 +60,10 @@ def _random_cases(n: int, seed: int, compensation: float = 0.5):
               "pll.kp_pu": float(rng.uniform(0.5, 3.0)),
               "grid.series_compensation": float(rng.choice([0.0, rng.uniform(0.005,
                                                                              compensation)])),
-              "reshaping.mode": str(rng.choice(["none", "gz1"]))}
+              "reshaping.mode": str(rng.choice(["none", "gz1"])),
+              "current_control.decoupling": str(rng.choice(["none", "feed_forward"]))}
+        if decoupling_only:        # the feed-forward without the drive train
+            ov.update({"drive_train.enabled": False, "current_control.decoupling": "feed_forward"})
         try:
             out.append(build_system(with_overrides(PAPER_CASE, ov)))
         except Exception:           # no operating point at this draw: draw again
@@ -97,6 +100,7 @@ def _direct_admittance(case, op, s):
     i_ref, x, w_g, w_t, theta), x the filtered outer measurement; two right-hand sides."""
     m = case.machine
     d = case.drive_train
+    mech = d.enabled
     wb, w1 = case.bases.omega_rad_s, case.omega1
     wsl = 2 * np.pi * m.slip_frequency_hz
     l_s, l_r, l_m = m.l_s_pu / wb, m.l_r_pu / wb, m.l_m_pu / wb
@@ -110,14 +114,21 @@ def _direct_admittance(case, op, s):
     w0 = m.rotor_frequency_hz / m.f1_hz
     if o.enabled:
         m_v, m_i = measurement_matrices(case, op)
-    _, gpi, gm = pll_matrices(case, op, s)
+    g_v, g_i, gm = pll_matrices(case, op, s)
+    gpi = g_i
     if case.reshaping.mode != "none":
         gpi = gpi - compensation_dq(case, op, s, case.reshaping.mode)
     gd = delay(case, s)
+    # feed-forward of the RSC (current_control.decoupling): j w_sl sigma L_r i_r^c and
+    # j w_sl (L_m/L_s) v_s^c / (j w_1), measured in the PLL frame
+    f_i, f_v = np.zeros((2, 2)), np.zeros((2, 2))
+    if case.current_control.decoupling == "feed_forward":
+        f_i = wsl * m.sigma * l_r * jm
+        f_v = (m.l_m_pu / m.l_s_pu) * (wsl / w1) * eye
     ys = []
     for k, sk in enumerate(s):
         gt = {"mppt": 2 * t0 / w0, "speed_pi": -(d.speed_kp + d.speed_ki / sk),
-              "fixed": 0.0}[d.torque_control]
+              "fixed": 0.0}[d.torque_control] if mech else 0.0
         d1, d2 = sk * eye + w1 * jm, sk * eye + wsl * jm
         gi = kp + ki / sk
         a = np.zeros((13, 13), complex)
@@ -127,10 +138,11 @@ def _direct_admittance(case, op, s):
         rhs[0:2] = eye
         # eq. (2) with the slip of the speed: 0 = l_m D2 i_s + (R_r + l_r D2) i_r - v_r + de/dw w
         a[2:4] = np.hstack([l_m * d2, m.r_r_pu * eye + l_r * d2, -eye, z, z,
-                            de_dw[:, None], z1, z1])
-        # eq. (5): v_r = G_d [G_i (i_ref + G^i v_s - i_r) + G^m v_s]
-        a[4:6, 0:10] = np.hstack([z, gd[k] * gi * eye, eye, -gd[k] * gi * eye, z])
-        rhs[4:6] = gd[k] * (gi * gpi[k] + gm[k])
+                            (de_dw if mech else np.zeros(2))[:, None], z1, z1])
+        # eq. (5): v_r = G_d [G_i (i_ref + G^i v_s - i_r) + G^m v_s
+        #                     + F_i (i_r - G^i v_s) + F_v (I - G^v) v_s]
+        a[4:6, 0:10] = np.hstack([z, gd[k] * (gi * eye - f_i), eye, -gd[k] * gi * eye, z])
+        rhs[4:6] = gd[k] * (gi * gpi[k] + gm[k] - f_i @ g_i[k] + f_v @ (eye - g_v[k]))
         if o.enabled:
             # eq. (T1): x = F (M_v v_s + M_i i_s); i_ref = K (x - [T_ref, 0]), T_ref = G_T w_g
             f = 1.0 / (1.0 + sk / (2 * np.pi * o.filter_hz))
@@ -144,6 +156,10 @@ def _direct_admittance(case, op, s):
             a[6:8, 8:10] = eye
             a[8:10, 6:8] = eye
             a[8, 10] = l_s / (l_m * op.v_sd0) * gt
+        if not mech:                   # speed fixed: w_g = w_t = theta = 0
+            a[10:13, 10:13] = np.eye(3)
+            ys.append(np.linalg.solve(a, rhs)[0:2])
+            continue
         # eq. (D3): two-mass shaft
         a[10, 0:4] = -t_row
         a[10, 10:13] = [2 * d.h_generator_s * sk + d.d_shaft_pu + d.d_generator_pu,
@@ -155,8 +171,36 @@ def _direct_admittance(case, op, s):
     return np.array(ys)
 
 
+def test_decoupling_feed_forward_alone_on_random_cases():
+    """``current_control.decoupling = "feed_forward"`` without the drive train: eq. (F2)
+    against the direct circuit solve, the state space against the admittance, and the GNC
+    and open-loop counts against the eigenvalues."""
+    f = np.array([-700.0, -49.0, -7.0, 0.3, 2.8, 51.0, 1500.0])
+    s = 2j * np.pi * f + 0.7
+    for sy in _random_cases(5, seed=8, decoupling_only=True):
+        assert "RSC decoupling" in sy.device.name and not sy.case.drive_train.enabled
+        y = sy.device.admittance_s(s)
+        y_direct = _direct_admittance(sy.case, sy.operating_point, s)
+        np.testing.assert_allclose(y, y_direct, rtol=1e-9, atol=1e-9 * np.abs(y_direct).max())
+        lm = device_model(sy.case, sy.operating_point).select(("i_s_d", "i_s_q"),
+                                                               ("v_s_d", "v_s_q"))
+        np.testing.assert_allclose(lm.transfer_s(s), y, rtol=1e-9, atol=1e-12 * np.abs(y).max())
+        ev = np.linalg.eigvals(closed_loop_model(sy.case, sy.operating_point, sy.grid).a)
+        ev_dev = np.linalg.eigvals(device_model(sy.case, sy.operating_point).a)
+        assert sy.device.open_loop_rhp_poles() == np.sum(ev_dev.real > 1e-6)
+        assert generalized_nyquist(sy.device, sy.grid).closed_loop_rhp_poles == \
+            np.sum(ev.real > 1e-6)
+    # and the feed-forward changes the admittance (not a term that cancels)
+    c = with_overrides(PAPER_CASE, {"grid.x_over_r": 10.0, "current_control.decoupling":
+                                    "feed_forward"})
+    a, b = build_system(c), build_system(with_overrides(c, {"current_control.decoupling": "none"}))
+    ya, yb = a.device.admittance_s(s), b.device.admittance_s(s)
+    assert np.abs(ya - yb).max() > 1e-3 * np.abs(yb).max()
+
+
 def test_off_by_default_and_bit_for_bit():
     assert PAPER_CASE.drive_train.enabled is False
+    assert PAPER_CASE.current_control.decoupling == "none"
     # shaft data changed but disabled: the paper's device and state space, to the bit
     c = with_overrides(PAPER_CASE, {"drive_train.k_shaft_pu": 3.0, "drive_train.h_turbine_s": 2.0,
                                     "drive_train.torque_control": "speed_pi"})
@@ -333,6 +377,15 @@ def test_refusals_name_the_field():
         with_overrides(PAPER_CASE, {"drive_train.h_turbine_s": -1.0})
     from dfiglab.batched.inputs import state_space_refusal
     assert state_space_refusal(with_overrides(PAPER_CASE, BASE)).startswith("drive_train.enabled")
+    ff = {"current_control.decoupling": "feed_forward"}
+    assert state_space_refusal(with_overrides(PAPER_CASE, ff)).startswith(
+        "current_control.decoupling")
+    with pytest.raises(ParameterError, match="current_control.decoupling"):
+        build_system(with_overrides(PAPER_CASE, {**ff, "gsc.enabled": True, "grid.x_over_r": 10.0}))
+    with pytest.raises(ParameterError, match="current_control.decoupling"):
+        with_overrides(PAPER_CASE, {"current_control.decoupling": "pi_only"})
+    with pytest.raises(UnsupportedElementError, match="RSC decoupling"):
+        require(build_system(with_overrides(PAPER_CASE, ff)), "simulate")
     sy = build_system(with_overrides(PAPER_CASE, BASE))
     assert sy.case.model.include_stator_resistance
     with pytest.raises(UnsupportedElementError, match="drive train"):

@@ -40,8 +40,11 @@ from dfiglab.admittance import (
     machine_blocks,
     open_loop_rhp_poles,
     pll_matrices,
+    rhp_zeros_by_winding,
+    rotor_impedance_s,
     symmetric_axis_hz,
 )
+from dfiglab.decoupling import decoupled, feed_forward_matrices
 from dfiglab.operating import OperatingPoint
 from dfiglab.params import Case, ParameterError
 from dfiglab.pcc import CaseModel
@@ -62,11 +65,12 @@ I2 = np.eye(2)
 
 
 def _check(case: Case) -> None:
-    if not case.drive_train.enabled:
-        raise ParameterError("drive_train.enabled: false; the drive-train model needs true")
+    if not (case.drive_train.enabled or decoupled(case)):
+        raise ParameterError("drive_train.enabled: false; the drive-train model needs true "
+                             "(or current_control.decoupling)")
     if not case.model.include_stator_resistance:
-        raise ParameterError("model.include_stator_resistance: the drive train is modelled "
-                             "with R_s kept; allowed: true")
+        raise ParameterError("model.include_stator_resistance: the drive train and the RSC "
+                             "decoupling are modelled with R_s kept; allowed: true")
     probe = np.array([1j])
     if pll_model(case).measurement_feedthrough(case, probe, delay(case, probe), 0.0) is not None:
         raise ParameterError(f"pll.discretization: {case.pll.discretization!r} cannot be "
@@ -162,6 +166,28 @@ def _current_reference_gain(case: Case, op: OperatingPoint) -> np.ndarray:
     return np.array([-m.l_s_pu / (m.l_m_pu * op.v_sd0), 0.0])
 
 
+def _current_loop(case: Case, s: np.ndarray, op: OperatingPoint):
+    """Machine blocks, G_d, G_i^-1, W and P of eq. (8) (each (n, 2, 2) or (n, 1, 1)): with
+    ``current_control.decoupling`` the W_c and P_c of eq. (F2) (:mod:`dfiglab.decoupling`)."""
+    y_ss, y_sr, y_rs, y_rr = machine_blocks(case, s)
+    gd = delay(case, s)[:, None, None]
+    kp, ki = case.current_pi_gains
+    gi_inv = (s / (kp * s + ki) if ki > 0.0 else np.full(s.shape, 1.0 / kp))[:, None, None]
+    g_v, g_i, gm = pll_matrices(case, op, s)
+    gpi = g_i
+    if case.reshaping.mode != "none":
+        gpi = gpi - compensation_dq(case, op, s, case.reshaping.mode)
+    if not decoupled(case):
+        w = mat2.inv(gi_inv * I2 + gd * y_rr)
+        return y_ss, y_sr, y_rs, y_rr, gd, gi_inv, w, gpi + gi_inv * gm - y_rs
+    f_i, f_v = feed_forward_matrices(case)
+    c = I2 - gi_inv * f_i[None]                                           # eq. (F2)
+    w = mat2.inv(gi_inv * I2 + gd * mat2.mul(c, y_rr))
+    p = (gpi - gi_inv * mat2.mul(f_i[None], g_i) - mat2.mul(c, y_rs)
+         + gi_inv * (gm + mat2.mul(f_v[None], I2 - g_v)))
+    return y_ss, y_sr, y_rs, y_rr, gd, gi_inv, w, p
+
+
 def electrical_response_s(case: Case, s: np.ndarray, op: OperatingPoint
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(H_v, h_e, h_r) of eq. (D5) at complex dq ``s`` (n,) [rad/s]: the stator and rotor
@@ -169,15 +195,7 @@ def electrical_response_s(case: Case, s: np.ndarray, op: OperatingPoint
     and per torque reference (n, 4, 1), of the paper's device or, with ``outer.enabled``,
     with the outer loops (eq. (T3))."""
     s = np.atleast_1d(np.asarray(s, dtype=complex))
-    y_ss, y_sr, y_rs, y_rr = machine_blocks(case, s)
-    gd = delay(case, s)[:, None, None]
-    kp, ki = case.current_pi_gains
-    gi_inv = (s / (kp * s + ki) if ki > 0.0 else np.full(s.shape, 1.0 / kp))[:, None, None]
-    w = mat2.inv(gi_inv * I2 + gd * y_rr)
-    _, gpi, gm = pll_matrices(case, op, s)
-    if case.reshaping.mode != "none":
-        gpi = gpi - compensation_dq(case, op, s, case.reshaping.mode)
-    p = gpi + gi_inv * gm - y_rs
+    y_ss, y_sr, y_rs, y_rr, gd, gi_inv, w, p = _current_loop(case, s, op)
     b, b_r = gd * mat2.mul(y_sr, w), gd * mat2.mul(y_rr, w)            # per i_ref
     y0, y_r0 = y_ss + mat2.mul(b, p), y_rs + mat2.mul(b_r, p)           # per v_s
     e, e_r = gi_inv * mat2.mul(y_sr, w), gi_inv * mat2.mul(y_rr, w)     # per e_w
@@ -232,16 +250,62 @@ def drive_train_admittance_s(case: Case, s: np.ndarray, op: OperatingPoint) -> n
     ndarray, shape (n, 2, 2)
     """
     _check(case)
+    if not case.drive_train.enabled:        # the decoupled current loop alone (eq. (F2))
+        return electrical_response_s(case, s, op)[0][:, 0:2]
     h_v, h_w, d, t = _loop_terms(case, s, op)
     gain = (t @ h_v) / d[:, None]                                           # (n, 2)
     return h_v[:, 0:2] + h_w[:, 0:2, None] * gain[:, None, :]
 
 
 def _electrical_rhp_poles(case: Case, op: OperatingPoint) -> int:
-    if case.outer.enabled:
-        from dfiglab.outer_loops import outer_open_loop_rhp_poles
-        return outer_open_loop_rhp_poles(case, op)
-    return open_loop_rhp_poles(case, op=op)
+    if not decoupled(case):
+        if case.outer.enabled:
+            from dfiglab.outer_loops import outer_open_loop_rhp_poles
+            return outer_open_loop_rhp_poles(case, op)
+        return open_loop_rhp_poles(case, op=op)
+    return _decoupled_rhp_poles(case, op)
+
+
+def _decoupled_rhp_poles(case: Case, op: OperatingPoint) -> int:
+    """RHP poles of the decoupled electrical device: RHP zeros of det(W_c^-1), counted on
+    det(G_i^-1 Z_rr + G_d C) / q (q = det Z_rr at R_r + 0.01, no RHP zeros or poles), plus,
+    with the outer loops, the net winding of det(S - K' M_i B_c) / (s + 1)^m as for eq. (T3)."""
+    f1 = case.machine.f1_hz
+    r_ref = case.machine.r_r_pu + 0.01
+
+    def current(f):
+        s = 2j * np.pi * np.asarray(f, dtype=float)
+        kp, ki = case.current_pi_gains
+        gi_inv = (s / (kp * s + ki) if ki > 0.0 else np.full(s.shape, 1.0 / kp))[:, None, None]
+        f_i, _ = feed_forward_matrices(case)
+        z_rr = rotor_impedance_s(case, s)
+        h = mat2.det(gi_inv * z_rr + delay(case, s)[:, None, None] * (I2 - gi_inv * f_i[None]))
+        return h / mat2.det(rotor_impedance_s(case, s, r_ref))
+
+    n = rhp_zeros_by_winding(current, symmetric_axis_hz(20e3, f1, False))
+    if not case.outer.enabled:
+        return n
+    from dfiglab.outer_loops import measurement_matrices, outer_gain_s
+    m_v, m_i = measurement_matrices(case, op)
+    o = case.outer
+    n_int = int(o.p_ki > 0) + int(o.q_ki > 0)
+    v_int = int(o.q_control == "voltage" and o.q_ki > 0)
+
+    def outer(f):
+        s = 2j * np.pi * np.asarray(f, dtype=float)
+        if v_int:
+            s = np.where(s == 0.0, 1e-9j, s)
+        _, y_sr, _, _, gd, _, w, _ = _current_loop(case, s, op)
+        big_s, k = outer_gain_s(case, s)
+        d = mat2.det(big_s - mat2.mul(k, mat2.mul(m_i[None], gd * mat2.mul(y_sr, w))))
+        return d / ((s + 1.0) ** (n_int - v_int) * s**v_int)
+
+    dense = np.concatenate([f0 + np.linspace(-3.0, 3.0, 3001) for f0 in (-f1, f1)])
+    f = np.unique(np.concatenate([symmetric_axis_hz(20e3, f1, False),
+                                  np.linspace(-300.0, 300.0, 3001), dense]))
+    f, d, _ = refine_path(f, outer(f), outer, tol_rad=0.3, max_passes=14)
+    count, _ = turns_to_count(winding_angle(d) + float(np.angle(d[0] / d[-1])))
+    return max(0, n - count)
 
 
 def drive_train_open_loop_rhp_poles(case: Case, op: OperatingPoint) -> int:
@@ -251,6 +315,8 @@ def drive_train_open_loop_rhp_poles(case: Case, op: OperatingPoint) -> int:
     in the sum)."""
     _check(case)
     n_el = _electrical_rhp_poles(case, op)
+    if not case.drive_train.enabled:
+        return n_el
     v_int = int(case.outer.enabled and case.outer.q_control == "voltage" and case.outer.q_ki > 0)
 
     def fn(f):
@@ -284,8 +350,13 @@ class DriveTrainDFIGDevice(CaseModel):
     case: Case
     op: OperatingPoint
 
-    name = "DFIG stator path with the drive train"
     methods = frozenset({"state space"})
+
+    @property
+    def name(self) -> str:
+        parts = (["the drive train"] if self.case.drive_train.enabled else []) + \
+            (["RSC decoupling"] if decoupled(self.case) else [])
+        return "DFIG stator path with " + " and ".join(parts)
 
     def __post_init__(self) -> None:
         _check(self.case)
@@ -309,11 +380,15 @@ class DriveTrainDFIGDevice(CaseModel):
                "delay_samples": c.converter.delay_samples,
                "delay_model": c.converter.delay_model,
                "include_stator_resistance": c.model.include_stator_resistance,
-               "outer_loops": c.outer.enabled, "torque_control": d.torque_control,
-               "h_turbine_s": d.h_turbine_s, "h_generator_s": d.h_generator_s,
-               "k_shaft_pu": d.k_shaft_pu, "d_shaft_pu": d.d_shaft_pu,
-               "torsional_frequency_hz": torsional_frequency_hz(c),
-               "speed0_pu": speed0(c), "torque0_pu": electrical_torque0(c, self.op)}
+               "outer_loops": c.outer.enabled, "decoupling": c.current_control.decoupling,
+               "drive_train": d.enabled}
+        if not d.enabled:
+            return out
+        out.update({"torque_control": d.torque_control,
+                    "h_turbine_s": d.h_turbine_s, "h_generator_s": d.h_generator_s,
+                    "k_shaft_pu": d.k_shaft_pu, "d_shaft_pu": d.d_shaft_pu,
+                    "torsional_frequency_hz": torsional_frequency_hz(c),
+                    "speed0_pu": speed0(c), "torque0_pu": electrical_torque0(c, self.op)})
         if d.torque_control == "mppt":
             out["k_opt_pu"] = abs(out["torque0_pu"]) / speed0(c) ** 2
         return out

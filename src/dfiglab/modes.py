@@ -342,6 +342,7 @@ def model_scope(case: Case) -> dict:
     the rotor speed: a state of the two-mass drive train (``drive_train.enabled``) or fixed."""
     d = case.drive_train
     return {"outer_loops": case.outer.enabled, "drive_train": d.enabled,
+            "decoupling": case.current_control.decoupling,
             "rotor_current_references": "outer P/Q loops" if case.outer.enabled
             else "fixed in the PLL frame (the paper's model)",
             "rotor_speed": f"a state (two-mass drive train, torque control {d.torque_control})"

@@ -296,6 +296,16 @@ def _current_block(case: Case, op: OperatingPoint, with_g: bool, out: str,
     rot[:, 2] = [-op.v_rq0, op.v_rd0]          # e^{j theta} u = u + j theta V_r0 (eq. (6))
     inputs = _dq("i_r") + ("theta",) + (("g",) if with_g else ()) + (_dq("i_ref") if with_ref
                                                                      else ())
+    if case.current_control.decoupling != "none":   # feed-forward (dfiglab.decoupling, eq. F1)
+        from dfiglab.decoupling import feed_forward_matrices
+        f_i, f_v = feed_forward_matrices(case)
+        ff = np.zeros((2, de.shape[1] + 2))          # + columns (v_s_d, v_s_q)
+        ff[:, 0:2] = f_i                             # F_i i_r^c, F_v v_s^c (PLL frame)
+        ff[:, 2] = f_i @ [op.i_rq0, -op.i_rd0] + f_v @ [op.v_sq0, -op.v_sd0]
+        ff[:, -2:] = f_v
+        de, rot = np.hstack([de, np.zeros((2, 2))]), np.hstack([rot, np.zeros((2, 2))])
+        rot = rot + ff
+        inputs = inputs + _dq("v_s")
     if ki == 0.0:
         # P control: no integrator states (they would be decoupled eigenvalues at 0)
         return Block(np.zeros((0, 0)), np.zeros((0, de.shape[1])), np.zeros((2, 0)),

@@ -158,11 +158,12 @@ def build_system(case: Case, reshaping: str | None = None, device: Device | None
     op = operating_point(case, equivalent, branches)
     if device is None:
         l_g = equivalent.inductance_pu_s
-        if case.drive_train.enabled:
-            if branches:     # the converters' DC-link coupling reads the fixed-speed rotor
-                raise ParameterError("drive_train.enabled: true cannot be combined with a "
-                                     "converter in parallel (gsc.enabled = true); allowed: "
-                                     "gsc.enabled = false")
+        if case.drive_train.enabled or case.current_control.decoupling != "none":
+            if branches:     # the converters' DC-link coupling reads the paper's rotor
+                key = ("drive_train.enabled: true" if case.drive_train.enabled else
+                       f"current_control.decoupling: {case.current_control.decoupling!r}")
+                raise ParameterError(f"{key} cannot be combined with a converter in parallel "
+                                     "(gsc.enabled = true); allowed: gsc.enabled = false")
             from dfiglab.drive_train import DriveTrainDFIGDevice
             stator = DriveTrainDFIGDevice(case, op)
         elif case.outer.enabled:

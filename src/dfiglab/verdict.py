@@ -312,9 +312,14 @@ def _subsynchronous_scope(device) -> str | None:
     parts = device_parts(device)
     for p in parts:
         if isinstance(p, DriveTrainDFIGDevice):
-            loops = "outer P/Q loops" if p.case.outer.enabled else "no outer loops (outer.enabled)"
-            return (f"model scope: {loops}; rotor speed a state of the two-mass drive train "
-                    f"(torque control {p.case.drive_train.torque_control}); {_PI_NOTE}")
+            c = p.case
+            loops = "outer P/Q loops" if c.outer.enabled else "no outer loops (outer.enabled)"
+            speed = (f"rotor speed a state of the two-mass drive train (torque control "
+                     f"{c.drive_train.torque_control})" if c.drive_train.enabled else
+                     "rotor speed fixed (no drive train: drive_train.enabled)")
+            ff = ("RSC decoupling feed-forward" if c.current_control.decoupling != "none"
+                  else "no RSC decoupling (current_control.decoupling)")
+            return f"model scope: {loops}; {speed}; {ff}; {_PI_NOTE}"
     if any(isinstance(p, OuterLoopDFIGDevice) for p in parts):
         return ("model scope: outer P/Q loops included; rotor speed fixed (no drive train: "
                 f"drive_train.enabled); {_PI_NOTE}")

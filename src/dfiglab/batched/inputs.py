@@ -51,6 +51,9 @@ def state_space_refusal(case: Case) -> str | None:
     if case.outer.enabled:
         return ("outer.enabled: the batched model has the paper's controls only (rotor "
                 "current references fixed); outer loops go through the per-point path")
+    if case.current_control.decoupling != "none":
+        return ("current_control.decoupling: the batched model has the paper's current PI; "
+                "the feed-forward goes through the per-point path")
     if case.drive_train.enabled:
         return ("drive_train.enabled: the batched model has the rotor speed fixed; the drive "
                 "train goes through the per-point path")

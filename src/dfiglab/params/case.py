@@ -95,11 +95,14 @@ class Case:
                 raise ParameterError("outer.enabled: true needs machine.r_s_pu > 0 (the outer "
                                      "loops are modelled with R_s kept); allowed: r_s_pu > 0")
             object.__setattr__(self, "model", replace(self.model, include_stator_resistance=True))
-        if self.drive_train.enabled and not self.model.include_stator_resistance:
-            # the drive train's open-loop pole count needs a damped stator flux (docs/turbine.md)
+        ff = self.current_control.decoupling != "none"
+        if (self.drive_train.enabled or ff) and not self.model.include_stator_resistance:
+            # their open-loop pole count needs a damped stator flux (docs/turbine.md)
+            key = ("drive_train.enabled: true" if self.drive_train.enabled else
+                   f"current_control.decoupling: {self.current_control.decoupling!r}")
             if self.machine.r_s_pu == 0.0:
-                raise ParameterError("drive_train.enabled: true needs machine.r_s_pu > 0 (the "
-                                     "drive train is modelled with R_s kept); allowed: r_s_pu > 0")
+                raise ParameterError(f"{key} needs machine.r_s_pu > 0 (modelled with R_s "
+                                     "kept); allowed: r_s_pu > 0")
             object.__setattr__(self, "model", replace(self.model, include_stator_resistance=True))
 
     # --- derived quantities (computed once per immutable case, never given) ---

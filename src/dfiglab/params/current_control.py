@@ -14,7 +14,13 @@ from dfiglab.constants import CURRENT_GAIN_BASES
 from dfiglab.params._section import check_fields
 from dfiglab.paramspec import ParamSpec
 
-__all__ = ["CurrentControlParams", "CURRENT_CONTROL_PARAMETERS"]
+__all__ = ["CurrentControlParams", "CURRENT_CONTROL_PARAMETERS", "DECOUPLING_MODES"]
+
+DECOUPLING_MODES: tuple[str, ...] = ("none", "feed_forward")
+"""Values of ``current_control.decoupling``: the paper's PI alone (eq. (5)), or the PI plus
+the cross-coupling term j w_sl sigma L_r i_r and the steady-state stator-flux EMF
+j w_sl (L_m/L_s) v_s / (j w_1), both from the measured i_r and v_s in the PLL frame
+(:mod:`dfiglab.decoupling`, docs/turbine.md)."""
 
 CURRENT_CONTROL_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("current_control.kp_printed", "p.u.", "rotor-current PI proportional gain as printed",
@@ -25,6 +31,9 @@ CURRENT_CONTROL_PARAMETERS: tuple[ParamSpec, ...] = (
               low=1e-9, high=1e7, zero_ok=True),
     ParamSpec("current_control.gain_basis", "-", "rotor_actual: stator-referred gain = "
               "turns_ratio^2 x printed; referred: taken literally", choices=CURRENT_GAIN_BASES),
+    ParamSpec("current_control.decoupling", "-", "feed-forward terms added to the PI output: "
+              "none (the paper's eq. 5) or feed_forward (cross-coupling and stator-flux EMF)",
+              choices=DECOUPLING_MODES),
 )
 """Every ``current_control.*`` key with unit, meaning and allowed range."""
 
@@ -42,6 +51,7 @@ class CurrentControlParams:
     kp_printed: float = 15.75
     ki_printed: float = 1575.3
     gain_basis: str = "rotor_actual"
+    decoupling: str = "none"
 
     def validate(self, p: str = "current_control") -> None:
         check_fields(self, p, CURRENT_CONTROL_PARAMETERS)
