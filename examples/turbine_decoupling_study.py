@@ -7,7 +7,7 @@ Critical k = X_C/X_L by log bisection (0.1 %) on the GNC verdict, paper machine,
 X/R 10, K_pI printed 15.75 (the paper), 5 and 30; and the complete turbines
 (outer loops + drive train) ``paper_complete`` and ``ge_1p5mw`` (a few minutes):
 
-    PYTHONPATH=src python examples/turbine_decoupling_whatif.py
+    PYTHONPATH=src python examples/turbine_decoupling_study.py
 """
 
 from __future__ import annotations
