@@ -310,13 +310,14 @@ def test_eigenvalues_are_zeros_of_the_return_difference_and_gnc_counts_them():
 
 
 def _torsional(sy):
-    ev = np.linalg.eigvals(closed_loop_model(sy.case, sy.operating_point, sy.grid).a)
+    """(the closed-loop eigenvalue with the largest drive-train participation, Im > 0; all
+    eigenvalues)."""
     lm = closed_loop_model(sy.case, sy.operating_point, sy.grid)
     w, v = np.linalg.eig(lm.a)
     dt = np.array([g == "drive_train" for g in lm.groups])
     part = np.abs(v[dt]).sum(axis=0) / np.abs(v).sum(axis=0)
     k = np.argmax(np.where(w.imag > 0, part, -1.0))
-    return w[k], ev
+    return w[k], w
 
 
 @pytest.mark.parametrize("control", CONTROLS)
@@ -361,6 +362,21 @@ def test_torsional_mode_interacts_with_series_compensation_only_weakly():
         sy = build_system(with_overrides(PAPER_CASE, {**BASE, "grid.series_compensation": k}))
         fs.append(_torsional(sy)[0].imag / (2 * np.pi))
     assert abs(fs[1] - fs[0]) < 0.02 * fs[0]
+
+
+def test_reshaping_leaves_the_torsional_mode_within_one_per_cent():
+    """docs/turbine.md section 4d: G_z1 / G_z2 act on the PLL's effect on the current
+    reference (100-300 Hz); the shaft mode at 2.7 Hz keeps its frequency within 1 % and
+    stays damped with every reshaping mode, with and without the outer loops."""
+    for outer in (False, True):
+        f = {}
+        for mode in ("none", "gz1", "gz2"):
+            sy = build_system(with_overrides(PAPER_CASE, {**BASE, "outer.enabled": outer,
+                                                          "reshaping.mode": mode}))
+            lam = _torsional(sy)[0]
+            assert lam.real < 0
+            f[mode] = lam.imag
+        assert max(abs(f[m] - f["none"]) for m in f) < 0.01 * f["none"]
 
 
 def test_refusals_name_the_field():
