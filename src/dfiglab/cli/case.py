@@ -145,10 +145,14 @@ commented file with `dfiglab case init my_turbine.toml --case ge_1p5mw`.
 Drive train (all three): H_t = 4.32 s, H_g = 0.685 s, K_shaft = 1.11 p.u./rad,
 D_shaft = 1.5 p.u., generator friction 0.01 p.u., the same MathWorks block's drive-train
 and generator data; MPPT torque through the operating point; speed PI 3, 0.6 1/s (the same
-block's speed regulator). **What could not be checked:** the MathWorks values above are
-quoted from its documentation as I know it; no copy of the block's parameter page was among
-the stored documents searched this session (docs/turbine.md lists the searches), so each
-number should be checked against the MathWorks documentation before it is cited. Abad et
+block's speed regulator). **What could be checked:** the ratings, S_b = 1.5 MW / 0.9,
+575 V, 60 Hz (the model's mask `nom = [1.5e6/0.9 575 1975 60]`, 1975 V being a converter-
+internal voltage) are confirmed by a stored public note on the MathWorks `power_wind_dfig_avg`
+model (found by text search; the index does not name its repository). **What could not be
+checked:** the machine, drive-train and controller values above are quoted from the
+MathWorks documentation as I know it; no copy of the block's parameter page was among the
+stored documents searched this session (docs/turbine.md lists the searches), so each of
+them should be checked against the MathWorks documentation before it is cited. Abad et
 al. give no drive train for the 2 MW machine: `generic_2mw_complete` uses the 1.5 MW
 turbine's per-unit shaft data (inertia constants and stiffness in p.u. scale roughly with
 rating). The outer loops use the tuning rule of docs/turbine.md (not a published data set).
