@@ -18,6 +18,10 @@ loop is a rank-one update of its admittance (eq. (D6))::
 
     Y = H_v,s + h_w,s t H_v / (G_m^-1 - t h_w)
 
+The same device carries the rotor-side decoupling feed-forward
+(``current_control.decoupling``, :mod:`dfiglab.decoupling`, eq. (F2): W and P of the current
+loop replaced), with or without the drive train and the outer loops.
+
 Not modelled here (refused by name): the sampled PLL (its measurement feedthrough), the
 grid-side converter together with the drive train, the discrete model and the simulator
 (``methods`` of :class:`DriveTrainDFIGDevice`).
