@@ -301,3 +301,108 @@ def print_data_text(d: dict) -> None:
         print(f"  pole {p['real_per_s']:+9.3f} 1/s  {p['f_hz']:+8.2f} Hz (dq)")
     for n in d["notes"]:
         print(f"note: {n}")
+
+
+# --- networks with measured devices (docs/networks.md, "Measured devices") -----------------
+
+def network_data_fields(na) -> dict:
+    """What ``analyze --network`` adds when devices are data (or ``--screening-out`` is
+    given): measured devices, band, margins, the critical mode from the data with its bus
+    participation, passivity per device / bus / network side, and the notes; the curves for
+    the screening files are under ``_screening`` (removed before printing)."""
+    from dfiglab.network.data_verdict import (
+        axis_mode,
+        band_report,
+        data_notes,
+        loop_eigenvalues,
+        loop_margin,
+        network_passivity,
+    )
+    from dfiglab.network.stability import bus_view
+    from dfiglab.siso import intersections
+
+    nsys, gnc = na.system, na.gnc
+    lam = loop_eigenvalues(nsys, gnc)
+    mode = axis_mode(nsys, gnc, lam)
+    curves = network_passivity(nsys, curves=True)
+    f1 = nsys.f1_hz
+    hi = (nsys.band_ab_hz or (0.0, 5000.0 + 2 * f1 + 1))[1]
+    bus_margins = {}
+    for b in nsys.device_buses:
+        name = nsys.pu.bus_names[b]
+        dev, grid = bus_view(nsys, name)
+        its = intersections(dev, grid, f_max_hz=min(5000.0, 0.999 * (hi - 2 * f1)))
+        p = next((it for it in its if it.principal and it.sequence == "positive"), None)
+        bus_margins[name] = None if p is None else {"f_hz": p.f_hz, "margin_deg": p.margin_deg}
+    devices = [{"name": tm.turbine.name, "bus": tm.turbine.bus, "file": tm.turbine.file,
+                "format": tm.turbine.format, "frame": tm.turbine.frame,
+                "count": tm.turbine.count, "band_ab_hz": list(tm.band_ab_hz),
+                "open_loop_rhp_poles": tm.device.open_loop_rhp_poles(),
+                "open_loop_rhp_poles_source": tm.rhp_source,
+                "fit": None if tm.fit is None else tm.fit.summary()}
+               for tm in nsys.turbines if getattr(tm, "measured", False)]
+    pas = {k: v for k, v in curves.items() if k != "f_ab_hz"}
+    pas = {**pas, "devices": [_no_curve(r) for r in pas["devices"]],
+           "buses": [_no_curve(r) for r in pas["buses"]],
+           "network_side": _no_curve(pas["network_side"]),
+           "small_gain": _no_curve(pas["small_gain"], "gain_product")}
+    band = band_report(nsys, gnc, lam)
+    return {"measured_devices": devices, "band": band,
+            "margin": loop_margin(nsys, gnc, lam), "bus_margins_deg": bus_margins,
+            "critical_mode": mode, "passivity": pas,
+            "notes": data_notes(nsys, na.poles is not None) + band["notes"],
+            "_screening": {"passivity": curves, "critical_mode": mode}}
+
+
+def _no_curve(d: dict, key: str = "index_pu") -> dict:
+    return {k: v for k, v in d.items() if k != key}
+
+
+def write_network_screening(out_dir: str, force: bool, curves: dict, analysis: dict
+                            ) -> list[str]:
+    """screening.png, screening.json, analysis.json of a network into ``out_dir``."""
+    import json
+
+    from dfiglab.cli.common import commit_out_dir, prepare_out_dir
+    from dfiglab.io.jsonable import to_jsonable
+    from dfiglab.plots.network_passivity import plot_network_screening
+
+    files = ["screening.png", "screening.json", "analysis.json"]
+    stage = prepare_out_dir(out_dir, force, expected=tuple(files))
+    plot_network_screening(curves["passivity"], curves["critical_mode"]).savefig(
+        stage / "screening.png", dpi=110)
+    (stage / "screening.json").write_text(json.dumps(to_jsonable(curves), allow_nan=False))
+    (stage / "analysis.json").write_text(json.dumps(to_jsonable(analysis), allow_nan=False,
+                                                    indent=2))
+    commit_out_dir(stage)
+    return files
+
+
+def print_network_data(d: dict) -> None:
+    """The text of :func:`network_data_fields`."""
+    b = d["band"]
+    print(f"band: alpha-beta {b['band_ab_hz'][0]:g}..{b['band_ab_hz'][1]:g} Hz "
+          f"({b['outside']})")
+    m = d["margin"]
+    print(f"margin: least distance of a loop-gain eigenvalue to -1 = "
+          f"{m['min_distance_to_minus_one']:.4g} at alpha-beta {m['at_ab_hz']:+.2f} Hz")
+    for bus, bm in d["bus_margins_deg"].items():
+        print(f"  bus {bus}: " + ("no principal intersection" if bm is None else
+                                  f"SISO margin {bm['margin_deg']:.2f} deg at {bm['f_hz']:+.2f} Hz"))
+    cm = d.get("critical_mode")
+    if cm:
+        bp = ", ".join(f"{k} {v:.2f}" for k, v in list(cm["bus_participation"].items())[:4])
+        dp = ", ".join(f"{k} {v:.2f}" for k, v in list(cm["device_participation"].items())[:4])
+        print(f"critical mode on the axis at alpha-beta {cm['alphabeta_hz']:+.2f} Hz (mirror "
+              f"{cm['mirror_alphabeta_hz']:+.2f} Hz): buses {bp}; devices {dp}")
+    p = d["passivity"]
+    for r in [*p["devices"], *p["buses"], p["network_side"]]:
+        bands = ", ".join(f"{a:+.1f}..{c:+.1f}" for a, c in r["non_passive_bands_ab_hz"][:3])
+        print(f"passivity {r['kind']} {r['name']} ({r['base']} base): min {r['min_index_pu']:+.4g} "
+              f"p.u. at {r['min_at_ab_hz']:+.2f} Hz; "
+              + (f"not passive in {bands} Hz" if bands else "passive over the band"))
+    s = p["small_gain"]
+    print(f"small gain: max sigma(Y_dev) sigma(Z_net) = {s['max_gain_product']:.4g} at "
+          f"{s['at_ab_hz']:+.2f} Hz ({'holds' if s['holds'] else 'does not hold'})")
+    for n in d["notes"]:
+        print(f"note: {n}")

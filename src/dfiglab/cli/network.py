@@ -146,13 +146,18 @@ def _show(args) -> int:
     return 0
 
 
-def network_analysis_dict(net, bus: str | None = None, poles: bool = True) -> dict:
+def network_analysis_dict(net, bus: str | None = None, poles: bool = True,
+                          data: bool | None = None) -> dict:
     """Everything ``network analyze --json`` prints (GNC, poles, participation, load flow;
-    ``single``: the one-turbine analysis when the network is the network of a case)."""
+    ``single``: the one-turbine analysis when the network is the network of a case;
+    ``data`` (default: when the network has measured devices): band, margins, passivity)."""
     from dfiglab.network.stability import assess_network, bus_view
     na = assess_network(net, poles=poles)
     d = {"network": net.name, "model_options": na.system.describe(), "stable": na.stable,
          "gnc": na.gnc.as_dict(), "load_flow": na.system.loadflow.as_dict()}
+    if bool(net.devices) if data is None else data:     # cli/analyze_data.py
+        from dfiglab.cli.analyze_data import network_data_fields
+        d.update(network_data_fields(na))
     if na.poles is not None:
         ps = na.poles
         d.update(closed_loop_poles=[p.as_dict() for p in ps.least_damped(8)],
@@ -172,6 +177,9 @@ def network_analysis_dict(net, bus: str | None = None, poles: bool = True) -> di
 
 
 def _print_analysis(d: dict) -> None:
+    if "passivity" in d:                 # measured devices (cli/analyze_data.py)
+        from dfiglab.cli.analyze_data import print_network_data
+        print_network_data(d)
     o = d["model_options"]
     g = d["gnc"]
     print(f"network {d['network']}: {o['buses']} buses, {o['turbines']} turbines "
@@ -207,12 +215,18 @@ def _print_analysis(d: dict) -> None:
 
 def analyze_network(args) -> int:
     """``analyze --network FILE`` / ``network analyze FILE``."""
-    from dfiglab.errors import AnalysisError
+    from dfiglab.errors import AnalysisError, CoverageError
     try:
         net = _load(args)
+        out_dir = getattr(args, "screening_out", None)
         d = network_analysis_dict(net, getattr(args, "bus", None),
-                                  not getattr(args, "no_poles", False))
-    except (ParameterError, NoOperatingPointError, AnalysisError) as exc:
+                                  not getattr(args, "no_poles", False), bool(out_dir) or None)
+        curves = d.pop("_screening", None)
+        if out_dir:
+            from dfiglab.cli.analyze_data import write_network_screening
+            d["files"] = write_network_screening(out_dir, getattr(args, "force", False),
+                                                 curves, d)
+    except (ParameterError, NoOperatingPointError, AnalysisError, CoverageError) as exc:
         return fail(str(exc), args.json)
     print_json(d) if args.json else _print_analysis(d)
     return 0

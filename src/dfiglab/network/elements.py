@@ -22,7 +22,9 @@ Elements (names unique within their kind):
   series RLC to ground tuned to ``tuned_harmonic`` x f_1 with quality factor Q);
 * :class:`Source`: a Thevenin source (EMF behind R-L(-C)) with short-circuit power, X/R;
 * :class:`Turbine`: a DFIG (every option of a case: PLL, reshaping, GSC ...), with its own
-  case and ``count`` identical machines in parallel (an aggregate), or switched off.
+  case and ``count`` identical machines in parallel (an aggregate), or switched off;
+* :class:`MeasuredDevice`: a device known by a measured or tabulated admittance (a scan
+  file in any supported format, :mod:`dfiglab.network.measured`), ``count`` in parallel.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ import numpy as np
 from dfiglab.params import Case, ParameterError
 
 __all__ = ["Bus", "Line", "Transformer", "ShuntCapacitor", "HarmonicFilter", "Source",
-           "Turbine", "Network", "Branch", "PerUnitNetwork", "per_unit_branches", "KINDS",
+           "Turbine", "MeasuredDevice", "Network", "Branch", "PerUnitNetwork", "per_unit_branches", "KINDS",
            "MAX_ELEMENTS"]
 
 MAX_ELEMENTS = 2000
@@ -144,7 +146,45 @@ class Turbine:
         return self.case.machine.rated_power_w / 1e6
 
 
-KINDS: tuple[str, ...] = ("bus", "line", "transformer", "shunt", "filter", "source", "turbine")
+@dataclass(frozen=True)
+class MeasuredDevice:
+    """A device at ``bus`` known only by its admittance in ``file`` (docs/networks.md,
+    "Measured devices"); ``count`` identical ones in parallel.
+
+    ``format`` (empty: detected) and ``frame`` (empty: as the file says; else the file must
+    say the same) of the data; ``base_voltage_kv`` [kV] / ``base_power_mva`` [MVA]: the base
+    of p.u. data (0: the bus's ``v_base_kv`` / the network's ``s_base_mva``; SI data are
+    converted with it too). ``p_mw`` / ``q_mvar`` [MW, Mvar]: the power one device takes from
+    the bus at the load flow (motor sign, as a turbine's ``operating.p_ref_pu``: a generating
+    device has ``p_mw < 0``), what the user states (a file does not carry it).
+    ``open_loop_rhp_poles``: RHP poles of its admittance, -1 unknown (then ``fit_poles`` must
+    give a rational fit whose poles say it). ``fit_poles`` (0: none): poles of a vector fit
+    of the data, which gives the closed-loop poles; ``enforce_passivity``: make that fit
+    passive (a passive device only). ``block``: the bus of a multi-infeed Z-tool file.
+    ``response`` is the data read [p.u. on the device's base], ``notes`` how it was read.
+    """
+
+    name: str
+    bus: str
+    file: str
+    format: str = ""
+    frame: str = ""
+    base_voltage_kv: float = 0.0
+    base_power_mva: float = 0.0
+    count: int = 1
+    in_service: bool = True
+    p_mw: float = 0.0
+    q_mvar: float = 0.0
+    open_loop_rhp_poles: int = -1
+    fit_poles: int = 0
+    enforce_passivity: bool = False
+    block: str = ""
+    response: object = field(default=None, compare=False, repr=False)
+    notes: tuple[str, ...] = field(default=(), compare=False, repr=False)
+
+
+KINDS: tuple[str, ...] = ("bus", "line", "transformer", "shunt", "filter", "source", "turbine",
+                          "device")
 """Element kinds, as the network file's table names and ``--set`` addresses them."""
 
 
@@ -162,6 +202,7 @@ class Network:
     filters: tuple[HarmonicFilter, ...] = ()
     sources: tuple[Source, ...] = ()
     turbines: tuple[Turbine, ...] = ()
+    devices: tuple[MeasuredDevice, ...] = ()
 
     def __post_init__(self) -> None:
         validate(self)
@@ -169,11 +210,15 @@ class Network:
     def elements(self, kind: str) -> tuple:
         return {"bus": self.buses, "line": self.lines, "transformer": self.transformers,
                 "shunt": self.shunts, "filter": self.filters, "source": self.sources,
-                "turbine": self.turbines}[kind]
+                "turbine": self.turbines, "device": self.devices}[kind]
 
     @property
     def active_turbines(self) -> tuple[Turbine, ...]:
         return tuple(t for t in self.turbines if t.in_service)
+
+    @property
+    def active_devices(self) -> tuple[MeasuredDevice, ...]:
+        return tuple(d for d in self.devices if d.in_service)
 
     def bus_index(self) -> dict[str, int]:
         return {b.name: k for k, b in enumerate(self.buses)}
@@ -210,7 +255,7 @@ def _check_buses(net: Network) -> None:
             if e.from_bus == e.to_bus:
                 raise ParameterError(f"{kind}.{e.name}: from_bus and to_bus are the same bus "
                                      f"{e.from_bus!r}")
-    for kind in ("shunt", "filter", "source", "turbine"):
+    for kind in ("shunt", "filter", "source", "turbine", "device"):
         for e in net.elements(kind):
             if e.bus not in names:
                 raise ParameterError(f"{kind}.{e.name}.bus: bus {e.bus!r} does not exist "
@@ -251,11 +296,15 @@ def validate(net: Network) -> None:
     if not net.buses:
         raise ParameterError("bus: the network has no bus")
     _check_buses(net)
+    both = {t.name for t in net.turbines} & {d.name for d in net.devices}
+    if both:
+        raise ParameterError(f"device.{sorted(both)[0]}: a turbine has this name too (devices "
+                             "and turbines share one list of names in every result)")
     _check_connected(net)
-    if not net.active_turbines:
-        raise ParameterError("turbine: no turbine in service")
+    if not net.active_turbines and not net.active_devices:
+        raise ParameterError("turbine: no turbine in service (and no measured device)")
     f1 = {t.case.machine.f1_hz for t in net.active_turbines}
-    if f1 != {net.f1_hz}:
+    if f1 and f1 != {net.f1_hz}:
         raise ParameterError(f"turbine: machine.f1_hz {sorted(f1)} differs from network.f1_hz "
                              f"= {net.f1_hz:g} Hz")
 

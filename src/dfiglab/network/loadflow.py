@@ -99,6 +99,8 @@ def _consumption(net: Network, v: np.ndarray, idx: dict, scale: float) -> tuple[
         st = vm * (complex(op.i_sd0, op.i_sq0) + complex(op.i_fd0, op.i_fq0)).conjugate()
         s[k] += scale * st * t.count * t.s_rated_mva / net.s_base_mva
         ops[t.name] = op
+    for d in net.active_devices:        # measured devices: the P/Q the user states
+        s[idx[d.bus]] += scale * d.count * complex(d.p_mw, d.q_mvar) / net.s_base_mva
     return s, ops
 
 

@@ -2,11 +2,12 @@
 
 A network file has a ``[network]`` table (``name``, ``f1_hz``, ``s_base_mva``) and one array of
 tables per element kind (``[[bus]]``, ``[[line]]``, ``[[transformer]]``, ``[[shunt]]``,
-``[[filter]]``, ``[[source]]``, ``[[turbine]]``; :mod:`dfiglab.network.elements` says what
-each field means). A turbine names its case (``case = "paper"``, a built-in case, or a case
-file relative to the network file) and may set any case key for itself in a
-``[turbine.set]`` sub-table (``"pll.kp_pu" = 2.0``); ``grid.*`` keys are refused there: the
-network is the turbine's grid.
+``[[filter]]``, ``[[source]]``, ``[[turbine]]``, ``[[device]]``; :mod:`dfiglab.network.elements`
+says what each field means). A ``[[device]]`` names a data file (relative to the network
+file) read by :func:`dfiglab.network.measured.load_device`. A turbine names its case
+(``case = "paper"``, a built-in case, or a case file relative to the network file) and may
+set any case key for itself in a ``[turbine.set]`` sub-table (``"pll.kp_pu" = 2.0``);
+``grid.*`` keys are refused there: the network is the turbine's grid.
 
 ``--set`` addresses any field as ``KIND.NAME.FIELD=VALUE``: ``line.export.series_compensation=0.3``,
 ``turbine.T3.pll.kp_pu=2`` (a case key of one turbine), ``turbine.*.pll.kp_pu=2`` (every
@@ -93,6 +94,14 @@ FIELDS: dict[str, tuple[Field, ...]] = {
                _f("series_compensation", 0, 0.95, 0.0)),
     "turbine": (_NAME, Field("bus", "str"), Field("case", "str", "paper"),
                 Field("count", "int", 1, 1, 10000), Field("in_service", "bool", True)),
+    "device": (_NAME, Field("bus", "str"), Field("file", "str"), Field("format", "str", ""),
+               Field("frame", "str", ""), _f("base_voltage_kv", 0, 2000, 0.0, unit="kV"),
+               _f("base_power_mva", 0, 1e6, 0.0, unit="MVA"),
+               Field("count", "int", 1, 1, 10000), Field("in_service", "bool", True),
+               _f("p_mw", -1e5, 1e5, 0.0, unit="MW"), _f("q_mvar", -1e5, 1e5, 0.0, unit="Mvar"),
+               Field("open_loop_rhp_poles", "int", -1, -1, 1000),
+               Field("fit_poles", "int", 0, 0, 60), Field("enforce_passivity", "bool", False),
+               Field("block", "str", "")),
 }
 """Every field of every element kind (the network file's schema; docs/networks.md)."""
 
@@ -202,12 +211,16 @@ def network_from_dict(data: dict, base_dir: Path | None = None) -> Network:
                     cases[key] = _turbine_case(fields, sets, where, base_dir)
                 items.append(Turbine(fields["name"], fields["bus"], cases[key], fields["count"],
                                      fields["in_service"], fields["case"], dict(sets)))
+            elif kind == "device":
+                from dfiglab.network.measured import load_device
+                items.append(load_device(fields, head, lists["bus"], where, base_dir))
             else:
                 items.append(_CLASSES[kind](**fields))
         lists[kind] = items
     return Network(head["name"], head["f1_hz"], head["s_base_mva"], tuple(lists["bus"]),
                    tuple(lists["line"]), tuple(lists["transformer"]), tuple(lists["shunt"]),
-                   tuple(lists["filter"]), tuple(lists["source"]), tuple(lists["turbine"]))
+                   tuple(lists["filter"]), tuple(lists["source"]), tuple(lists["turbine"]),
+                   tuple(lists["device"]))
 
 
 def parse_set(text: str) -> tuple[str, Any]:

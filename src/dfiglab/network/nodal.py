@@ -84,6 +84,7 @@ class NetworkSystem:
     stator_resistance_forced: bool
     tree: tuple | None = None
     groups: tuple[int, ...] = ()
+    band_ab_hz: tuple[float, float] | None = None   # measured devices' data band (network/measured.py)
 
     def turbine_admittances_seq(self, s_dq: np.ndarray) -> list[np.ndarray]:
         """Every turbine's common-frame sequence admittance (n, 2, 2); turbines of one
@@ -281,9 +282,14 @@ def build_network_system(net: Network, updates: dict | None = None) -> NetworkSy
         scale = t.count * t.s_rated_mva / net.s_base_mva
         models.append(TurbineModel(t, t.case, op, _turbine_device(t.case, op), idx[t.bus],
                                    float(np.angle(v)), scale))
+    groups, band = _groups(models), None
+    if net.active_devices:              # measured devices stand where turbines stand
+        from dfiglab.network.measured import data_band_ab_hz, device_models
+        models += device_models(net, lf, idx)
+        groups, band = groups + tuple(range(len(groups), len(models))), data_band_ab_hz(models)
     dev = tuple(sorted({m.bus for m in models}))
     return NetworkSystem(net, pu, lf, tuple(models), dev, passive_poles(pu), force,
-                         radial_order(pu), _groups(models))
+                         radial_order(pu), groups, band)
 
 
 def _same_op(a: OperatingPoint, b: OperatingPoint) -> bool:

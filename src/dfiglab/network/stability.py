@@ -130,13 +130,18 @@ def network_gnc(nsys: NetworkSystem, tol_rad: float = 0.25, max_passes: int = 12
     """
     f1 = nsys.f1_hz
     poles = [p for p in nsys.axis_poles_ab_hz() if -F_MAX_HZ < p < F_MAX_HZ]
+    lo, hi = nsys.band_ab_hz or (-F_MAX_HZ, F_MAX_HZ)     # measured devices: their data band
     f0 = default_axis_hz(f1_hz=f1)
+    if nsys.band_ab_hz:
+        poles = [p for p in poles if lo + INDENT_HZ < p < hi - INDENT_HZ]
+        f0 = np.union1d(f0[(f0 > lo) & (f0 < hi)], [lo, hi])
     ends = [p + d for p in poles for d in (-INDENT_HZ, INDENT_HZ)]
     f = np.unique(np.concatenate([f0, ends]))
     keep = np.ones(f.size, bool)
     for p in poles:
         keep &= np.abs(f - p) >= INDENT_HZ * (1 - 1e-9)
     f = np.union1d(f[keep], resonance_points_ab_hz(nsys))
+    f = f[(f >= lo) & (f <= hi)]
     for p in poles:
         f = f[np.abs(f - p) >= INDENT_HZ * (1 - 1e-9)]
     seg = np.searchsorted(poles, f) if poles else np.zeros(f.size, int)
@@ -398,7 +403,7 @@ def single_case(net: Network):
     from dfiglab.params import with_overrides
     act = net.active_turbines
     if (len(net.buses) != 1 or len(net.sources) != 1 or len(act) != 1 or act[0].count != 1
-            or net.lines or net.transformers or net.shunts or net.filters):
+            or net.lines or net.transformers or net.shunts or net.filters or net.devices):
         return None
     t, src = act[0], net.sources[0]
     if net.s_base_mva != t.s_rated_mva:

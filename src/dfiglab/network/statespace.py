@@ -143,6 +143,8 @@ def network_model(nsys) -> NetworkModel:
     owners = [o for o in owners_p for _ in (0, 1)]
     buses = [b for b in bus_of for _ in (0, 1)]
     blocks = []
+    from dfiglab.network.measured import refuse_state_space
+    refuse_state_space(nsys, "state space")     # a measured device has no state-space model
     for tm in nsys.turbines:
         c = tm.case
         if c.gsc.enabled:
