@@ -347,6 +347,10 @@ def network_data_fields(na) -> dict:
            "network_side": _no_curve(pas["network_side"]),
            "small_gain": _no_curve(pas["small_gain"], "gain_product")}
     band = band_report(nsys, gnc, lam)
+    if mode is None:
+        band["notes"].append("critical mode on the axis: not searched (the nodal matrix is "
+                             f"{2 * len(nsys.pu.bus_names)} x {2 * len(nsys.pu.bus_names)}, "
+                             "over the bound of network.data_verdict.MAX_NODAL_SIZE)")
     return {"measured_devices": devices, "band": band,
             "margin": loop_margin(nsys, gnc, lam), "bus_margins_deg": bus_margins,
             "critical_mode": mode, "passivity": pas,

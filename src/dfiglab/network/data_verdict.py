@@ -37,16 +37,17 @@ from dfiglab.measured import (
     EDGE_FAR,
     EDGE_FLAT,
     EDGE_SMALL_GAIN,
+    GAP_FACTOR,
+    GAP_MIN_HZ,
     GAP_WARN_DISTANCE,
     _data_points_ab,
-    _gaps,
 )
 from dfiglab.network.nodal import NetworkSystem
 from dfiglab.network.stability import NetworkGNC, participation
 from dfiglab.nyquist import F_MAX_HZ
 
-__all__ = ["band_report", "loop_eigenvalues", "loop_margin", "axis_mode", "network_passivity", "data_notes",
-           "MAX_NODAL_SIZE", "PASSIVITY_BAND_HZ"]
+__all__ = ["band_report", "loop_eigenvalues", "loop_margin", "axis_mode", "network_passivity",
+           "data_notes", "MAX_NODAL_SIZE", "PASSIVITY_BAND_HZ"]
 
 MAX_NODAL_SIZE = 800
 """Largest 2N (nodal matrix size) for which the axis mode is searched (dense eigenvalues)."""
@@ -92,7 +93,7 @@ def _min_return_difference(nsys: NetworkSystem, f_ab: np.ndarray) -> np.ndarray:
 def axis_mode(nsys: NetworkSystem, gnc: NetworkGNC, lam: np.ndarray | None = None
               ) -> dict | None:
     """The critical mode on the axis (module docstring) with its participation; None for a
-    nodal matrix over :data:`MAX_NODAL_SIZE` (the note says so)."""
+    nodal matrix over :data:`MAX_NODAL_SIZE` (dense eigen-decomposition per point)."""
     if 2 * len(nsys.pu.bus_names) > MAX_NODAL_SIZE:
         return None
     f = gnc.f_hz
@@ -123,17 +124,37 @@ def axis_mode(nsys: NetworkSystem, gnc: NetworkGNC, lam: np.ndarray | None = Non
             best = (float(m[j]), float(pts[j]))
     if best[1] is None:
         return None
+    return _mode_at(nsys, best[1], best[0],
+                    "on the axis: where the eigenvalue of the return difference "
+                    "I + Y_dev Z_net (the nodal matrix normalised by the passive network's) "
+                    "nearest zero is smallest; participation from the eigenvector of "
+                    "Y_nodal there")
+
+
+def _mode_at(nsys: NetworkSystem, f_ab: float, dist: float | None, method: str) -> dict:
     f1 = nsys.f1_hz
-    f_ab = best[1] if best[1] >= f1 else 2 * f1 - best[1]       # one of the mirror pair
+    f_ab = f_ab if f_ab >= f1 else 2 * f1 - f_ab       # one of the mirror pair
+    if dist is None:
+        dist = float(_min_return_difference(nsys, np.array([f_ab]))[0])
     mp = participation(nsys, 2j * np.pi * (f_ab - f1))
-    return {"alphabeta_hz": f_ab, "mirror_alphabeta_hz": 2 * f1 - f_ab,
-            "return_difference_eigenvalue_abs": best[0],
+    return {"alphabeta_hz": float(f_ab), "mirror_alphabeta_hz": float(2 * f1 - f_ab),
+            "return_difference_eigenvalue_abs": dist,
             "nodal_eigenvalue_abs": float(abs(mp.nodal_eigenvalue)),
             "bus_participation": mp.buses, "device_participation": mp.turbines,
-            "method": "on the axis: where the eigenvalue of the return difference "
-                      "I + Y_dev Z_net (the nodal matrix normalised by the passive network's) "
-                      "nearest zero is smallest; participation from the eigenvector of "
-                      "Y_nodal there"}
+            "method": method}
+
+
+def _gaps(points: np.ndarray) -> list[tuple[float, float]]:
+    """Steps over :data:`~dfiglab.measured.GAP_MIN_HZ` and :data:`~dfiglab.measured.GAP_FACTOR`
+    times the median of the 11 steps around them (the rule of
+    :func:`dfiglab.measured.band_report`, vectorised)."""
+    if points.size < 3:
+        return []
+    step = np.diff(points)
+    pad = np.concatenate([np.full(5, np.nan), step, np.full(5, np.nan)])
+    local = np.nanmedian(np.lib.stride_tricks.sliding_window_view(pad, 11), axis=1)
+    k = np.nonzero((step > GAP_MIN_HZ) & (step > GAP_FACTOR * local))[0]
+    return [(float(points[i]), float(points[i + 1])) for i in k]
 
 
 def band_report(nsys: NetworkSystem, gnc: NetworkGNC, lam: np.ndarray | None = None) -> dict:
