@@ -35,7 +35,8 @@ from dfiglab.errors import AnalysisError
 from dfiglab.frames import dq_to_sequence, sequence_to_dq
 from dfiglab.response import FrequencyResponse
 
-__all__ = ["FittedDevice", "fit_device", "FitError", "MAX_FIT_POINTS", "MAX_FIT_MAGNITUDE"]
+__all__ = ["FittedDevice", "fit_device", "FitError", "MAX_FIT_POINTS", "MAX_FIT_MAGNITUDE",
+           "state_space", "passivity_crossings_hz"]
 
 MAX_FIT_POINTS = 2000
 """Most frequencies a fit uses (evenly picked from more): bounds its time (a 200 000-row
@@ -75,6 +76,11 @@ class FittedDevice:
     passivity_changes : (first, last dq Hz, largest relative change) of each band where
         passivity enforcement changed the fit by more than 1 %.
     passivity_method : how passivity was enforced ("" when it was not).
+    passivity_changes_db : for each band of ``passivity_changes``, the largest change of an
+        element's magnitude there [dB] (elements >= 1 % of the largest).
+    passivity_max_change_db : the largest such change over all fitted frequencies [dB].
+    passivity_bands_over_1db : (first, last dq Hz, largest dB) of each band where that
+        change exceeds 1 dB.
     """
 
     poles: np.ndarray
@@ -89,6 +95,9 @@ class FittedDevice:
     n_fit_points: int = 0
     passivity_changes: tuple[tuple[float, float, float], ...] = ()
     passivity_method: str = ""
+    passivity_changes_db: tuple[float, ...] = ()
+    passivity_max_change_db: float = 0.0
+    passivity_bands_over_1db: tuple[tuple[float, float, float], ...] = ()
 
     analytic = property(lambda self: True)
     frequency_range_ab_hz = property(lambda self: None)
@@ -130,6 +139,10 @@ class FittedDevice:
                 "passivity_enforced": bool(self.passivity_method),
                 "passivity_method": self.passivity_method,
                 "passivity_changes_dq_hz": [list(c) for c in self.passivity_changes],
+                "passivity_changes_db": list(self.passivity_changes_db),
+                "passivity_max_change_db": self.passivity_max_change_db,
+                "passivity_bands_over_1db_dq_hz": [list(c) for c in
+                                                   self.passivity_bands_over_1db],
                 "method": f"vector fitting (scikit-rf VectorFitting, parameter_type "
                           f"{self.form}" + (", passivity enforced)" if self.form == "s"
                                             else ")")}
@@ -281,29 +294,36 @@ def fit_device(response: FrequencyResponse, f1_hz: float = 50.0, n_poles: int = 
     method = "scikit-rf passivity_enforce" if enforce_passivity else ""
     if enforce_passivity:
         # scikit-rf's own test can miss violations (it passed a model with sigma_max(S) =
-        # 1.05 here): check on a dense axis and, if needed, shift D by the missing conductance
-        dense = np.linspace(0.0, 1.5 * fp[-1], 8 * fp.size)
-        nu = float(np.min(_min_herm_eig(dev.admittance_s(2j * np.pi * dense))))
-        if nu < -PASSIVITY_TOL:
+        # 1.05 here, and left -0.04 p.u. on an EMT scan): check on a dense axis over all
+        # frequencies and, if needed, perturb the residues of the Y-form fit instead
+        nu = float(np.min(_min_herm_eig(dev.admittance_s(2j * np.pi * _dense_axis(dev, fp)))))
+        cross = passivity_crossings_hz(dev)
+        if nu < -PASSIVITY_TOL or cross is None or _violated_between(dev, cross):
             vf, _ = _run_vf(fp, yp, n_poles, "y", False)
             dev = _device_of(vf, "y", f1_hz, fp_all, label)
             before = dev.admittance_s(2j * np.pi * fp)
-            nu_y = float(np.min(_min_herm_eig(dev.admittance_s(2j * np.pi * dense))))
-            shift = max(0.0, -nu_y) * (1.0 + 1e-6)
-            dev = replace(dev, constant=dev.constant + shift * np.eye(2))
-            method = (f"constant conductance shift of {shift:.4g} p.u. (scikit-rf's "
+            dev, n_it = _residue_perturbation(dev, fp, yp)
+            method = (f"residue perturbation ({n_it} iteration(s); scikit-rf's "
                       f"passivity_enforce left min eig(Re Y) = {nu:.3g} p.u.)")
     fit = dev.admittance_s(2j * np.pi * fp_all)
     if not np.all(np.isfinite(fit)):
         raise FitError("fit: the fitted model is not finite on the data axis (a pole on it)")
     err = float(np.abs(fit - yp_all).max() / np.abs(yp_all).max())
     changes: tuple = ()
+    changes_db: tuple = ()
+    over_1db: tuple = ()
+    max_db = 0.0
     if before is not None:
         after = dev.admittance_s(2j * np.pi * fp)
         rel = (np.abs(after - before).reshape(fp.size, -1).max(axis=1)
                / np.maximum(np.abs(before).reshape(fp.size, -1).max(axis=1), 1e-300))
         changes = tuple((a, b, float(rel[(fp >= a) & (fp <= b)].max()))
                         for a, b in _bands(fp, rel > PASSIVITY_CHANGE_REPORTED))
+        db = _db_change(before, after)
+        changes_db = tuple(float(db[(fp >= a) & (fp <= b)].max()) for a, b, _ in changes)
+        max_db = float(db.max()) if db.size else 0.0
+        over_1db = tuple((a, b, float(db[(fp >= a) & (fp <= b)].max()))
+                         for a, b in _bands(fp, db > 1.0))
     poles, residues, constant, kind = dev.poles, dev.residues, dev.constant, dev.form
     # passivity of the fitted admittance on the data axis (alpha-beta frame, both signs)
     f_dq = np.unique(np.concatenate([-fp[::-1], fp]))
@@ -314,4 +334,195 @@ def fit_device(response: FrequencyResponse, f1_hz: float = 50.0, n_poles: int = 
     lam_min = 0.5 * tr - np.sqrt(np.maximum(0.25 * tr * tr - det, 0.0))
     bands = _bands(f_dq + f1_hz, lam_min < 0)
     return FittedDevice(poles, residues, constant, f1_hz, err, dev.fit_band_dq_hz, bands, label,
-                        kind, int(fp.size), changes, method)
+                        kind, int(fp.size), changes, method, changes_db, max_db, over_1db)
+
+
+def _db_change(before: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """Per frequency, the largest |20 log10(|after_ij| / |before_ij|)| [dB] over the
+    elements at least 1 % of the largest |before| there (n,)."""
+    b, a = np.abs(before).reshape(before.shape[0], -1), np.abs(after).reshape(after.shape[0], -1)
+    big = b >= 0.01 * b.max(axis=1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        db = np.abs(20.0 * np.log10(np.where(big, a, 1.0) / np.where(big, b, 1.0)))
+    return np.where(np.isfinite(db), db, 0.0).max(axis=1)
+
+
+DENSE_TOP = 100.0
+"""The passivity check runs to this many times the top of the data band (and at infinity)."""
+MAX_PERTURBATION_ITERATIONS = 30
+PERTURBATION_MARGIN = 1e-4
+"""Residue perturbation asks for min eig(Re Y) >= this x max |Y_data| at the sampled
+violations, so that the dips between samples close too."""
+
+
+def state_space(dev: FittedDevice) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Real (A, B, C, D) of the fitted admittance, Y(s) = D + C (s I - A)^-1 B: 2 states per
+    real pole (A = p I, B = I, C = R), 4 per complex pair (A = [[s I, w I], [-w I, s I]],
+    B = [2 I; 0], C = [Re R, Im R]); an S-form fit as Y = 2 (I + S)^-1 - I."""
+    eye = np.eye(2)
+    n = sum(2 if p.imag == 0 else 4 for p in dev.poles)
+    a, b, c = np.zeros((n, n)), np.zeros((n, 2)), np.zeros((2, n))
+    k = 0
+    for p, r in zip(dev.poles, dev.residues):
+        if p.imag == 0:
+            a[k:k + 2, k:k + 2], b[k:k + 2], c[:, k:k + 2] = p.real * eye, eye, r.real
+            k += 2
+        else:
+            a[k:k + 4, k:k + 4] = np.block([[p.real * eye, p.imag * eye],
+                                            [-p.imag * eye, p.real * eye]])
+            b[k:k + 2] = 2 * eye
+            c[:, k:k + 4] = np.hstack([r.real, r.imag])
+            k += 4
+    d = np.asarray(dev.constant, float)
+    if dev.form == "s":
+        e_inv = np.linalg.inv(eye + d)
+        a, b, c, d = a - b @ e_inv @ c, b @ e_inv, -2 * e_inv @ c, 2 * e_inv - eye
+    return a, b, c, d
+
+
+def passivity_crossings_hz(dev: FittedDevice) -> np.ndarray | None:
+    """dq frequencies [Hz] >= 0 where an eigenvalue of Y(j w) + Y(j w)^H crosses zero: the
+    imaginary eigenvalues of the Hamiltonian matrix of Y(s) + Y(-s)^T; None when
+    D + D^T is not positive definite (not passive at infinity)."""
+    a, b, c, d = state_space(dev)
+    r = d + d.T
+    if np.linalg.eigvalsh(r)[0] <= 0:
+        return None
+    r_inv = np.linalg.inv(r)
+    h = np.block([[a - b @ r_inv @ c, b @ r_inv @ b.T],
+                  [-c.T @ r_inv @ c, -a.T + c.T @ r_inv @ b.T]])
+    lam = np.linalg.eigvals(h)
+    im = lam[np.abs(lam.real) <= 1e-8 * np.maximum(1.0, np.abs(lam))]
+    return np.unique(np.abs(im.imag)) / (2 * np.pi)
+
+
+def _dense_axis(dev: FittedDevice, fp: np.ndarray) -> np.ndarray:
+    """dq frequencies [Hz] >= 0 for the passivity check: dense over the data, log-spaced to
+    :data:`DENSE_TOP` x its top, around every pole's resonance +- 3 |Re p|, and 41 points
+    in every band between the Hamiltonian's crossings (where violations are)."""
+    top = float(fp[-1])
+    parts = [np.linspace(0.0, 1.5 * top, 8 * fp.size),
+             np.geomspace(1.5 * top, DENSE_TOP * top, 400)]
+    for p in dev.poles:
+        if p.imag:
+            w, d = abs(p.imag) / (2 * np.pi), 3 * abs(p.real) / (2 * np.pi)
+            parts.append(np.linspace(max(0.0, w - d), w + d, 61))
+    cross = passivity_crossings_hz(dev)
+    if cross is not None and cross.size:
+        edges = np.concatenate([[0.0], cross, [2 * cross[-1] + top]])
+        parts += [np.linspace(lo, hi, 41) for lo, hi in zip(edges[:-1], edges[1:])]
+    return np.unique(np.concatenate(parts))
+
+
+def _basis(dev: FittedDevice, s: np.ndarray) -> np.ndarray:
+    """(n, n_par, 2, 2): dY/dx at ``s`` for x = (D (4), then per pole Re R (4) and, for a
+    complex pair, Im R (4)); Y is linear in x with the poles fixed."""
+    cols = []
+    e = np.eye(4).reshape(4, 2, 2)
+    for k in range(4):
+        cols.append(np.broadcast_to(e[k], s.shape + (2, 2)).astype(complex))
+    for p in dev.poles:
+        if p.imag == 0:
+            g = 1.0 / (s - p.real)
+            cols += [g[:, None, None] * e[k] for k in range(4)]
+        else:
+            g1, g2 = 1.0 / (s - p), 1.0 / (s - np.conj(p))
+            cols += [(g1 + g2)[:, None, None] * e[k] for k in range(4)]          # Re R
+            cols += [(1j * (g1 - g2))[:, None, None] * e[k] for k in range(4)]   # Im R
+    return np.stack(cols, axis=1)
+
+
+def _apply(dev: FittedDevice, x: np.ndarray) -> FittedDevice:
+    const = dev.constant + x[:4].reshape(2, 2)
+    res = dev.residues.copy()
+    k = 4
+    for i, p in enumerate(dev.poles):
+        res[i] = res[i] + x[k:k + 4].reshape(2, 2)
+        k += 4
+        if p.imag != 0:
+            res[i] = res[i] + 1j * x[k:k + 4].reshape(2, 2)
+            k += 4
+    return replace(dev, constant=const, residues=res)
+
+
+def _residue_perturbation(dev: FittedDevice, fp: np.ndarray, yp: np.ndarray
+                          ) -> tuple[FittedDevice, int]:
+    """Make a Y-form fit passive at every frequency (dense axis and infinity) by the
+    smallest weighted change of D and the residues, the poles kept (Gustavsen's residue
+    perturbation): minimise sum_f ||dY(f)||_F^2 / ||Y_data(f)||_F^2 subject to
+    u^H Re(dY(f_v)) u >= margin - lambda at every violation (eigenvector u of
+    lambda_min(Re Y(f_v)) < margin), the constraints kept and refined until the dense
+    check passes (at most :data:`MAX_PERTURBATION_ITERATIONS`)."""
+    phi = _basis(dev, 2j * np.pi * fp)                              # (n, m, 2, 2)
+    w = 1.0 / np.maximum(np.linalg.norm(yp, axis=(1, 2)), 1e-12) ** 2
+    flat = phi.reshape(fp.size, phi.shape[1], 4)
+    q = np.einsum("n,nia,nja->ij", w, np.conj(flat), flat).real
+    q = q + 1e-10 * np.trace(q) / q.shape[0] * np.eye(q.shape[0])
+    chol = np.linalg.cholesky(q)                                    # q = L L^T
+    margin = PERTURBATION_MARGIN * float(np.abs(yp).max())
+    rows: list[np.ndarray] = []
+    rhs: list[float] = []
+    x = np.zeros(q.shape[0])
+    cur = dev
+    for it in range(1, MAX_PERTURBATION_ITERATIONS + 1):
+        f = _dense_axis(cur, fp)
+        h = cur.admittance_s(2j * np.pi * f)
+        h = 0.5 * (h + np.conj(np.swapaxes(h, 1, 2)))
+        lam, vec = np.linalg.eigh(h)
+        lam_inf, vec_inf = np.linalg.eigh(0.5 * (cur.constant + cur.constant.T))
+        if lam[:, 0].min() >= -PASSIVITY_TOL and lam_inf[0] > 0:
+            cross = passivity_crossings_hz(cur)
+            if cross is not None and not _violated_between(cur, cross):
+                return cur, it - 1
+        bad = np.nonzero(lam[:, 0] < margin)[0]
+        if bad.size > 400:                                   # the worst, spread over the axis
+            bad = bad[np.argsort(lam[bad, 0])[:400]]
+        ph = _basis(dev, 2j * np.pi * f[bad])
+        for j, kf in enumerate(bad):
+            for e in range(2):
+                if lam[kf, e] < margin:
+                    u = vec[kf, :, e]
+                    g = np.einsum("a,mab,b->m", np.conj(u), ph[j], u).real
+                    rows.append(g)
+                    rhs.append(margin - lam[kf, e] + float(g @ x))
+        for e in range(2):
+            if lam_inf[e] < margin:
+                u = vec_inf[:, e]
+                g = np.zeros(q.shape[0])
+                g[:4] = np.outer(u, u).ravel()
+                rows.append(g)
+                rhs.append(margin - lam_inf[e] + float(g @ x))
+        x = _least_distance(chol, np.array(rows), np.array(rhs))
+        cur = _apply(dev, x)
+    raise FitError(f"fit: passivity enforcement (residue perturbation) did not converge in "
+                   f"{MAX_PERTURBATION_ITERATIONS} iterations")
+
+
+def _violated_between(dev: FittedDevice, cross: np.ndarray) -> bool:
+    """Whether min eig(Re Y) < 0 at the middle of a band between crossings (the model is
+    passive at infinity; between crossings the sign of the eigenvalue is fixed)."""
+    if not cross.size:
+        return False
+    edges = np.concatenate([[0.0], cross, [2 * cross[-1] + 1.0]])
+    mid = 0.5 * (edges[:-1] + edges[1:])
+    return bool(np.min(_min_herm_eig(dev.admittance_s(2j * np.pi * mid))) < -PASSIVITY_TOL)
+
+
+def _least_distance(chol: np.ndarray, g: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """argmin x^T L L^T x subject to g x >= h, as the least-distance problem in y = L^T x
+    solved by non-negative least squares (Lawson and Hanson, ch. 23)."""
+    from scipy.linalg import solve_triangular
+    from scipy.optimize import nnls
+
+    e = solve_triangular(chol, g.T, lower=True).T                   # g x = e y
+    scale = max(float(np.abs(h).max()), 1e-300)
+    a = np.vstack([e.T, h[None, :] / scale])
+    b = np.zeros(a.shape[0])
+    b[-1] = 1.0
+    u, _ = nnls(a, b, maxiter=50 * a.shape[1])
+    r = a @ u - b
+    if abs(r[-1]) < 1e-14:
+        raise FitError("fit: passivity enforcement (residue perturbation): the constraints "
+                       "have no solution with these poles")
+    y = -r[:-1] / r[-1] * scale
+    return solve_triangular(chol.T, y, lower=False)
