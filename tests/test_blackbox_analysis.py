@@ -257,7 +257,12 @@ def test_passivity_enforcement_keeps_a_passive_fit_and_reports_changes():
     fit2 = fit_device(_resp(f, y2), 50.0, n_poles=8, enforce_passivity=True)
     assert fit2.passivity_changes
     lo, hi, worst = max(fit2.passivity_changes, key=lambda c: c[2])
-    assert lo < 150.0 < hi and worst > 0.05
+    # lifting min eig(Re Y) from -0.08 to 0 against |Y| ~ 2.5 p.u. needs at least ~1.5 %
+    # (residue perturbation makes about the least change; a constant shift needed 5 %)
+    assert lo < 150.0 < hi and worst > 0.015
+    y_fit = fit2.admittance_s(2j * np.pi * f)
+    assert np.linalg.eigvalsh(0.5 * (y_fit + np.conj(np.swapaxes(y_fit, 1, 2))))[:, 0].min() \
+        >= -1e-9
 
 
 @pytest.mark.slow

@@ -474,9 +474,7 @@ def _residue_perturbation(dev: FittedDevice, fp: np.ndarray, yp: np.ndarray
             cross = passivity_crossings_hz(cur)
             if cross is not None and not _violated_between(cur, cross):
                 return cur, it - 1
-        bad = np.nonzero(lam[:, 0] < margin)[0]
-        if bad.size > 400:                                   # the worst, spread over the axis
-            bad = bad[np.argsort(lam[bad, 0])[:400]]
+        bad = _constraint_points(lam[:, 0] < margin, lam[:, 0])
         ph = _basis(dev, 2j * np.pi * f[bad])
         for j, kf in enumerate(bad):
             for e in range(2):
@@ -496,6 +494,19 @@ def _residue_perturbation(dev: FittedDevice, fp: np.ndarray, yp: np.ndarray
         cur = _apply(dev, x)
     raise FitError(f"fit: passivity enforcement (residue perturbation) did not converge in "
                    f"{MAX_PERTURBATION_ITERATIONS} iterations")
+
+
+def _constraint_points(bad: np.ndarray, lam: np.ndarray, per_band: int = 8) -> np.ndarray:
+    """Indices where constraints go: in each run of ``bad`` its worst point and at most
+    ``per_band`` evenly spread ones (bounds the constraints per iteration)."""
+    edges = np.diff(np.concatenate([[0], bad.astype(int), [0]]))
+    out = []
+    for a, b in zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]):
+        idx = np.arange(a, b)
+        pick = idx[np.unique(np.round(np.linspace(0, idx.size - 1, min(per_band, idx.size)))
+                             .astype(int))]
+        out.append(np.union1d(pick, [a + int(np.argmin(lam[a:b]))]))
+    return np.concatenate(out) if out else np.zeros(0, int)
 
 
 def _violated_between(dev: FittedDevice, cross: np.ndarray) -> bool:

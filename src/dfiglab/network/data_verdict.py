@@ -299,6 +299,14 @@ def data_notes(nsys: NetworkSystem, poles_found: bool) -> list[str]:
                    "as if the loop gain were flat there")
     tab = [tm.turbine.name for tm in nsys.turbines
            if getattr(tm, "measured", False) and tm.fit is None]
+    poles = [p for p in nsys.axis_poles_ab_hz()
+             if nsys.band_ab_hz and nsys.band_ab_hz[0] < p < nsys.band_ab_hz[1]]
+    if poles:                  # the GNC indents with the data held at a capacitor's poles
+        from dfiglab.measured import _check_device_at_axis_poles
+        for tm in nsys.turbines:
+            if getattr(tm, "measured", False) and tm.fit is None:
+                out.append(f"device.{tm.turbine.name}: " + _check_device_at_axis_poles(
+                    tm.turbine.response, nsys.f1_hz, poles))
     if tab:
         out.append("closed-loop poles: unavailable (pole search): " + ", ".join(
             f"device.{n}" for n in tab) + " tabulated, no model off the imaginary axis (set "
