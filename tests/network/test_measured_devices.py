@@ -17,12 +17,17 @@ there, not to round-off: 2e-3 on the margin, 0.05 Hz on the mode, 2e-3 on partic
 """
 
 import copy
+import functools
 import json
 import math
+import tempfile
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from dfiglab.cli import main
 from dfiglab.elements import UnsupportedElementError
@@ -322,3 +327,33 @@ def test_vectorised_gap_rule_is_the_single_bus_rule():
         p = np.unique(np.concatenate([np.cumsum(rng.uniform(0.1, 3.0, rng.integers(3, 300))),
                                       rng.uniform(0.0, 60.0, 3)]))
         assert _gaps(p) == loop_gaps(p)
+
+
+# --- property: any value of any device field gives a network or one ParameterError ------------
+
+_VALUES = st.one_of(st.integers(-5, 100), st.floats(allow_nan=True, allow_infinity=True),
+                    st.booleans(), st.text(max_size=8), st.just("inf"), st.just("-1"))
+_FIELDS = st.sampled_from(["count", "p_mw", "q_mvar", "open_loop_rhp_poles", "fit_poles",
+                           "base_power_mva", "base_voltage_kv", "frame", "format",
+                           "in_service", "enforce_passivity", "block"])
+
+
+@functools.lru_cache(maxsize=1)
+def _cached_device_data():
+    folder = Path(tempfile.mkdtemp(prefix="dfiglab_dev_"))
+    return model_and_device_networks(folder, "table", f_dq=np.linspace(-1000.0, 1000.0, 201))[2]
+
+
+@settings(max_examples=30, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(field=_FIELDS, value=_VALUES)
+def test_any_device_field_value_is_a_network_or_one_line_refusal(field, value):
+    data = _device_data(_cached_device_data(), **{field: value})
+    try:
+        net = network_from_dict(data)
+    except ParameterError as exc:
+        msg = str(exc)
+        assert "\n" not in msg and msg.startswith("device.T2")
+        return
+    d = net.devices[0]
+    assert d.count >= 1 and math.isfinite(d.p_mw) and d.response is not None
