@@ -177,9 +177,13 @@ def network_analysis_dict(net, bus: str | None = None, poles: bool = True,
 
 
 def _print_analysis(d: dict) -> None:
+    _print_verdict(d)
     if "passivity" in d:                 # measured devices (cli/analyze_data.py)
         from dfiglab.cli.analyze_data import print_network_data
         print_network_data(d)
+
+
+def _print_verdict(d: dict) -> None:
     o = d["model_options"]
     g = d["gnc"]
     print(f"network {d['network']}: {o['buses']} buses, {o['turbines']} turbines "
