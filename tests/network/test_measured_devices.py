@@ -44,7 +44,7 @@ from dfiglab.network.loadflow import NoLoadFlowError
 from dfiglab.network.netfile import network_from_dict
 from dfiglab.network.nodal import build_network_system
 from dfiglab.network.stability import assess_network, bus_view, network_gnc
-from dfiglab.network.statespace import network_model
+from dfiglab.network.statespace import network_model, network_modes
 from dfiglab.params import ParameterError
 from dfiglab.siso import intersections
 
@@ -165,8 +165,14 @@ def test_fitted_device_gives_the_model_poles_and_their_participation(tmp_path):
     assert mb.s == pytest.approx(ma.s, rel=1e-6)
     for k, v in ma.buses.items():
         assert mb.buses[k] == pytest.approx(v, abs=1e-6)
-    with pytest.raises(UnsupportedElementError, match=r"device\.T2 .*state-space"):
-        network_model(na.system)
+    # the state space takes the fit's realisation: its RHP eigenvalues are the fitted
+    # network's RHP poles (T1 is the model turbine there, with its own Pade state space)
+    md = network_modes(network_model(build_network_system(
+        network_from_dict(data), {"converter.delay_model": "pade"})))
+    ref_pade = assess_network(model, updates={"converter.delay_model": "pade"})
+    lam = md.rhp
+    for p in (q for q in ref_pade.poles.poles if q.real_per_s > 0):
+        assert np.min(np.abs(lam - p.s)) < 1e-4 * abs(p.s)
 
 
 # --- passivity against closed forms ----------------------------------------------------------

@@ -312,7 +312,7 @@ def data_notes(nsys: NetworkSystem, poles_found: bool) -> list[str]:
             f"device.{n}" for n in tab) + " tabulated, no model off the imaginary axis (set "
             "fit_poles for a rational fit); the critical mode is taken on the axis")
         out.append("state space (modes): refused: " + ", ".join(f"device.{n}" for n in tab)
-                   + " has no state-space model")
+                   + " has no state-space model (a fit has one)")
     elif nsys.band_ab_hz is not None and poles_found:
         out.append("closed-loop poles: zeros of det(I + Y Z) with the fitted admittances "
                    "(poles outside the data band are not measured)")

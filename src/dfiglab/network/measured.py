@@ -24,7 +24,8 @@ What the data cannot say, and the rules used instead (each stated in the verdict
 * **Poles and state space.** Without a fit there is no model off the axis: the pole search
   is unavailable by name and the state space refuses the device by name; with a fit
   (:func:`dfiglab.fitting.fit_device`) the closed-loop poles are the zeros of the network's
-  return difference with the fitted admittance (the state space still refuses it).
+  return difference with the fitted admittance, and the state space takes the fit's
+  realisation (:func:`dfiglab.fitting.state_space`: 2 states per real pole, 4 per pair).
 """
 
 from __future__ import annotations
@@ -189,12 +190,35 @@ class DeviceModel(TurbineModel):
     measured = True
 
     def refusal(self, method: str) -> UnsupportedElementError:
-        why = ("its rational fit has no state-space realisation here" if self.fit is not None
-               else "it is tabulated (no model off the imaginary axis; fit_poles gives one "
-               "for the pole search)")
         return UnsupportedElementError(f"{method}: device.{self.turbine.name} (measured "
                                        f"admittance {Path(self.turbine.file).name}) has no "
-                                       f"state-space model: {why}")
+                                       "state-space model: it is tabulated (no model off the "
+                                       "imaginary axis; fit_poles gives a rational one)")
+
+    def state_space_block(self) -> FittedBlock:
+        """The fitted admittance as a state-space block (input v_dq, output the current the
+        device takes, own frame and base): :func:`dfiglab.fitting.state_space`."""
+        if self.fit is None:
+            raise self.refusal("state space")
+        from dfiglab.fitting import state_space
+        a, b, c, d = state_space(self.device)
+        return FittedBlock(a, b, c, d, tuple(f"fit_x{k}" for k in range(a.shape[0])))
+
+
+@dataclass(frozen=True, eq=False)
+class FittedBlock:
+    """(A, B, C, D) of a fitted device, the interface of a turbine's linear model in the
+    network's state space (:func:`dfiglab.network.statespace.network_model`)."""
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    states: tuple[str, ...]
+
+    @property
+    def n_states(self) -> int:
+        return self.a.shape[0]
 
 
 def device_models(net: Network, lf, idx: dict[str, int]) -> list[DeviceModel]:
@@ -237,7 +261,7 @@ def data_band_ab_hz(models) -> tuple[float, float] | None:
 
 
 def refuse_state_space(nsys, method: str = "modes") -> None:
-    """Raise the refusal of the first measured device of ``nsys`` (the state space)."""
+    """Raise the refusal of the first tabulated (unfitted) device of ``nsys``."""
     for tm in nsys.turbines:
-        if getattr(tm, "measured", False):
+        if getattr(tm, "measured", False) and tm.fit is None:
             raise tm.refusal(method)

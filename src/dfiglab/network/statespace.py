@@ -144,8 +144,11 @@ def network_model(nsys) -> NetworkModel:
     buses = [b for b in bus_of for _ in (0, 1)]
     blocks = []
     from dfiglab.network.measured import refuse_state_space
-    refuse_state_space(nsys, "state space")     # a measured device has no state-space model
+    refuse_state_space(nsys, "state space")     # a tabulated device has no state-space model
     for tm in nsys.turbines:
+        if getattr(tm, "measured", False):      # a fitted one: its realisation (network/measured.py)
+            blocks.append((tm, tm.state_space_block()))
+            continue
         c = tm.case
         if c.gsc.enabled:
             raise ParameterError(f"turbine.{tm.turbine.name}: gsc.enabled has no state-space "
