@@ -363,3 +363,16 @@ def test_any_device_field_value_is_a_network_or_one_line_refusal(field, value):
         return
     d = net.devices[0]
     assert d.count >= 1 and math.isfinite(d.p_mw) and d.response is not None
+
+
+def test_a_gap_in_the_device_data_is_named_in_the_band_report(tmp_path):
+    from dfiglab.network.data_verdict import band_report
+    f = dq_grid()
+    f = f[(np.abs(f) < 300.0) | (np.abs(f) > 700.0)]        # no data at dq 300..700 Hz
+    _, net, _ = model_and_device_networks(tmp_path, "table", f_dq=f)
+    nsys = build_network_system(net)
+    rep = band_report(nsys, network_gnc(nsys))
+    assert rep["gaps_ab_hz"] == [[-652.0, -248.0], [348.0, 752.0]]     # last points either side
+    assert any("gap(s) in the device data bridged by linear interpolation" in n
+               for n in rep["notes"])
+    assert rep["band_ab_hz"] == [-2950.0, 3050.0] and len(rep["edges"]) == 2
