@@ -376,3 +376,11 @@ def test_a_gap_in_the_device_data_is_named_in_the_band_report(tmp_path):
     assert any("gap(s) in the device data bridged by linear interpolation" in n
                for n in rep["notes"])
     assert rep["band_ab_hz"] == [-2950.0, 3050.0] and len(rep["edges"]) == 2
+
+
+def test_refuse_devices_names_the_device(device_data):
+    from dfiglab.network.measured import refuse_devices
+    with pytest.raises(UnsupportedElementError,
+                       match=r"^simulate: device\.T2 \(measured admittance T2\.csv\) has no "
+                             r"time-domain model$"):
+        refuse_devices(network_from_dict(device_data), "simulate")

@@ -47,7 +47,7 @@ from dfiglab.params import ParameterError
 from dfiglab.response import FrequencyResponse
 
 __all__ = ["load_device", "DeviceModel", "device_models", "data_band_ab_hz",
-           "refuse_state_space", "FRAMES"]
+           "refuse_state_space", "refuse_devices", "FRAMES"]
 
 FRAMES = ("", "dq", "alphabeta")
 """Allowed ``frame`` of a device ('' = as the file says)."""
@@ -265,3 +265,11 @@ def refuse_state_space(nsys, method: str = "modes") -> None:
     for tm in nsys.turbines:
         if getattr(tm, "measured", False) and tm.fit is None:
             raise tm.refusal(method)
+
+
+def refuse_devices(net: Network, method: str) -> None:
+    """For a method without measured devices (the time domain): raise the one-line refusal
+    naming the first in-service device of ``net``, e.g. ``refuse_devices(net, "simulate")``."""
+    for d in net.active_devices:
+        raise UnsupportedElementError(f"{method}: device.{d.name} (measured admittance "
+                                      f"{Path(d.file).name}) has no time-domain model")
