@@ -236,6 +236,8 @@ class NetworkSystem:
                 "turbines": len(self.turbines),
                 "machines": int(sum(t.turbine.count for t in self.turbines)),
                 "device_buses": [self.pu.bus_names[b] for b in self.device_buses],
+                "measured_devices": [t.turbine.name for t in self.turbines
+                                     if getattr(t, "measured", False)],  # network/measured.py
                 "stator_resistance_forced_by_network": self.stator_resistance_forced,
                 "axis_poles_ab_hz": list(self.axis_poles_ab_hz())}
 
