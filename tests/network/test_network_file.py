@@ -216,13 +216,12 @@ def test_no_load_flow_names_the_bus_and_the_carried_fraction():
         load_flow(network_from_dict(data))
 
 
-def test_one_load_flow_under_50_ms_for_50_turbines():
-    import time
-    net = network_from_dict(_farm(strings=5, per_string=10))
-    t0 = time.perf_counter()
-    for _ in range(3):
-        load_flow(net)
-    assert (time.perf_counter() - t0) / 3 < 0.5   # generous here; the 50 ms goal: benchmarks/
+def test_a_50_turbine_load_flow_converges_in_a_few_newton_steps():
+    """The load flow of 50 turbines is a handful of Newton steps to a tight mismatch (the
+    50 ms goal is measured in benchmarks/bench_network.py, not here)."""
+    lf = load_flow(network_from_dict(_farm(strings=5, per_string=10)))
+    assert lf.iterations <= 8 and lf.mismatch_pu < 1e-9
+    assert len(lf.turbine_ops) == 50
 
 
 @settings(max_examples=25, deadline=None)
