@@ -219,8 +219,29 @@ def torsional_table():
         print(f"| outer loops {'on' if outer else 'off'} | " + " | ".join(counts) + " |")
 
 
+WECC_SHAFT = {"drive_train.h_turbine_s": 1.5, "drive_train.h_generator_s": 1.5,
+              "drive_train.k_shaft_pu": 0.1885, "drive_train.d_shaft_pu": 1.0}
+"""The WECC WTDTA1 drive train's public defaults (H 3 s, Htfrac 0.5, Freq1 1 Hz, Dshaft 1;
+docs/turbine.md): K from the two-mass formula on a 50 Hz base."""
+
+
+def wecc_shaft_table():
+    """k_crit without / with the built-in drive train / with the WECC defaults' shaft."""
+    from dfiglab.params import load_case
+    print("| case | no drive train | built-in drive train | WECC WTDTA1 shaft |")
+    print("|---|---|---|---|")
+    for name, case in (("paper", PAPER_CASE), ("ge_1p5mw", load_case("ge_1p5mw"))):
+        ks = [critical_k(with_overrides(case, {**LINE, **extra}))
+              for extra in ({"drive_train.enabled": False}, {"drive_train.enabled": True},
+                            {"drive_train.enabled": True, **WECC_SHAFT})]
+        print(f"| {name} | " + " | ".join(f"{k:.5f}" for k in ks) + " |", flush=True)
+
+
 if __name__ == "__main__":
     import sys
+    if "--wecc-shaft" in sys.argv[1:]:
+        wecc_shaft_table()
+        sys.exit(0)
     if "--torsional" in sys.argv[1:]:
         torsional_table()
         sys.exit(0)
