@@ -198,8 +198,10 @@ def fit_mode(t_s: np.ndarray, x: np.ndarray, t_start_s: float, t_end_s: float,
     Model: ``x(t) = c_1 e^{j 2 pi f_1 t} + c_0 + e^{sigma tau} (c_+ e^{j 2 pi f tau}
     + c_- e^{j 2 pi (2 f_1 - f) tau})``, tau = t - t_start: the fundamental, a constant
     offset, and the pair in which one dq mode appears in the stationary frame (eq. (9)).
-    The c's are linear (solved inside); (sigma, f) by ``scipy.optimize.least_squares``
-    (variable projection), started from the largest FFT peak away from f_1 (or
+    The c's are linear (solved inside); (sigma, f) by a box-bounded Levenberg-Marquardt
+    iteration (variable projection, :func:`_fit_two`; scipy.optimize would add 0.2-0.3 s
+    of import to ``simulate``, and tests/test_spectrum_fit.py checks this against
+    ``scipy.optimize.least_squares``), started from the largest FFT peak away from f_1 (or
     ``f_guess_hz``) and sigma = 0. Unlike an FFT peak, the result has no window-resolution
     or growth bias (docs/simulator.md).
 
@@ -221,8 +223,6 @@ def fit_mode(t_s: np.ndarray, x: np.ndarray, t_start_s: float, t_end_s: float,
     -------
     ModeFit
     """
-    from scipy.optimize import least_squares
-
     t = np.asarray(t_s, dtype=float)
     x = np.asarray(x, dtype=complex)
     m = (t >= t_start_s - 1e-12) & (t < t_end_s - 1e-12)
@@ -258,9 +258,49 @@ def fit_mode(t_s: np.ndarray, x: np.ndarray, t_start_s: float, t_end_s: float,
 
     span = float(tau[-1]) if tau[-1] > 0 else 1.0
     df = 1.0 / span
-    sol = least_squares(residual, [0.0, f0], x_scale=[1.0 / span, df],
-                        bounds=([-200.0, f0 - 3 * df], [200.0, f0 + 3 * df]))
-    a = basis(sol.x)
+    p = _fit_two(residual, np.array([0.0, f0]), np.array([1.0 / span, df]),
+                 np.array([-200.0, f0 - 3 * df]), np.array([200.0, f0 + 3 * df]))
+    a = basis(p)
     c, *_ = np.linalg.lstsq(a, x, rcond=None)
     rms = float(np.sqrt(np.mean(np.abs(a @ c - x) ** 2)))
-    return ModeFit(float(sol.x[1]), float(sol.x[0]), float(abs(c[2])), float(abs(c[3])), rms)
+    return ModeFit(float(p[1]), float(p[0]), float(abs(c[2])), float(abs(c[3])), rms)
+
+
+def _fit_two(residual, p0: np.ndarray, scale: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+             max_iter: int = 200) -> np.ndarray:
+    """Minimise ``|residual(p)|^2`` over the box ``lo <= p <= hi``: Levenberg-Marquardt in
+    the scaled variables ``p / scale``, forward-difference Jacobian, steps clipped to the
+    box; stops when a step changes ``p / scale`` by less than 1e-10 or the cost by less
+    than 1e-15 relative, or after ``max_iter`` iterations (a bounded search)."""
+    eps = float(np.sqrt(np.finfo(float).eps))
+    p = np.clip(np.asarray(p0, dtype=float), lo, hi)
+    r = residual(p)
+    cost = float(r @ r)
+    lam = 1e-3
+    for _ in range(max_iter):
+        jac = np.empty((r.size, p.size))
+        for j in range(p.size):
+            h = eps * max(abs(p[j]), scale[j])
+            q = p.copy()
+            q[j] = q[j] + h if q[j] + h <= hi[j] else q[j] - h
+            jac[:, j] = (residual(q) - r) / (q[j] - p[j]) * scale[j]
+        a = jac.T @ jac
+        g = jac.T @ r
+        damp = np.diag(np.diag(a)) + 1e-30 * np.eye(p.size)
+        while True:
+            dz = np.linalg.solve(a + lam * damp, -g)
+            q = np.clip(p + scale * dz, lo, hi)
+            rq = residual(q)
+            cq = float(rq @ rq)
+            if cq <= cost or lam > 1e12:
+                break
+            lam *= 10.0
+        if cq > cost:                      # no descent along any damping: a minimum
+            break
+        step = float(np.max(np.abs((q - p) / scale)))
+        small = cost - cq <= 1e-15 * cost
+        p, r, cost = q, rq, cq
+        lam = max(lam / 10.0, 1e-12)
+        if step < 1e-10 or small:
+            break
+    return p

@@ -74,7 +74,7 @@ FORMATS: dict[str, dict[str, ExportFormat]] = {
         ExportFormat("csv", "waveforms", ".csv", f"{_TS}:write_timeseries_csv",
                      "CSV, 'name [unit]' header after one '# meta:' JSON line"),
         ExportFormat("npz", "waveforms", ".npz", f"{_TS}:write_timeseries_npz",
-                     "NumPy compressed arrays"),
+                     "NumPy arrays (uncompressed .npz)"),
         ExportFormat("mat", "waveforms", ".mat", "dfiglab.io.matlab:write_timeseries_mat",
                      "MATLAB .mat, struct 'waveforms'"),
         ExportFormat("comtrade-ascii", "waveforms", ".cfg", _CT,

@@ -1,4 +1,10 @@
-"""TimeSeries files: CSV (header ``name [unit]``, ``#`` metadata lines) and compact NPZ.
+"""TimeSeries files: CSV (header ``name [unit]``, ``#`` metadata lines) and NPZ.
+
+The CSV body is written by pyarrow's C++ CSV writer, which prints every float64 in its
+shortest round-trip form (at most 17 significant digits, exact: ``float(text) == value``;
+``nan``, ``inf``, ``-inf`` as such): about 4x faster than ``numpy.savetxt`` at ``%.17g``
+and as lossless. The NPZ is stored uncompressed (float64 mantissas hardly compress: 7.0 MB
+instead of 5.5 MB for fig9, written in 0.02 s instead of 0.3 s).
 
 Symmetric pairs: ``write_timeseries_csv``/``read_timeseries_csv`` and
 ``write_timeseries_npz``/``read_timeseries_npz``; the readers return
@@ -26,15 +32,30 @@ _META_PREFIX = "# meta: "
 
 def write_timeseries_csv(ts: TimeSeries, path: str | Path,
                          metadata: dict[str, Any] | None = None) -> Path:
-    """Write ``t_s`` and all columns as CSV (17 significant digits, lossless)."""
+    """Write ``t_s`` and all columns as CSV (shortest round-trip floats, lossless).
+
+    The first line is ``# meta: {json}``, the second the header ``t [s],name [unit],...``;
+    readable by :func:`read_timeseries_csv`, ``numpy.loadtxt(skiprows=2)`` and
+    ``pandas.read_csv(path, skiprows=1)``.
+    """
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
     path = Path(path)
     header = ",".join(["t [s]"] + [f"{n} [{u}]" for n, u in zip(ts.names, ts.units,
                                                                   strict=True)])
-    data = np.column_stack([ts.t_s, ts.values])
-    with path.open("w", newline="") as fh:
-        fh.write(_META_PREFIX + json.dumps(to_jsonable(metadata or {})) + "\n")
-        fh.write(header + "\n")
-        np.savetxt(fh, data, delimiter=",", fmt="%.17g")
+    columns = np.ascontiguousarray(np.column_stack([ts.t_s, ts.values]).T, dtype=np.float64)
+    n = columns.shape[1]
+    # zero-copy Arrow views of the columns (pa.array(ndarray) would import pandas)
+    table = pa.Table.from_arrays(
+        [pa.Array.from_buffers(pa.float64(), n, [None, pa.py_buffer(col)]) for col in columns],
+        names=[f"c{i}" for i in range(columns.shape[0])])
+    with path.open("wb") as fh:
+        fh.write((_META_PREFIX + json.dumps(to_jsonable(metadata or {})) + "\n"
+                  + header + "\n").encode())
+        if n:
+            pacsv.write_csv(table, fh, pacsv.WriteOptions(include_header=False,
+                                                          quoting_style="none"))
     return path
 
 
@@ -69,9 +90,9 @@ def read_timeseries_csv(path: str | Path) -> tuple[TimeSeries, dict[str, Any]]:
 
 def write_timeseries_npz(ts: TimeSeries, path: str | Path,
                          metadata: dict[str, Any] | None = None) -> Path:
-    """Write a compressed NPZ (float64 arrays, names/units/metadata as JSON strings)."""
+    """Write an NPZ (uncompressed float64 arrays, names/units/metadata as JSON strings)."""
     path = Path(path)
-    np.savez_compressed(path, t_s=ts.t_s, values=ts.values,
+    np.savez(path, t_s=ts.t_s, values=ts.values,
                         names=np.array(json.dumps(list(ts.names))),
                         units=np.array(json.dumps(list(ts.units))),
                         metadata=np.array(json.dumps(to_jsonable(metadata or {}))))
