@@ -188,18 +188,27 @@ def _window(src: str, data: Mapping[str, Any], duration: float) -> tuple[float, 
     return float(window[0]), float(window[1])
 
 
-def _initial_case(src: str, data: Mapping[str, Any], base_dir: Path | None) -> Case:
+def _initial_case(src: str, data: Mapping[str, Any], base_dir: Path | None,
+                  case: Case | None = None, overrides: Mapping[str, Any] | None = None
+                  ) -> Case:
+    """The initial case: ``initial.case`` (or ``case``, which replaces it) with
+    ``initial.overrides`` and then ``overrides`` applied."""
     initial = _table(src, "initial", data.get("initial", {}))
     _unknown(src, "initial.", initial, _INITIAL_KEYS)
     case_ref = _string(src, "initial.case", initial.get("case", "paper"))
-    overrides = dict(_table(src, "initial.overrides", initial.get("overrides", {})))
+    scenario_sets = dict(_table(src, "initial.overrides", initial.get("overrides", {})))
     path: str | Path = case_ref
     if case_ref != "paper" and base_dir is not None and not Path(case_ref).is_absolute():
         path = base_dir / case_ref
     try:
-        return load_case(path, overrides)
+        start = load_case(path) if case is None else case
+        start = with_overrides(start, scenario_sets)
     except ParameterError as exc:
         raise ScenarioError(f"{src}: initial: {exc}") from None
+    try:
+        return with_overrides(start, dict(overrides or {}))
+    except ParameterError as exc:
+        raise ScenarioError(f"{src}: overrides of the initial case: {exc}") from None
 
 
 def _event_time(src: str, where: str, ev: Mapping[str, Any], duration: float,
@@ -276,8 +285,12 @@ def _check_steady_states(src: str, case: Case, events: tuple[SimEvent, ...]) -> 
 
 
 def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>",
-                       base_dir: Path | None = None) -> Scenario:
+                       base_dir: Path | None = None, case: Case | None = None,
+                       overrides: Mapping[str, Any] | None = None) -> Scenario:
     """Validate a scenario mapping (as read from TOML) and build the :class:`Scenario`.
+
+    ``case`` replaces the scenario's ``initial.case`` (its ``initial.overrides`` still
+    apply, then ``overrides``); the events are validated against the result.
 
     Checks: unknown keys, types, 0 <= t_s <= duration_s, events sorted, decimation in
     [1, MAX_SAMPLES], |grid_phase_step_deg| <= :data:`MAX_PHASE_STEP_DEG`, every ``set``
@@ -291,7 +304,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>",
     duration = _duration(src, data)
     dec = _decimation(src, data)
     window = _window(src, data, duration)
-    case = _initial_case(src, data, base_dir)
+    case = _initial_case(src, data, base_dir, case, overrides)
     options = _options(src, _table(src, "simulation", data.get("simulation", {})))
     events = _events(src, data.get("events", []), duration, case)
     _check_steady_states(src, case, events)
@@ -302,8 +315,13 @@ MAX_FILE_BYTES = 1_000_000
 """Largest scenario file read [bytes] (a scenario is a few hundred bytes)."""
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
+def load_scenario(name_or_path: str | Path, case: Case | None = None,
+                  overrides: Mapping[str, Any] | None = None) -> Scenario:
     """A built-in scenario by name (``fig9`` ...) or a scenario TOML file.
+
+    ``case`` (e.g. ``load_case("my_case.toml")``) replaces the scenario's initial case:
+    the scenario's ``initial.overrides`` and then ``overrides`` (dotted keys) are applied
+    to it and every event is validated against it (``simulate fig9 --case FILE``).
 
     Raises
     ------
@@ -314,7 +332,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     text = str(name_or_path)
     builtin = _pkg_dir() / f"{text}.toml"
     if text and not text.endswith(".toml") and "/" not in text and builtin.is_file():
-        return scenario_from_dict(tomllib.loads(builtin.read_text()), f"{text} (built-in)")
+        return scenario_from_dict(tomllib.loads(builtin.read_text()), f"{text} (built-in)",
+                                  case=case, overrides=overrides)
     p = Path(name_or_path)
     try:
         is_file = p.is_file()
@@ -325,7 +344,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(f"scenario {_short(text)}: neither a built-in ({names}) nor a file")
     data = _read_scenario_file(p)
     try:
-        return scenario_from_dict(data, str(p), p.parent)
+        return scenario_from_dict(data, str(p), p.parent, case, overrides)
     except RecursionError:
         raise ScenarioError(f"{p}: nested too deeply to be a scenario") from None
 

@@ -1,11 +1,15 @@
 """``dfiglab simulate SCENARIO --out DIR``: run a time-domain scenario (built-in name such as
-``fig9`` or a scenario TOML file) and write waveforms (CSV + NPZ), a Fig. 9(a)-style plot,
-spectrum.json and summary.json. ``dfiglab simulate --list`` names the built-ins."""
+``fig9`` or a scenario TOML file, docs/scenarios.md) and write waveforms (CSV + NPZ), a
+Fig. 9(a)-style plot, spectrum.json and summary.json. ``dfiglab simulate --list`` names the
+built-ins; ``--case FILE`` runs the scenario's events on a case of your own (alone: the
+``steady`` scenario)."""
 
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
+import math
 import time
 from dataclasses import replace
 
@@ -17,12 +21,16 @@ from dfiglab.params import ParameterError
 __all__ = ["register", "run"]
 
 SUMMARY = "summary.json"
+STEADY = "steady"
+"""The scenario ``--case FILE`` runs when no scenario is named."""
+DEFAULT_CHANNELS = "*"
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("simulate", help="time-domain simulation of a scenario",
                               description=__doc__)
-    p.add_argument("scenario", nargs="?", help="built-in name (fig9 ...) or scenario file")
+    p.add_argument("scenario", nargs="?", help="built-in name (fig9 ...) or scenario file "
+                   "(docs/scenarios.md); default with --case: steady")
     p.add_argument("--list", action="store_true", help="list the built-in scenarios")
     p.add_argument("--network", default=None, metavar="FILE",
                    help="(refused: the time domain of networks is not implemented yet)")
@@ -42,6 +50,21 @@ def register(subparsers) -> None:
                    help="waveform files: csv, npz, mat, comtrade-ascii, comtrade-binary, "
                         "comtrade-binary32 (per unit), comtrade-primary (V, A, W with VT/CT "
                         "ratios from the case's bases) (default: csv,npz; see docs/formats.md)")
+    p.add_argument("--case", default=None, metavar="NAME|FILE",
+                   help="run the scenario on this single-turbine case (a case TOML or a "
+                        "built-in: paper, generic_2mw) instead of its initial case; the "
+                        "scenario's initial overrides and events apply to it; without a "
+                        "scenario: the 'steady' scenario (2 s, a 0.1 deg phase step at "
+                        "0.5 s) (default: the scenario's own case)")
+    p.add_argument("--channels", default=DEFAULT_CHANNELS, metavar="NAME[,NAME]",
+                   help="waveform columns written (the time is always written), names or "
+                        "glob patterns, e.g. 'v_s*,p,q,f_pll'; a name that matches nothing "
+                        "lists the channels (default: '*', every channel; the plot and "
+                        "spectrum.json use every channel)")
+    p.add_argument("--max-output-mb", type=_output_limit, default=None, metavar="MB",
+                   help="refuse the run before it starts when the waveform files would "
+                        "exceed MB megabytes (1e6 bytes; estimate per format: rows x "
+                        "channels x bytes per value) (default: 500)")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG plot")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -52,23 +75,94 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def _with_sets(scenario, texts: list[str]):
-    """The scenario with every ``--set KEY=VALUE`` applied to its initial case."""
-    from dfiglab.params import parse_override, with_overrides
+def _output_limit(text: str) -> float:
+    """argparse type of ``--max-output-mb``: a number in (0, 1e9]."""
+    try:
+        mb = float(text)
+    except ValueError:
+        mb = math.nan
+    if not 0 < mb <= 1e9:
+        raise argparse.ArgumentTypeError(f"expected a number of megabytes in (0, 1e9], got "
+                                         f"{text[:40]!r}")
+    return mb
+
+
+def _set_overrides(texts: list[str]) -> dict:
+    """``--set KEY=VALUE`` texts as {key: value}, each checked on its own."""
+    from dfiglab.params import PARAMETERS, parse_override
 
     updates = {}
     for text in texts:
         try:
             key, value = parse_override(text)
+            spec = PARAMETERS.get(key)
+            if spec is not None:
+                value = spec.coerce(value)
+                spec.check(value)
         except ParameterError as exc:
             raise ParameterError(f"--set {text[:60]!r}: {exc}") from None
         updates[key] = value
-    if not updates:
-        return scenario
-    try:
-        return replace(scenario, case=with_overrides(scenario.case, updates))
-    except ParameterError as exc:
-        raise ParameterError(f"--set: {exc}") from None
+    return updates
+
+
+def _load(args: argparse.Namespace):
+    """The scenario of the command line: SCENARIO (or 'steady' with --case), on --case's
+    case if given, with every --set applied to its initial case before its events are
+    validated."""
+    from dfiglab.scenarios import load_scenario
+
+    overrides = _set_overrides(args.overrides)
+    case = None
+    if args.case is not None:
+        from dfiglab.cli.common import case_from_args
+        case = case_from_args(argparse.Namespace(case=args.case, overrides=[]))
+    return load_scenario(args.scenario or STEADY, case=case, overrides=overrides)
+
+
+def channel_names(case) -> tuple[str, ...]:
+    """The waveform channels a run of ``case`` records (more with the grid-side
+    converter)."""
+    from dfiglab.emt.simulate import GSC_OUTPUT_COLUMNS, OUTPUT_COLUMNS
+
+    columns = OUTPUT_COLUMNS + (GSC_OUTPUT_COLUMNS if case.gsc.enabled else ())
+    return tuple(n for n, _ in columns)
+
+
+def select_channels(text: str, names: tuple[str, ...]) -> tuple[str, ...]:
+    """The channels of ``names`` matched by ``--channels`` ``text`` (comma-separated names
+    or glob patterns), in recording order; a pattern matching nothing is refused, listing
+    the channels."""
+    patterns = [t.strip() for t in str(text).split(",") if t.strip()]
+    if not patterns:
+        raise ParameterError(f"--channels: empty; channels: {', '.join(names)}")
+    chosen = set()
+    for pat in patterns:
+        hits = fnmatch.filter(names, pat)
+        if not hits:
+            raise ParameterError(f"--channels: {pat[:40]!r} matches no channel; channels: "
+                                 f"{', '.join(names)}")
+        chosen.update(hits)
+    return tuple(n for n in names if n in chosen)
+
+
+def check_output_size(formats, rows: int, channels: int, limit_mb: float,
+                      decimation: int) -> dict[str, int]:
+    """Bytes each waveform format will write; refuses (one line: the estimate, the limit
+    and how to cut it) when their sum exceeds ``limit_mb`` megabytes."""
+    from dfiglab.io.output_size import estimate_waveform_bytes
+
+    sizes = {f.name: estimate_waveform_bytes(f.name, rows, channels) for f in formats}
+    total = sum(sizes.values())
+    limit = limit_mb * 1e6
+    if total > limit:
+        need = math.ceil(decimation * total / limit)
+        parts = ", ".join(f"{k} {v / 1e6:.4g} MB" for k, v in sizes.items())
+        raise ParameterError(
+            f"simulate: the waveform files would take about {total / 1e6:.4g} MB ({parts}: "
+            f"{rows} rows x {channels} channels), above --max-output-mb {limit_mb:g}; cut "
+            f"it with --decimation {need} (or more), fewer --channels (e.g. 'v_s*,p,q') or "
+            f"--format, or raise --max-output-mb")
+    return sizes
 
 
 _SIGNAL = ("stator (PCC) voltage space vector v_alpha + j v_beta [p.u.]; signed "
@@ -96,9 +190,18 @@ def _spectrum_json(ts, t0: float, t1: float, window: str, f1_hz: float) -> dict:
             "mode": mode}
 
 
+def _columns(ts, channels: tuple[str, ...]):
+    """``ts`` with only ``channels`` (all of them: ``ts`` itself)."""
+    if channels == ts.names:
+        return ts
+    from dfiglab.timeseries import TimeSeries
+    idx = [ts.names.index(n) for n in channels]
+    return TimeSeries(ts.t_s, ts.values[:, idx], channels, tuple(ts.units[i] for i in idx))
+
+
 def run(args: argparse.Namespace) -> int:
     t_cmd = time.perf_counter()
-    from dfiglab.scenarios import builtin_scenarios, load_scenario
+    from dfiglab.scenarios import builtin_scenarios
     if args.list:
         items = builtin_scenarios()
         if args.json:
@@ -111,12 +214,13 @@ def run(args: argparse.Namespace) -> int:
         return fail("simulate --network: the time domain of a network is not implemented; "
                     "use analyze --network or modes --network (frequency domain, state space)",
                     args.json)
-    if not args.scenario:
-        return fail("simulate: give a scenario (built-in name or file) or --list", args.json)
+    if not args.scenario and args.case is None:
+        return fail("simulate: give a scenario (built-in name or file), --case FILE or --list",
+                    args.json)
     if not args.out:
         return fail("simulate: --out DIR is required", args.json)
     try:
-        scenario = _with_sets(load_scenario(args.scenario), args.overrides)
+        scenario = _load(args)
         if args.pll is not None:
             from dfiglab.pll import pll_names
             if args.pll not in pll_names():
@@ -129,7 +233,12 @@ def run(args: argparse.Namespace) -> int:
         if dec < 1:
             raise ParameterError(f"--decimation: expected an integer >= 1, got {dec}")
         from dfiglab.emt.model import estimate_run, simulation_case
-        estimate_run(simulation_case(scenario.case, options), scenario.duration_s, dec)
+        n_samples, _ = estimate_run(simulation_case(scenario.case, options),
+                                    scenario.duration_s, dec)
+        channels = select_channels(args.channels, channel_names(scenario.case))
+        from dfiglab.io.output_size import DEFAULT_MAX_OUTPUT_MB
+        sizes = check_output_size(formats, n_samples // dec + 1, len(channels),
+                                  args.max_output_mb or DEFAULT_MAX_OUTPUT_MB, dec)
         out = prepare_out_dir(args.out, args.force, expected=(SUMMARY, "waveforms.csv"))
     except ParameterError as exc:
         return fail(str(exc), args.json)
@@ -153,8 +262,10 @@ def run(args: argparse.Namespace) -> int:
             "PLL frame; motor convention",
             "per_unit_bases": {**vars(scenario.case.bases),
                                "dc_voltage_v": scenario.case.machine.dc_voltage_v}}
+    meta["channels"] = list(channels)
     try:
-        files = {k: ", ".join(v) for k, v in export(ts, out / "waveforms", formats, meta).items()}
+        files = {k: ", ".join(v) for k, v in export(_columns(ts, channels), out / "waveforms",
+                                                      formats, meta).items()}
     except ParameterError as exc:    # e.g. beyond a COMTRADE limit: that format wrote nothing
         return fail(str(exc), args.json)
     if ts.t_s.size:
@@ -192,7 +303,9 @@ def run(args: argparse.Namespace) -> int:
 
     files["summary"] = SUMMARY
     summary = {"scenario": scenario.name, **result.summary(), "files": files,
+               "channels": list(channels), "output_estimate_bytes": sizes,
                "command_s": time.perf_counter() - t_cmd,
+               "case_source": args.case or "the scenario's initial case",
                "case": case_to_dict(scenario.case)}
     (out / SUMMARY).write_text(json.dumps(to_jsonable(summary), indent=2))
     names = staged_files(out)
