@@ -10,6 +10,7 @@ import pytest
 from dfiglab.cli import main
 from dfiglab.io.timeseries import read_timeseries_csv, read_timeseries_npz
 
+
 def _err(capsys) -> str:
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err, err
