@@ -5,11 +5,11 @@ outside refused by key); the frozen keys and the example are the parser's."""
 
 import math
 import re
+import tomllib
 from dataclasses import fields
 from pathlib import Path
 
 import pytest
-import tomllib
 
 from dfiglab.emt.model import SimOptions
 from dfiglab.scenarios import (
