@@ -202,14 +202,7 @@ class ProcessExecutor:
                 fut = self.pool.submit(fn, *shared, task)
             pending[fut] = (task, attempt, self.pool)
 
-        def refill():
-            while len(pending) < window:
-                nxt = next(it, _END)
-                if nxt is _END:
-                    return
-                submit(nxt, 1)
-
-        refill()
+        _refill(it, pending, window, submit)
         while pending:
             done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
             for fut in done:
@@ -229,7 +222,7 @@ class ProcessExecutor:
                         continue
                     outcome = TaskOutcome(task, None, err, attempt, infra)
                 yield outcome
-            refill()
+            _refill(it, pending, window, submit)
 
 
 # --- dask ------------------------------------------------------------------------------------
@@ -444,14 +437,7 @@ class DaskExecutor:
                                     f"({_one_line(exc)})") from None
             pending[fut.key] = (fut, task, attempt)
 
-        def refill():
-            while len(pending) < window:
-                nxt = next(it, _END)
-                if nxt is _END:
-                    return
-                submit(nxt, 1)
-
-        refill()
+        _refill(it, pending, window, submit)
         since: dict[str, float] = {}
         while pending:
             try:
@@ -485,10 +471,20 @@ class DaskExecutor:
                         continue
                     outcome = TaskOutcome(task, None, err, attempt, infra)
                 yield outcome
-            refill()
+            _refill(it, pending, window, submit)
 
 
 _END = object()
+
+
+def _refill(tasks: Iterator, pending: dict, window: int, submit: Callable) -> None:
+    """Submit (attempt 1) the next tasks of ``tasks`` until ``pending`` holds ``window``
+    or the tasks run out: the bounded number in flight of every executor."""
+    while len(pending) < window:
+        nxt = next(tasks, _END)
+        if nxt is _END:
+            return
+        submit(nxt, 1)
 
 
 def make_executor(serial: bool = False, scheduler: str | None = None, n_workers: int = 2,
