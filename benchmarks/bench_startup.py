@@ -7,8 +7,14 @@ ratios, with the absolute goal divided by the numpy import time of the machine t
 were set on (0.11 s, 2 shared cores): --help/--version <= 2.7x, analyze <= 9x, simulate <= 9x.
 Peak memory (max RSS of the child) is printed too.
 
-Run: python benchmarks/bench_startup.py [N]   (exit status 1 when a ratio goal is missed
-with --strict)
+``simulate fig9 --no-plot`` is also set against the bare kernel run in a process of its own
+(``BARE``: the imports, the scenario, the kernel and nothing written): the ratio is what the
+outputs (CSV, NPZ, spectrum.json with its mode fit, summary.json, the manifest) cost on top
+of the simulation; ``--stages`` prints where one process spends its time (imports, scenario,
+kernel, each file).
+
+Run: python benchmarks/bench_startup.py [N] [--stages]   (exit status 1 when a ratio goal is
+missed with --strict)
 """
 
 from __future__ import annotations
@@ -43,6 +49,40 @@ def run_once(argv: list[str]) -> tuple[float, float]:
     return wall, usage.ru_maxrss / 1024.0
 
 
+BARE = ("from dfiglab.scenarios import load_scenario\n"
+        "from dfiglab.emt.simulate import simulate_scenario\n"
+        "simulate_scenario(load_scenario('fig9'))\n")
+"""The simulation of ``simulate fig9`` alone: imports, numba's cached kernels, the run."""
+
+STAGES = """import time, json, tempfile, pathlib
+t = [("start", time.perf_counter())]
+def m(label): t.append((label, time.perf_counter()))
+import numpy; m("import numpy")
+import numba; m("import numba")
+from dfiglab.scenarios import load_scenario; m("import dfiglab.emt (numba's cached kernels)")
+sc = load_scenario("fig9"); m("load the scenario")
+from dfiglab.emt.simulate import simulate_scenario
+res = simulate_scenario(sc); m("simulate (kernel %.3f s)" % res.wall_s)
+from dfiglab.io.timeseries import write_timeseries_csv, write_timeseries_npz
+d = pathlib.Path(tempfile.mkdtemp())
+write_timeseries_csv(res.timeseries, d / "w.csv", {}); m("waveforms.csv")
+write_timeseries_npz(res.timeseries, d / "w.npz", {}); m("waveforms.npz")
+from dfiglab.cli.simulate import _spectrum_json
+_spectrum_json(res.timeseries, 2.5, 2.9, "hann", 50.0); m("spectrum.json (FFT + mode fit)")
+print(json.dumps([(l, b - a) for (l, b), (_, a) in zip(t[1:], t[:-1])]))
+"""
+"""One process doing what ``simulate fig9 --no-plot`` does, timed stage by stage."""
+
+
+def stages() -> list[tuple[str, float]]:
+    """(stage, seconds) of :data:`STAGES` in a fresh interpreter."""
+    import json
+
+    out = subprocess.run([sys.executable, "-c", STAGES], capture_output=True, text=True,
+                         check=True)
+    return json.loads(out.stdout.splitlines()[-1])
+
+
 def median_of(argv: list[str], n: int) -> tuple[float, float]:
     runs = [run_once(argv) for _ in range(n)]
     return statistics.median(r[0] for r in runs), max(r[1] for r in runs)
@@ -75,6 +115,14 @@ def main(argv: list[str] | None = None) -> int:
             missed += not ok
             print(f"{name:<34} {t:6.3f} s  {ratio:5.1f}x numpy import (goal <= {goal_ratio:.1f}x, "
                   f"i.e. {goal_s:g} s)  {mb:5.0f} MB  {'ok' if ok else 'MISSED'}")
+        bare, bare_mb = median_of([sys.executable, "-c", BARE], n)
+        whole, _ = median_of(sim, n)
+        print(f"simulate fig9 --no-plot {whole:.3f} s vs the bare kernel run in its own process "
+              f"{bare:.3f} s ({bare_mb:.0f} MB): {whole / bare:.2f}x (the outputs cost "
+              f"{whole - bare:.3f} s)")
+        if "--stages" in args:
+            for label, sec in stages():
+                print(f"  {label:<44} {sec:6.3f} s")
     finally:
         shutil.rmtree(out, ignore_errors=True)
     return 1 if strict and missed else 0
