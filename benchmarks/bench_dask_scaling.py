@@ -160,7 +160,13 @@ def _parts(out: Path) -> list[str]:
     log = Path(str(out) + ".parts") / "parts.jsonl"
     if not log.is_file():
         return []
-    return [json.loads(line)["name"] for line in log.read_text().splitlines() if line.strip()]
+    names = []
+    for line in log.read_text().splitlines():
+        try:
+            names.append(json.loads(line)["part"])
+        except (ValueError, KeyError):          # a line being written
+            pass
+    return names
 
 
 def _rss_mb(pid: int) -> float:
@@ -179,18 +185,19 @@ def _run_until(cmd: list[str], out: Path, n_parts: int, timeout_s: float) -> dic
     t0 = time.perf_counter()
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     peak = math.nan
-    while p.poll() is None and time.perf_counter() - t0 < timeout_s:
-        if len(_parts(out)) >= before + n_parts:
-            break
-        peak = _rss_mb(p.pid)
-        time.sleep(0.5)
-    peak = _rss_mb(p.pid) if p.poll() is None else peak
-    p.send_signal(signal.SIGINT)
     try:
+        while p.poll() is None and time.perf_counter() - t0 < timeout_s:
+            if len(_parts(out)) >= before + n_parts:
+                break
+            peak = _rss_mb(p.pid)
+            time.sleep(0.5)
+        peak = _rss_mb(p.pid) if p.poll() is None else peak
+        p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=120)
-    except subprocess.TimeoutExpired:
-        p.kill()
-        _, err = p.communicate()
+    finally:
+        if p.poll() is None:                    # never leave the run behind
+            p.kill()
+            _, err = p.communicate()
     return {"exit": p.returncode, "parts": len(_parts(out)), "wall_s": time.perf_counter() - t0,
             "driver_peak_rss_mb": peak, "stderr": err.strip().splitlines()[-3:]}
 
@@ -219,7 +226,8 @@ def check_1e7(n_parts: int, batch: int) -> int:
         second = _run_until(cmd, out, n_parts, 600)
         names2 = _parts(out)
     ok = (first["exit"] == 130 and second["exit"] == 130 and len(names1) >= n_parts
-          and set(names1) <= set(names2) and len(names2) > len(names1))
+          and set(names1) <= set(names2) and len(names2) > len(names1)
+          and len(set(names2)) == len(names2))          # no partition computed twice
     for label, r in (("first run", first), ("resumed run", second)):
         print(f"{label}: exit {r['exit']} after {r['wall_s']:.0f} s, {r['parts']} parts stored, "
               f"driver peak RSS {r['driver_peak_rss_mb']:.0f} MB; stderr: {r['stderr']}")

@@ -26,7 +26,7 @@ def test_microsecond_sample_time_is_refused_before_anything_is_written(tmp_path,
     assert "above --max-output-mb 500" in err and "4000001 rows x 21 channels" in err
     assert "--decimation" in err and "--channels" in err
     # csv + npz, 21 channels and the time: at least 4e6 x 22 x (8 + 17) bytes
-    total_mb = float(err.split("would take about ")[1].split(" MB")[0])
+    total_mb = float(err.split("would take up to ")[1].split(" MB")[0])
     assert 4e6 * 22 * 25 / 1e6 * 0.9 < total_mb < 4e6 * 22 * 40 / 1e6
     assert not out.exists()
 

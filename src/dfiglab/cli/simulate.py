@@ -158,7 +158,7 @@ def check_output_size(formats, rows: int, channels: int, limit_mb: float,
         need = math.ceil(decimation * total / limit)
         parts = ", ".join(f"{k} {v / 1e6:.4g} MB" for k, v in sizes.items())
         raise ParameterError(
-            f"simulate: the waveform files would take about {total / 1e6:.4g} MB ({parts}: "
+            f"simulate: the waveform files would take up to {total / 1e6:.4g} MB ({parts}: "
             f"{rows} rows x {channels} channels), above --max-output-mb {limit_mb:g}; cut "
             f"it with --decimation {need} (or more), fewer --channels (e.g. 'v_s*,p,q') or "
             f"--format, or raise --max-output-mb")
