@@ -253,7 +253,7 @@ def fit_mode(t_s: np.ndarray, x: np.ndarray, t_start_s: float, t_end_s: float,
     def residual(p):
         a = basis(p)
         c, *_ = np.linalg.lstsq(a, x, rcond=None)
-        r = (a @ c - x) / scale
+        r = ((a * c).sum(axis=1) - x) / scale    # not a @ c: 25x slower (BLAS threads)
         return np.concatenate([r.real, r.imag])
 
     span = float(tau[-1]) if tau[-1] > 0 else 1.0
@@ -262,7 +262,7 @@ def fit_mode(t_s: np.ndarray, x: np.ndarray, t_start_s: float, t_end_s: float,
                  np.array([-200.0, f0 - 3 * df]), np.array([200.0, f0 + 3 * df]))
     a = basis(p)
     c, *_ = np.linalg.lstsq(a, x, rcond=None)
-    rms = float(np.sqrt(np.mean(np.abs(a @ c - x) ** 2)))
+    rms = float(np.sqrt(np.mean(np.abs((a * c).sum(axis=1) - x) ** 2)))
     return ModeFit(float(p[1]), float(p[0]), float(abs(c[2])), float(abs(c[3])), rms)
 
 
@@ -275,7 +275,7 @@ def _fit_two(residual, p0: np.ndarray, scale: np.ndarray, lo: np.ndarray, hi: np
     eps = float(np.sqrt(np.finfo(float).eps))
     p = np.clip(np.asarray(p0, dtype=float), lo, hi)
     r = residual(p)
-    cost = float(r @ r)
+    cost = float(np.dot(r, r))
     lam = 1e-3
     for _ in range(max_iter):
         jac = np.empty((r.size, p.size))
@@ -284,14 +284,14 @@ def _fit_two(residual, p0: np.ndarray, scale: np.ndarray, lo: np.ndarray, hi: np
             q = p.copy()
             q[j] = q[j] + h if q[j] + h <= hi[j] else q[j] - h
             jac[:, j] = (residual(q) - r) / (q[j] - p[j]) * scale[j]
-        a = jac.T @ jac
-        g = jac.T @ r
+        a = np.einsum("ij,ik->jk", jac, jac)       # (n, 2): no BLAS call, as above
+        g = np.einsum("ij,i->j", jac, r)
         damp = np.diag(np.diag(a)) + 1e-30 * np.eye(p.size)
         while True:
             dz = np.linalg.solve(a + lam * damp, -g)
             q = np.clip(p + scale * dz, lo, hi)
             rq = residual(q)
-            cq = float(rq @ rq)
+            cq = float(np.dot(rq, rq))
             if cq <= cost or lam > 1e12:
                 break
             lam *= 10.0
