@@ -16,6 +16,7 @@ COMTRADE (IEEE C37.111-2013) is in :mod:`dfiglab.io.comtrade`, MATLAB in
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -78,7 +79,9 @@ def read_timeseries_csv(path: str | Path) -> tuple[TimeSeries, dict[str, Any]]:
         else:
             header = first
         cols = [_split_header(c) for c in header.strip().split(",")]
-        data = np.loadtxt(fh, delimiter=",", ndmin=2)
+        with warnings.catch_warnings():            # a run with no rows is no warning
+            warnings.simplefilter("ignore", UserWarning)
+            data = np.loadtxt(fh, delimiter=",", ndmin=2)
     if cols[0][0] != "t":
         raise ValueError(f"{path}: the first column must be 't [s]'")
     if data.size == 0:
