@@ -135,3 +135,19 @@ def test_bad_case_file_names_the_flag(tmp_path, capsys):
     assert "scrr" in err
     assert main(["simulate", "--out", str(tmp_path / "o")]) == 2
     assert "--case" in _err(capsys)
+
+
+def test_simulate_imports_neither_scipy_optimize_nor_pandas(tmp_path):
+    # the causes of the whole-command time (issue 24, section 4; timing: bench_startup.py):
+    # the mode fit is dfiglab's own, the CSV writer pyarrow's without its pandas shim
+    import subprocess
+    import sys
+    code = ("import sys, json\nfrom dfiglab.cli import main\n"
+            f"rc = main(['simulate', 'fig9', '--no-plot', '--no-progress', '--decimation', '10', "
+            f"'--out', {str(tmp_path / 'o')!r}])\n"
+            "print(json.dumps([rc, sorted(m for m in sys.modules if m.startswith(('scipy.optimize', "
+            "'pandas')))]))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    rc, loaded = json.loads(out.stdout.splitlines()[-1])
+    assert rc == 0 and loaded == []
+    assert (tmp_path / "o" / "waveforms.csv").is_file()
