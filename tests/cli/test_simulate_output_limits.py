@@ -151,3 +151,13 @@ def test_simulate_imports_neither_scipy_optimize_nor_pandas(tmp_path):
     rc, loaded = json.loads(out.stdout.splitlines()[-1])
     assert rc == 0 and loaded == []
     assert (tmp_path / "o" / "waveforms.csv").is_file()
+
+
+@pytest.mark.parametrize("gsc", [False, True])
+def test_predicted_channels_are_the_recorded_ones(gsc):
+    from dfiglab.cli.simulate import channel_names
+    from dfiglab.emt import simulate_case
+    from dfiglab.params import load_case
+    case = load_case("paper", {"gsc.enabled": gsc, "grid.scr": 3.0})
+    ts = simulate_case(case, 0.01).timeseries
+    assert channel_names(case) == ts.names and len(ts.names) == (26 if gsc else 21)

@@ -262,6 +262,9 @@ def run(args: argparse.Namespace) -> int:
             "PLL frame; motor convention",
             "per_unit_bases": {**vars(scenario.case.bases),
                                "dc_voltage_v": scenario.case.machine.dc_voltage_v}}
+    # the same patterns against what the run recorded (the check above used the
+    # predicted names: a column the prediction missed is still written, never dropped)
+    channels = select_channels(args.channels, ts.names)
     meta["channels"] = list(channels)
     try:
         files = {k: ", ".join(v) for k, v in export(_columns(ts, channels), out / "waveforms",
