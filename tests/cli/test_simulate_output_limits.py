@@ -161,3 +161,23 @@ def test_predicted_channels_are_the_recorded_ones(gsc):
     case = load_case("paper", {"gsc.enabled": gsc, "grid.scr": 3.0})
     ts = simulate_case(case, 0.01).timeseries
     assert channel_names(case) == ts.names and len(ts.names) == (26 if gsc else 21)
+
+
+def test_channel_patterns_select_exactly_their_matches_in_recording_order():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from dfiglab.cli.simulate import select_channels
+    names = ("v_sa", "v_sb", "v_sc", "i_sa", "p", "q", "f_pll", "v_sd", "v_sq", "i_fd")
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.lists(st.sampled_from(names), min_size=1, max_size=6),
+           st.sampled_from(["", " ", "*"]))
+    def check(chosen, decoration):
+        # exact names (with spaces around) and, for '*', their one-glob generalisation
+        pats = [f"{decoration}{n}" if decoration != "*" else n[:-1] + "*" for n in chosen]
+        got = select_channels(",".join(pats), names)
+        want = {n for n in names for c in chosen
+                if n == c or (decoration == "*" and n.startswith(c[:-1]))}
+        assert got == tuple(n for n in names if n in want)
+    check()
