@@ -96,9 +96,9 @@ def write_timeseries_npz(ts: TimeSeries, path: str | Path,
     """Write an NPZ (uncompressed float64 arrays, names/units/metadata as JSON strings)."""
     path = Path(path)
     np.savez(path, t_s=ts.t_s, values=ts.values,
-                        names=np.array(json.dumps(list(ts.names))),
-                        units=np.array(json.dumps(list(ts.units))),
-                        metadata=np.array(json.dumps(to_jsonable(metadata or {}))))
+             names=np.array(json.dumps(list(ts.names))),
+             units=np.array(json.dumps(list(ts.units))),
+             metadata=np.array(json.dumps(to_jsonable(metadata or {}))))
     return path
 
 
