@@ -35,8 +35,8 @@ outer loop whose poles are W's and LHP ones), which needs a damped stator flux: 
 keeps R_s whenever ``outer.enabled`` (:class:`dfiglab.params.Case`).
 
 Not modelled here (refused by name): the sampled PLL (its measurement feedthrough), the
-grid-side converter together with the outer loops, the discrete model and the simulator
-(``methods`` of :class:`OuterLoopDFIGDevice`).
+grid-side converter together with the outer loops and the discrete model (``methods`` of
+:class:`OuterLoopDFIGDevice`; the simulator and the scan have them, emt/outer_steps.py).
 
 References
 ----------
@@ -214,7 +214,7 @@ class OuterLoopDFIGDevice(CaseModel):
     op: OperatingPoint
 
     name = "DFIG stator path with outer loops"
-    methods = frozenset({"state space"})
+    methods = frozenset({"state space", "simulate"})
 
     def __post_init__(self) -> None:
         _check(self.case)

@@ -12,7 +12,8 @@ never branches on a case flag. A branch without a kernel is refused by name.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -64,7 +65,49 @@ def emt_layout(case: Case) -> EmtLayout:
     if len(branches) > 1:
         raise UnsupportedElementError(f"simulate: {len(branches)} converters in parallel; the kernel "
                              "has slots for one grid-side converter")
-    return _BRANCH_LAYOUTS[type(branches[0])] if branches else _STATOR_PATH
+    base = _BRANCH_LAYOUTS[type(branches[0])] if branches else _STATOR_PATH
+    return _with_outer_loops(base) if case.outer.enabled else base
+
+
+def _with_outer_loops(base: EmtLayout) -> EmtLayout:
+    """``base`` with the rotor-side converter's outer loops (``outer.enabled``,
+    :mod:`dfiglab.emt.outer_steps`): their checks, slots and summary; the same records."""
+    return replace(base, checks=base.checks + (_check_outer,),
+                   packers=base.packers + (_pack_outer,),
+                   describers=base.describers + (_describe_outer,))
+
+
+def _check_outer(case: Case) -> None:
+    """What the analytical model of the outer loops refuses, the simulator refuses too
+    (one case, one system: the sampled PLL's measurement feedthrough)."""
+    from dfiglab.outer_loops import _check
+
+    _check(case)
+
+
+def _pack_outer(case: Case, op: OperatingPoint, options, p: np.ndarray) -> None:
+    """The outer loops' slots: PI gains, the Tustin filter at T_s, the references
+    (the operating point's P, Q or |v_s|; motor convention)."""
+    o = case.outer
+    c = math.pi * o.filter_hz * case.converter.sample_time_s        # w_f T_s / 2
+    v_s, i_s = complex(op.v_sd0, op.v_sq0), complex(op.i_sd0, op.i_sq0)
+    s = v_s * i_s.conjugate()
+    p[K.P_OUTER] = 1.0
+    p[K.P_OKP_P], p[K.P_OKI_P] = o.p_kp, o.p_ki
+    p[K.P_OKP_Q], p[K.P_OKI_Q] = o.q_kp, o.q_ki
+    p[K.P_OF_B0] = c / (1.0 + c)
+    p[K.P_OF_A] = (1.0 - c) / (1.0 + c)
+    p[K.P_O_P0] = s.real
+    voltage = o.q_control == "voltage"
+    p[K.P_O_VMODE] = 1.0 if voltage else 0.0
+    p[K.P_O_Q0] = abs(v_s) if voltage else s.imag
+
+
+def _describe_outer(case: Case, op: OperatingPoint) -> dict:
+    o = case.outer
+    return {"outer.enabled": True, "outer": {
+        "q_control": o.q_control, "p_pi": [o.p_kp, o.p_ki], "q_pi": [o.q_kp, o.q_ki],
+        "filter_hz": o.filter_hz, "discretization": "Tustin at converter.sample_time_s"}}
 
 
 def _pack_gsc(case: Case, op: OperatingPoint, options, p: np.ndarray) -> None:

@@ -73,6 +73,7 @@ from dfiglab.emt.layout import (
     P_LG,
     P_NDELAY,
     P_NSUB,
+    P_OUTER,
     P_PLL0,
     P_PLL_LOGAMP,
     P_PLLG0,
@@ -142,6 +143,12 @@ from dfiglab.emt.layout import (
     Y_XPLL,
     Y_XPLL2,
     Y_XPLL3,
+)
+from dfiglab.emt.outer_steps import (
+    outer_measurements,
+    outer_references,
+    tustin_lowpass,
+    tustin_pi,
 )
 from dfiglab.emt.pll_steps import wrap_angle
 
@@ -298,6 +305,7 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
     kpi, kii = p[P_KP_I], p[P_KI_I]
     kp_tustin = kpi + 0.5 * kii * ts
     gsc = GSC_ON          # compile-time constant of the specialised kernel
+    outer = OUTER_ON      # the same for the outer loops
     gsc_own = gsc and p[P_GSC_OWN] != 0.0
     ef_d = ctrl[C_EA_D] if gsc else 0.0
     ef_q = ctrl[C_EA_Q] if gsc else 0.0
@@ -332,9 +340,15 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
         ctrl[C_F2] = p[P_B2] * vq_c - p[P_A2] * g
         g12 = p[P_G12] * g
         g22 = p[P_G22] * g
+        # --- rotor current references: the operating point's, or the outer P and Q (|v|)
+        # loops' at t_k (emt/outer_steps.py, eqs. (T1)-(T2))
+        if outer:
+            ird_ref, irq_ref = outer_references(p, ctrl, vsd, vsq, isd, isq)
+        else:
+            ird_ref, irq_ref = p[P_IRD_REF], p[P_IRQ_REF]
         # --- current PI (Tustin), error = i_ref - (i_r^c + [g12, g22])
-        ed = p[P_IRD_REF] - (ird_c + g12)
-        eq = p[P_IRQ_REF] - (irq_c + g22)
+        ed = ird_ref - (ird_c + g12)
+        eq = irq_ref - (irq_c + g22)
         ud = kp_tustin * ed + ctrl[C_XI_D]
         uq = kp_tustin * eq + ctrl[C_XI_Q]
         umag = math.sqrt(ud * ud + uq * uq)
@@ -480,10 +494,15 @@ GSC_ON = False
 :func:`kernels_for`; numba freezes it as a compile-time constant, so the kernel without the
 GSC carries none of its code)."""
 
+OUTER_ON = False
+"""Whether the specialised kernel holds the outer loops (``p[P_OUTER]`` = 1), as GSC_ON."""
+
 _GSC_STEPS = (machine_currents, gsc_frame, gsc_grid_rhs, gsc_node_rhs, gsc_control,
-              hold_through_delay)
-"""The step functions of :mod:`dfiglab.emt.gsc_steps` in the loop (GSC and the shared delay
-buffer): part of the cache fingerprint, numba does not see changes in callees."""
+              hold_through_delay, outer_measurements, tustin_lowpass, tustin_pi,
+              outer_references)
+"""The step functions of :mod:`dfiglab.emt.gsc_steps` (GSC and the shared delay buffer) and
+:mod:`dfiglab.emt.outer_steps` in the loop: part of the cache fingerprint, numba does not
+see changes in callees."""
 
 
 def _fingerprint(*fns) -> str:
@@ -508,20 +527,23 @@ def _specialise(template, namespace: dict, tag: str):
     return jit()(fn)
 
 
-def kernels_for(pll_rhs, pll_sample, gsc: bool = False) -> Kernels:
+def kernels_for(pll_rhs, pll_sample, gsc: bool = False, outer: bool = False) -> Kernels:
     """The kernels with ``pll_rhs`` / ``pll_sample`` (:mod:`dfiglab.emt.pll_steps`) in the
     time loop: the templates ``_plant_rhs``, ``_rk4_interval``, ``_run_samples`` rebound to a
     namespace holding the two steps (module globals, not closures, so numba inlines them and
     caches each type on disk under its own name; built once per process and type). ``gsc``
     selects the kernel with the grid-side converter (``p[P_GSC]`` = 1; a separate kernel,
-    so the one without it is the stator-only loop, as fast as before)."""
-    key = (pll_rhs, pll_sample, bool(gsc))
+    so the one without it is the stator-only loop, as fast as before); ``outer`` the one
+    with the outer loops (``p[P_OUTER]`` = 1) in the same way."""
+    key = (pll_rhs, pll_sample, bool(gsc), bool(outer))
     if key not in _KERNELS:
         # the GSC steps too: numba's disk cache does not follow the functions a kernel
         # calls, so a changed step must change the cached kernel's name
-        tag = _fingerprint(pll_rhs, pll_sample, *_GSC_STEPS) + ("g" if gsc else "")
+        tag = (_fingerprint(pll_rhs, pll_sample, *_GSC_STEPS) + ("g" if gsc else "")
+               + ("o" if outer else ""))
         ns = dict(globals())
         ns["GSC_ON"] = bool(gsc)
+        ns["OUTER_ON"] = bool(outer)
         ns["pll_rhs"], ns["pll_sample"] = pll_rhs, pll_sample
         ns["plant_rhs"] = _specialise(_plant_rhs, ns, tag)
         ns["rk4_interval"] = _specialise(_rk4_interval, ns, tag)
@@ -534,7 +556,7 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out, r
                 rec_k1, rec, info, pll_rhs, pll_sample):
     """Advance the plant and controller by ``n_samples`` samples with the given PLL steps
     (see ``_run_samples``; ``info`` has 4 entries). Returns the status (0 = ok)."""
-    return kernels_for(pll_rhs, pll_sample, p[P_GSC] != 0.0).run_samples(
+    return kernels_for(pll_rhs, pll_sample, p[P_GSC] != 0.0, p[P_OUTER] != 0.0).run_samples(
         y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out, rec_k0, rec_k1, rec,
         info)
 

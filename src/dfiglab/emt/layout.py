@@ -20,6 +20,10 @@ N_CTRL = 6
 # (held) GSC voltage e_f in the w1 frame; ctrl then has N_CTRL_GSC entries
 (C_XF_D, C_XF_Q, C_XDC, C_XAC, C_EA_D, C_EA_Q) = range(6, 12)
 N_CTRL_GSC = 12
+# outer loops (outer.enabled, docs/turbine.md): per axis (P; Q or |v_s|) the measurement
+# filter's state and the PI integrator; ctrl then has N_CTRL_OUTER entries (after the GSC's)
+(C_OF_P, C_OF_Q, C_OZ_P, C_OZ_Q) = range(12, 16)
+N_CTRL_OUTER = 16
 # delay buffer buf: columns 0-1 the RSC's voltages, 2-3 the GSC's (N_BUF_COLS_GSC columns)
 N_BUF_COLS_GSC = 4
 
@@ -33,7 +37,12 @@ N_BUF_COLS_GSC = 4
 (P_GSC, P_LF, P_RF, P_KP_F, P_KI_F, P_KP_DC, P_KI_DC, P_AC_ON, P_IFQ_REF, P_VAC_REF, P_KP_AC,
  P_KI_AC, P_HC2, P_NDELAY_F, P_GSC_OWN, P_PLLG0, _P_PLLG1, _P_PLLG2, _P_PLLG3, _P_PLLG4,
  _P_PLLG5, P_IFBOUND, P_VDCBOUND) = range(43, 66)
-N_P = 66
+# outer-loop slots (all 0 with outer.enabled = false; P_OUTER = 1 selects the kernel with
+# them, emt/outer_steps.py): PI gains per axis, the Tustin filter's b0 and pole a, the
+# references (the operating point's P and Q or |v_s|), P_O_VMODE = 1 for the voltage loop
+(P_OUTER, P_OKP_P, P_OKI_P, P_OKP_Q, P_OKI_Q, P_OF_B0, P_OF_A, P_O_P0, P_O_Q0,
+ P_O_VMODE) = range(66, 76)
+N_P = 76
 N_PLL_P = 6
 """PLL parameter slots p[P_PLL0 : P_PLL0 + N_PLL_P] (the built-ins use K_p, K_i)."""
 P_KP_PLL, P_KI_PLL = P_PLL0, P_PLL0 + 1

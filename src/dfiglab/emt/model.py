@@ -488,7 +488,9 @@ def initial_state(case: Case, p: np.ndarray, op: OperatingPoint) -> InitialState
     v_c = -1j * (p[K.P_CINV] / p[K.P_W1]) * i_g      # series capacitor: -j X_C i_g at f_1
     y[K.Y_VC_D], y[K.Y_VC_Q] = v_c.real, v_c.imag
     v_r = complex(op.v_rd0, op.v_rq0)
-    ctrl = np.zeros(K.N_CTRL_GSC if gsc else K.N_CTRL)
+    # the outer loops' filter and PI states (after the GSC's slots) start at 0: the
+    # operating point's rotor current is their feed-forward (emt/outer_steps.py)
+    ctrl = np.zeros(K.N_CTRL_OUTER if p[K.P_OUTER] else K.N_CTRL_GSC if gsc else K.N_CTRL)
     ctrl[K.C_XI_D], ctrl[K.C_XI_Q] = v_r.real, v_r.imag
     v_sync = v_r * rot
     ctrl[K.C_VA_D], ctrl[K.C_VA_Q] = v_sync.real, v_sync.imag

@@ -259,7 +259,7 @@ def _apply_event(ev: SimEvent, case: Case, options: SimOptions, p: np.ndarray,
                                            f"the grid element {grid.name!r} given to the run")
             if key in ("converter.sample_time_s", "converter.delay_samples",
                        "pll.discretization", "gsc.enabled", "gsc.delay_samples", "gsc.pll",
-                       "gsc.q_control"):
+                       "gsc.q_control", "outer.enabled", "outer.q_control"):
                 raise SimulationEventError(f"event at t = {ev.t_s:g} s: {key} cannot change "
                                            f"during a run")
         try:
