@@ -196,8 +196,9 @@ def test_refusals_name_the_field():
     sy = build_system(with_overrides(PAPER_CASE, BASE))
     assert sy.case.model.include_stator_resistance
     with pytest.raises(UnsupportedElementError, match="outer loops"):
-        require(sy, "simulate")
+        require(sy, "discrete model")
     require(sy, "state space")
+    require(sy, "simulate")            # tests/emt/test_outer_emt.py
 
 
 def _GAIN(high):  # noqa: N802 - a strategy: 0 (P-only or I-only axis) or a meaningful gain
@@ -238,11 +239,12 @@ def test_subsynchronous_results_say_what_the_model_leaves_out():
 
 
 def test_scan_refuses_outer_loops_by_name_before_any_work(tmp_path, capsys):
-    """The outer loops have no time-domain model yet: `scan` must refuse them by name up
+    """What the outer loops' model refuses (the sampled PLL), `scan` refuses by name up
     front (it raised a numpy traceback after every point had failed)."""
     from dfiglab.cli import main
     out = tmp_path / "scan"
-    assert main(["scan", "--set", "outer.enabled=true", "--out", str(out)]) == 2
+    assert main(["scan", "--set", "outer.enabled=true", "--set", "pll.discretization=sampled",
+                 "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "simulate" in err and "outer loops" in err and "Traceback" not in err
+    assert "pll.discretization" in err and "outer" in err and "Traceback" not in err
     assert not out.exists()

@@ -94,10 +94,12 @@ class ScanSpec:
     resolution_hz : frequency grid; the measurement window is 1/resolution_hz [s].
     settle_s : simulated time before the window (transient of the injection) [s]; None
         (default): 0.6 s for the stator path, 3 s with the grid-side converter (its slow
-        DC-link and stator-flux transients: at 1 Hz the 0.6 s default leaves 9 deg on Y21).
+        DC-link and stator-flux transients: at 1 Hz the 0.6 s default leaves 9 deg on Y21),
+        also with the outer loops (``outer.enabled``: closed-loop modes of a few 1/s).
     tones_per_run : scan frequencies sharing one run (multi-tone); None (default): 6 for the
         stator path, 1 with the grid-side converter (its DC link multiplies voltage and
-        current, p = v . i, so two tones mix at their difference frequency: docs/scan.md).
+        current, p = v . i, so two tones mix at their difference frequency: docs/scan.md)
+        and with the outer loops (their P and Q are such products too).
     pll : None (default): the case's own PLL type ``pll.discretization`` in the simulator
         and in the model it is compared with; a name overrides it for both (one case, one
         system).
@@ -171,10 +173,12 @@ class ScanSpec:
     def for_case(self, case: Case) -> ScanSpec:
         """This spec with ``tones_per_run`` and ``settle_s`` resolved for ``case`` (see the
         fields)."""
-        gsc = bool(steady_state_branches(case))        # a converter with its DC link
+        # a converter with its DC link, or the outer loops (P, Q = products of v_s and i_s):
+        # two tones would mix at their difference frequency; both have slow transients
+        mixing = bool(steady_state_branches(case)) or case.outer.enabled
         return replace(self,
-                       tones_per_run=self.tones_per_run or (1 if gsc else 6),
-                       settle_s=(3.0 if gsc else 0.6) if self.settle_s is None else self.settle_s)
+                       tones_per_run=self.tones_per_run or (1 if mixing else 6),
+                       settle_s=(3.0 if mixing else 0.6) if self.settle_s is None else self.settle_s)
 
 
 @dataclass(frozen=True)
