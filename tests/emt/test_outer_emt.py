@@ -218,3 +218,41 @@ def test_outer_loops_cannot_be_switched_during_a_run():
     with pytest.raises(SimulationEventError, match="outer.enabled"):
         simulate_case(with_overrides(PAPER_CASE, OUTER), 0.02,
                       events=[SimEvent(0.01, set=(("outer.enabled", False),))])
+
+
+def _report() -> None:
+    """The numbers of docs/turbine.md section 6 and docs/scan.md (about a minute):
+    ``PYTHONPATH=src python tests/emt/test_outer_emt.py``."""
+    cases = [("paper, X/R 10", with_overrides(PAPER_CASE, OUTER))]
+    cases += [(f"random seed {s}", _random_case(s)) for s in range(8)]
+    print("| case | q loop | scan vs eq. (T3) | scan vs the model without outer loops |")
+    print("|---|---|---|---|")
+    for label, c in cases:
+        errs, without = _scan_vs_model(c)
+        print(f"| {label} | {c.outer.q_control} | "
+              f"{max(abs(e.error_db) for e in errs):.2f} dB / "
+              f"{max(abs(e.error_deg) for e in errs):.2f} deg | "
+              f"{max(abs(e.error_db) for e in without):.1f} dB / "
+              f"{max(abs(e.error_deg) for e in without):.0f} deg |", flush=True)
+    c = with_overrides(PAPER_CASE, OUTER)
+    cv = critical_value(c, "grid.series_compensation", 1e-4, 0.01, tol=1e-7, n_scan=6,
+                        scale="log")
+    emt = critical_compensation_emt(c, 0.8 * cv.critical, 1.25 * cv.critical, rtol=0.002)
+    print(f"k_crit GNC {cv.critical:.6f}, EMT {emt.critical:.6f} "
+          f"[{emt.lower:.6f}, {emt.upper:.6f}], {emt.evaluations} runs, "
+          f"{100 * (emt.critical / cv.critical - 1):+.2f} %")
+    c = with_overrides(c, {"grid.series_compensation": 0.0029})
+    sy = build_system(with_overrides(c, {"converter.delay_model": "pade"}))
+    ana = modal_analysis(closed_loop_model(sy.case, sy.operating_point, sy.grid))
+    mode = max((m for m in ana.modes if m.f_dq_hz > 0), key=lambda m: m.real_per_s)
+    r = simulate_case(c, 4.0, events=[SimEvent(0.05, grid_phase_step_deg=1e-3)],
+                      decimation=10)
+    ts = r.timeseries
+    fit = fit_mode(ts.t_s, space_vector(ts.column("i_sa"), ts.column("i_sb"),
+                                        ts.column("i_sc")), 1.0, 4.0)
+    print(f"k = 0.0029: state space {mode.real_per_s:+.4f} 1/s at "
+          f"{mode.f_dq_hz + 50:.4f} Hz; EMT fit {fit.growth_per_s:+.4f} 1/s at {fit.f_hz:.4f} Hz")
+
+
+if __name__ == "__main__":
+    _report()

@@ -65,10 +65,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resolution", type=float, default=1.0,
                    help="frequency grid [Hz]; the window is 1/resolution s (default 1)")
     p.add_argument("--settle", type=float, default=None,
-                   help="settling time [s] (default 0.6; 3 with the grid-side converter)")
+                   help="settling time [s] (default 0.6; 3 with the grid-side converter or "
+                        "the outer loops)")
     p.add_argument("--tones-per-run", type=int, default=None,
-                   help="multi-tone injection (default 6; 1 with gsc.enabled: the DC link's "
-                        "product p_r = v_r . i_r mixes tones, docs/scan.md)")
+                   help="multi-tone injection (default 6; 1 with gsc.enabled or "
+                        "outer.enabled: the products p_r = v_r . i_r, P = v_s . i_s mix "
+                        "tones, docs/scan.md)")
     p.add_argument("--pll", default=None, metavar="TYPE",
                    help="override the case's pll.discretization in the simulator and the "
                         "model (a registered PLL type: continuous | sampled | symmetrical ...; "
@@ -98,14 +100,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _device_options(case) -> dict:
-    """With the grid-side converter: the flag and the whole device's describe()."""
-    if not case.gsc.enabled:
+    """With the grid-side converter (or the outer loops): the flag and the whole device's
+    describe()."""
+    if not (case.gsc.enabled or case.outer.enabled):
         return {}
     from dfiglab.params import with_overrides
     from dfiglab.system import build_system
 
     c = with_overrides(case, {"model.include_stator_resistance": True})
-    return {"gsc.enabled": True, "device": build_system(c).device.describe()}
+    flag = "gsc.enabled" if case.gsc.enabled else "outer.enabled"
+    return {flag: True, "device": build_system(c).device.describe()}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -153,7 +157,9 @@ def run(args: argparse.Namespace) -> int:
     write_frequency_response_csv(out / "model.csv", model,
                                  dict(meta, model="analytical eq. (9), R_s included"
                                       + (", stator path + GSC coupled through the DC link "
-                                         "(docs/gsc.md)" if case.gsc.enabled else "")))
+                                         "(docs/gsc.md)" if case.gsc.enabled else "")
+                                      + (", outer P/Q loops, eq. (T3) (docs/turbine.md)"
+                                         if case.outer.enabled else "")))
     errs = scan_errors(scan, model)
     with (out / "errors.csv").open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -176,7 +182,7 @@ def run(args: argparse.Namespace) -> int:
         f_lo, f_hi = 0.8 * f_lo, 1.25 * f_hi
     f_line = np.geomspace(f_lo, f_hi, 600)
     f_line = f_line[np.abs(f_line - 2 * case.machine.f1_hz) > 1e-3]
-    if case.gsc.enabled:                 # the whole turbine (the parts are the stator path's)
+    if case.gsc.enabled or case.outer.enabled:   # the whole device (parts: the paper's)
         lines = {"full": model_for_scan(case, f_line)}
     else:
         lines = admittance_parts_alphabeta(
