@@ -23,8 +23,9 @@ The same device carries the rotor-side decoupling feed-forward
 loop replaced), with or without the drive train and the outer loops.
 
 Not modelled here (refused by name): the sampled PLL (its measurement feedthrough), the
-grid-side converter together with the drive train, the discrete model and the simulator
-(``methods`` of :class:`DriveTrainDFIGDevice`).
+grid-side converter together with the drive train, the discrete model, and the decoupling in
+the simulator (``methods`` of :class:`DriveTrainDFIGDevice`; the simulator and the scan have
+the drive train, emt/drive_steps.py).
 
 References
 ----------
@@ -354,7 +355,11 @@ class DriveTrainDFIGDevice(CaseModel):
     case: Case
     op: OperatingPoint
 
-    methods = frozenset({"state space"})
+    @property
+    def methods(self) -> frozenset:
+        """The state space; the simulator and the scan (emt/drive_steps.py) without the
+        decoupling feed-forward, which the kernel does not have (refused by name)."""
+        return frozenset({"state space"} if decoupled(self.case) else {"state space", "simulate"})
 
     @property
     def name(self) -> str:

@@ -50,6 +50,9 @@ class EmtLayout:
     describers: tuple = ()
 
 
+_BYTES_DRIVE = 8 * (K.N_REC_DRIVE - K.N_REC_GSC + 2) + 8 * (K.N_REC_GSC - K.N_REC)
+"""The drive train's 2 record and output columns (and the GSC's record slots before them)."""
+
 _STATOR_PATH = EmtLayout(K.N_REC, 4, _BYTES_PER_ROW)
 
 
@@ -66,7 +69,54 @@ def emt_layout(case: Case) -> EmtLayout:
         raise UnsupportedElementError(f"simulate: {len(branches)} converters in parallel; the kernel "
                              "has slots for one grid-side converter")
     base = _BRANCH_LAYOUTS[type(branches[0])] if branches else _STATOR_PATH
-    return _with_outer_loops(base) if case.outer.enabled else base
+    if case.outer.enabled:
+        base = _with_outer_loops(base)
+    return _with_drive_train(base) if case.drive_train.enabled else base
+
+
+def _with_drive_train(base: EmtLayout) -> EmtLayout:
+    """``base`` with the two-mass drive train and the rotor speed as a state
+    (``drive_train.enabled``, :mod:`dfiglab.emt.drive_steps`)."""
+    return replace(base, record_columns=K.N_REC_DRIVE,
+                   bytes_per_row=base.bytes_per_row + _BYTES_DRIVE,
+                   checks=base.checks + (_check_drive_train,),
+                   packers=base.packers + (_pack_drive_train,),
+                   describers=base.describers + (_describe_drive_train,))
+
+
+def _check_drive_train(case: Case) -> None:
+    """What the analytical model of the drive train refuses, the simulator refuses too."""
+    from dfiglab.drive_train import _check
+
+    _check(case)
+
+
+def _pack_drive_train(case: Case, op: OperatingPoint, options, p: np.ndarray) -> None:
+    """The drive train's slots: shaft, inertias, damping, the operating point's torque and
+    speed, the torque control (eqs. (D1)-(D4))."""
+    from dfiglab.drive_train import speed0
+    from dfiglab.emt.drive_steps import DT_FIXED, DT_MPPT, DT_SPEED_PI
+
+    d, m = case.drive_train, case.machine
+    p[K.P_DRIVE] = 1.0
+    p[K.P_DT_LM] = m.l_m_pu                        # w_b l_m with l_m = L_m / w_b
+    p[K.P_DT_WB] = case.bases.omega_rad_s
+    p[K.P_DT_HG2], p[K.P_DT_HT2] = 2.0 * d.h_generator_s, 2.0 * d.h_turbine_s
+    p[K.P_DT_K], p[K.P_DT_DSH] = d.k_shaft_pu, d.d_shaft_pu
+    p[K.P_DT_DT], p[K.P_DT_DG] = d.d_turbine_pu, d.d_generator_pu
+    p[K.P_DT_TE0] = m.l_m_pu * (op.i_rd0 * op.i_sq0 - op.i_rq0 * op.i_sd0)
+    p[K.P_DT_MODE] = {"fixed": DT_FIXED, "mppt": DT_MPPT,
+                      "speed_pi": DT_SPEED_PI}[d.torque_control]
+    p[K.P_DT_W0] = speed0(case)
+    p[K.P_DT_KPW], p[K.P_DT_KIW] = d.speed_kp, d.speed_ki
+    p[K.P_DT_CREF] = -m.l_s_pu / (m.l_m_pu * op.v_sd0)
+
+
+def _describe_drive_train(case: Case, op: OperatingPoint) -> dict:
+    from dfiglab.drive_train import DriveTrainDFIGDevice
+
+    return {"drive_train.enabled": True,
+            "drive_train": DriveTrainDFIGDevice(case, op).describe()}
 
 
 def _with_outer_loops(base: EmtLayout) -> EmtLayout:

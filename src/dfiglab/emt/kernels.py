@@ -31,6 +31,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dfiglab.emt.divergence import bound_after_step, bound_at_sample, stop
+from dfiglab.emt.drive_steps import (
+    drive_train_rhs,
+    electrical_torque,
+    slip_with_speed,
+    torque_reference,
+)
 from dfiglab.emt.gsc_steps import (
     gsc_control,
     gsc_frame,
@@ -55,16 +62,16 @@ from dfiglab.emt.layout import (
     P_B0,
     P_B1,
     P_B2,
-    P_BOUND,
     P_C11,
     P_C12,
     P_CINV,
-    P_FLUXBOUND,
+    P_DRIVE,
+    P_DT_CREF,
+    P_DT_W0,
     P_G12,
     P_G22,
     P_GSC,
     P_GSC_OWN,
-    P_IFBOUND,
     P_IRD_REF,
     P_IRQ_REF,
     P_ITRIP,
@@ -80,28 +87,13 @@ from dfiglab.emt.layout import (
     P_RG,
     P_RR,
     P_RS,
-    P_SBOUND,
     P_T_INJ,
     P_TS,
-    P_VBOUND,
-    P_VDCBOUND,
     P_VGD,
     P_VGQ,
     P_VLIM,
     P_W1,
-    P_WBOUND,
     P_WSL,
-    Q_CTRL,
-    Q_F_PLL,
-    Q_F_PLL_GSC,
-    Q_IF,
-    Q_IR,
-    Q_IS,
-    Q_PSI_R,
-    Q_PSI_T,
-    Q_S,
-    Q_VDC,
-    Q_VS,
     R_DW,
     R_EFD,
     R_EFQ,
@@ -121,10 +113,13 @@ from dfiglab.emt.layout import (
     R_VSD,
     R_VSQ,
     R_VSQ_CTRL,
+    R_WG,
+    R_WT,
     ST_BOUND,
-    ST_NONFINITE,
     ST_OK,
     ST_TRIP,
+    Y_DWG,
+    Y_DWT,
     Y_IF_D,
     Y_IF_Q,
     Y_PSI_RD,
@@ -195,10 +190,15 @@ def _plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, ef_d, ef_q):
     Returns the PCC voltage (v_sd, v_sq) in the w1 frame at (t, y) as a by-product.
     """
     gsc = GSC_ON          # compile-time constant of the specialised kernel
+    drive = DRIVE_ON      # the same for the drive train
     c11, c12 = p[P_C11], p[P_C12]
     isd, isq, ird, irq = machine_currents(p, y, gsc)
     vgd, vgq = grid_source(t, p, tone_f, tone_a)
     w1, wsl = p[P_W1], p[P_WSL]
+    if drive:
+        # the slip follows the generator speed (eq. (D1)); the shaft (eq. (D3))
+        wsl = slip_with_speed(p, y)
+        drive_train_rhs(p, y, dy, isd, isq, ird, irq)
     rt = p[P_RS] + p[P_RG]
     # series capacitor of the line (0 without compensation)
     vgd -= y[Y_VC_D]
@@ -297,15 +297,18 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
     nsub = int(p[P_NSUB])
     ndelay = int(p[P_NDELAY])
     n_y = y.shape[0]
-    k1 = np.empty(n_y)
-    k2 = np.empty(n_y)
-    k3 = np.empty(n_y)
-    k4 = np.empty(n_y)
-    tmp = np.empty(n_y)
+    # zeros: the slots a kernel does not integrate (the GSC's, with the drive train but
+    # no GSC) have derivative 0
+    k1 = np.zeros(n_y)
+    k2 = np.zeros(n_y)
+    k3 = np.zeros(n_y)
+    k4 = np.zeros(n_y)
+    tmp = np.zeros(n_y)
     kpi, kii = p[P_KP_I], p[P_KI_I]
     kp_tustin = kpi + 0.5 * kii * ts
     gsc = GSC_ON          # compile-time constant of the specialised kernel
-    outer = OUTER_ON      # the same for the outer loops
+    outer = OUTER_ON      # the same for the outer loops and the drive train
+    drive = DRIVE_ON
     gsc_own = gsc and p[P_GSC_OWN] != 0.0
     ef_d = ctrl[C_EA_D] if gsc else 0.0
     ef_q = ctrl[C_EA_Q] if gsc else 0.0
@@ -319,11 +322,7 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
                              ef_d, ef_q)
         isd, isq, ird, irq = machine_currents(p, y, gsc)
         if ird * ird + irq * irq > p[P_ITRIP] * p[P_ITRIP]:
-            info[0] = ST_TRIP
-            info[1] = k
-            info[2] = -1
-            info[3] = k
-            return ST_TRIP
+            return stop(info, ST_TRIP, k, -1, k)
         th = y[Y_THETA]
         co, si = math.cos(th), math.sin(th)
         # PLL-frame amplitude: e^{-rho} forward, e^{+rho} back (symmetrical PLL), else 1.0
@@ -341,11 +340,15 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
         g12 = p[P_G12] * g
         g22 = p[P_G22] * g
         # --- rotor current references: the operating point's, or the outer P and Q (|v|)
-        # loops' at t_k (emt/outer_steps.py, eqs. (T1)-(T2))
+        # loops' at t_k (emt/outer_steps.py, eqs. (T1)-(T2)), with the drive train's torque
+        # reference from the sampled speed (emt/drive_steps.py, eq. (D4))
+        dt_ref = torque_reference(p, ctrl, y[Y_DWG]) if drive else 0.0
         if outer:
-            ird_ref, irq_ref = outer_references(p, ctrl, vsd, vsq, isd, isq)
+            ird_ref, irq_ref = outer_references(p, ctrl, vsd, vsq, isd, isq, dt_ref)
         else:
             ird_ref, irq_ref = p[P_IRD_REF], p[P_IRQ_REF]
+            if drive:
+                ird_ref += p[P_DT_CREF] * dt_ref
         # --- current PI (Tustin), error = i_ref - (i_r^c + [g12, g22])
         ed = ird_ref - (ird_c + g12)
         eq = irq_ref - (irq_c + g22)
@@ -400,6 +403,9 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
                 out[r, R_VDC] = y[Y_VDC]
                 out[r, R_EFD] = ef_d
                 out[r, R_EFQ] = ef_q
+            if drive:
+                out[r, R_WG] = p[P_DT_W0] + y[Y_DWG]
+                out[r, R_WT] = p[P_DT_W0] + y[Y_DWT]
         if rec_k0 <= k < rec_k1:
             wt = p[P_W1] * t
             cw, sw = math.cos(wt), math.sin(wt)
@@ -412,26 +418,9 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
                 rec[j, 4] = cw * y[Y_IF_D] - sw * y[Y_IF_Q]
                 rec[j, 5] = sw * y[Y_IF_D] + cw * y[Y_IF_Q]
         # --- divergence at t_k: PCC voltage, apparent power, PLL frequency, controller
-        v2 = vsd * vsd + vsq * vsq
-        what = -1
-        if not (math.isfinite(vsd) and math.isfinite(vsq)) or v2 > p[P_VBOUND] * p[P_VBOUND]:
-            what = Q_VS
-        elif v2 * (isd * isd + isq * isq) > p[P_SBOUND] * p[P_SBOUND]:
-            what = Q_S
-        elif not math.isfinite(dw) or abs(dw) > p[P_WBOUND]:
-            what = Q_F_PLL
-        elif gsc_own and (not math.isfinite(dwg) or abs(dwg) > p[P_WBOUND]):
-            what = Q_F_PLL_GSC
-        else:
-            for m in range(ctrl.shape[0]):
-                if not math.isfinite(ctrl[m]):
-                    what = Q_CTRL
+        what = bound_at_sample(p, ctrl, vsd, vsq, isd, isq, dw, dwg, gsc_own)
         if what >= 0:
-            info[0] = ST_BOUND
-            info[1] = k + 1
-            info[2] = what
-            info[3] = k
-            return ST_BOUND
+            return stop(info, ST_BOUND, k + 1, what, k)
         # --- plant (and continuous PLL states) over [t_k, t_k + T_s]
         rk4_interval(t, ts, nsub, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a,  # noqa: F405 (bound per PLL type by kernels_for)
                      k1, k2, k3, k4, tmp, ef_d, ef_q)
@@ -440,35 +429,9 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
         if gsc_own:
             y[Y_THETA_G] = wrap_angle(y[Y_THETA_G])
         # --- divergence at t_{k+1}: every state finite, currents and fluxes bounded
-        for m in range(n_y):
-            if not math.isfinite(y[m]):
-                info[0] = ST_NONFINITE
-                info[1] = k + 1
-                info[2] = m
-                info[3] = k + 1
-                return ST_NONFINITE
-        bound = p[P_BOUND]
-        isd, isq, ird, irq = machine_currents(p, y, gsc)
-        fb = p[P_FLUXBOUND]
-        if isd * isd + isq * isq > bound * bound:
-            what = Q_IS
-        elif ird * ird + irq * irq > bound * bound:
-            what = Q_IR
-        elif y[Y_PSI_TD] * y[Y_PSI_TD] + y[Y_PSI_TQ] * y[Y_PSI_TQ] > fb * fb:
-            what = Q_PSI_T
-        elif y[Y_PSI_RD] * y[Y_PSI_RD] + y[Y_PSI_RQ] * y[Y_PSI_RQ] > fb * fb:
-            what = Q_PSI_R
-        elif gsc:
-            if y[Y_IF_D] * y[Y_IF_D] + y[Y_IF_Q] * y[Y_IF_Q] > p[P_IFBOUND] * p[P_IFBOUND]:
-                what = Q_IF
-            elif not (p[P_VDCBOUND] * y[Y_VDC] > 1.0 and y[Y_VDC] < p[P_VDCBOUND]):
-                what = Q_VDC
-        if what >= 0:
-            info[0] = ST_BOUND
-            info[1] = k + 1
-            info[2] = what
-            info[3] = k + 1
-            return ST_BOUND
+        status, what = bound_after_step(p, y, gsc)
+        if status != ST_OK:
+            return stop(info, status, k + 1, what, k + 1)
     info[0] = ST_OK
     info[1] = k_start + n_samples
     info[2] = -1
@@ -497,11 +460,16 @@ GSC carries none of its code)."""
 OUTER_ON = False
 """Whether the specialised kernel holds the outer loops (``p[P_OUTER]`` = 1), as GSC_ON."""
 
+DRIVE_ON = False
+"""Whether the specialised kernel holds the drive train (``p[P_DRIVE]`` = 1), as GSC_ON."""
+
 _GSC_STEPS = (machine_currents, gsc_frame, gsc_grid_rhs, gsc_node_rhs, gsc_control,
               hold_through_delay, outer_measurements, tustin_lowpass, tustin_pi,
-              outer_references)
-"""The step functions of :mod:`dfiglab.emt.gsc_steps` (GSC and the shared delay buffer) and
-:mod:`dfiglab.emt.outer_steps` in the loop: part of the cache fingerprint, numba does not
+              outer_references, slip_with_speed, electrical_torque, drive_train_rhs,
+              torque_reference, bound_at_sample, bound_after_step, stop)
+"""The step functions of :mod:`dfiglab.emt.gsc_steps` (GSC and the shared delay buffer),
+:mod:`dfiglab.emt.outer_steps`, :mod:`dfiglab.emt.drive_steps` and
+:mod:`dfiglab.emt.divergence` in the loop: part of the cache fingerprint, numba does not
 see changes in callees."""
 
 
@@ -527,23 +495,26 @@ def _specialise(template, namespace: dict, tag: str):
     return jit()(fn)
 
 
-def kernels_for(pll_rhs, pll_sample, gsc: bool = False, outer: bool = False) -> Kernels:
+def kernels_for(pll_rhs, pll_sample, gsc: bool = False, outer: bool = False,
+                drive: bool = False) -> Kernels:
     """The kernels with ``pll_rhs`` / ``pll_sample`` (:mod:`dfiglab.emt.pll_steps`) in the
     time loop: the templates ``_plant_rhs``, ``_rk4_interval``, ``_run_samples`` rebound to a
     namespace holding the two steps (module globals, not closures, so numba inlines them and
     caches each type on disk under its own name; built once per process and type). ``gsc``
     selects the kernel with the grid-side converter (``p[P_GSC]`` = 1; a separate kernel,
     so the one without it is the stator-only loop, as fast as before); ``outer`` the one
-    with the outer loops (``p[P_OUTER]`` = 1) in the same way."""
-    key = (pll_rhs, pll_sample, bool(gsc), bool(outer))
+    with the outer loops (``p[P_OUTER]`` = 1) and ``drive`` the one with the drive train
+    (``p[P_DRIVE]`` = 1) in the same way."""
+    key = (pll_rhs, pll_sample, bool(gsc), bool(outer), bool(drive))
     if key not in _KERNELS:
         # the GSC steps too: numba's disk cache does not follow the functions a kernel
         # calls, so a changed step must change the cached kernel's name
         tag = (_fingerprint(pll_rhs, pll_sample, *_GSC_STEPS) + ("g" if gsc else "")
-               + ("o" if outer else ""))
+               + ("o" if outer else "") + ("m" if drive else ""))
         ns = dict(globals())
         ns["GSC_ON"] = bool(gsc)
         ns["OUTER_ON"] = bool(outer)
+        ns["DRIVE_ON"] = bool(drive)
         ns["pll_rhs"], ns["pll_sample"] = pll_rhs, pll_sample
         ns["plant_rhs"] = _specialise(_plant_rhs, ns, tag)
         ns["rk4_interval"] = _specialise(_rk4_interval, ns, tag)
@@ -556,7 +527,8 @@ def run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out, r
                 rec_k1, rec, info, pll_rhs, pll_sample):
     """Advance the plant and controller by ``n_samples`` samples with the given PLL steps
     (see ``_run_samples``; ``info`` has 4 entries). Returns the status (0 = ok)."""
-    return kernels_for(pll_rhs, pll_sample, p[P_GSC] != 0.0, p[P_OUTER] != 0.0).run_samples(
+    return kernels_for(pll_rhs, pll_sample, p[P_GSC] != 0.0, p[P_OUTER] != 0.0,
+                       p[P_DRIVE] != 0.0).run_samples(
         y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out, rec_k0, rec_k1, rec,
         info)
 
@@ -566,6 +538,7 @@ def plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, pll_rhs, ef=(0.0, 0.0)):
     benchmarks; ``ef`` the held GSC voltage (d, q) with the GSC; returns the PCC voltage
     (v_sd, v_sq) in the omega_1 frame)."""
     from dfiglab.emt.pll_steps import no_sample_update
-    return kernels_for(pll_rhs, no_sample_update, p[P_GSC] != 0.0).plant_rhs(t, y, vr_d, vr_q, p, tone_f,
+    return kernels_for(pll_rhs, no_sample_update, p[P_GSC] != 0.0, False,
+                       p[P_DRIVE] != 0.0).plant_rhs(t, y, vr_d, vr_q, p, tone_f,
                                                             tone_a, dy, float(ef[0]),
                                                             float(ef[1]))

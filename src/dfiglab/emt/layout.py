@@ -12,6 +12,11 @@ N_Y = 11
 # states of its own PLL (gsc.pll = own; unused with shared); y then has N_Y_GSC entries
 (Y_IF_D, Y_IF_Q, Y_VDC, Y_THETA_G, Y_XG1, Y_XG2, Y_XG3) = range(11, 18)
 N_Y_GSC = 18
+# drive train (drive_train.enabled, docs/turbine.md eqs. (D1)-(D3)): deviations of the
+# generator and turbine speeds [p.u.] and of the shaft twist [electrical rad] from the
+# operating point; y then has N_Y_DRIVE entries (after the GSC's)
+(Y_DWG, Y_DWT, Y_TWIST) = range(18, 21)
+N_Y_DRIVE = 21
 
 # --- controller state ctrl ----------------------------------------------------------------
 C_XI_D, C_XI_Q, C_F1, C_F2, C_VA_D, C_VA_Q = range(6)
@@ -24,6 +29,9 @@ N_CTRL_GSC = 12
 # filter's state and the PI integrator; ctrl then has N_CTRL_OUTER entries (after the GSC's)
 (C_OF_P, C_OF_Q, C_OZ_P, C_OZ_Q) = range(12, 16)
 N_CTRL_OUTER = 16
+# drive train: the speed PI's integrator (torque_control = speed_pi); ctrl has N_CTRL_DRIVE
+C_ZW = 16
+N_CTRL_DRIVE = 17
 # delay buffer buf: columns 0-1 the RSC's voltages, 2-3 the GSC's (N_BUF_COLS_GSC columns)
 N_BUF_COLS_GSC = 4
 
@@ -42,7 +50,13 @@ N_BUF_COLS_GSC = 4
 # references (the operating point's P and Q or |v_s|), P_O_VMODE = 1 for the voltage loop
 (P_OUTER, P_OKP_P, P_OKI_P, P_OKP_Q, P_OKI_Q, P_OF_B0, P_OF_A, P_O_P0, P_O_Q0,
  P_O_VMODE) = range(66, 76)
-N_P = 76
+# drive-train slots (all 0 with drive_train.enabled = false; P_DRIVE = 1 selects the kernel
+# with it, emt/drive_steps.py): w_b l_m (torque), w_b, 2 H_g, 2 H_t, K, D_sh, D_t, D_g, T_e0,
+# the torque control (0 fixed, 1 mppt, 2 speed_pi), w_0, speed PI gains, and c: the d-axis
+# rotor current reference per torque reference without the outer loops
+(P_DRIVE, P_DT_LM, P_DT_WB, P_DT_HG2, P_DT_HT2, P_DT_K, P_DT_DSH, P_DT_DT, P_DT_DG,
+ P_DT_TE0, P_DT_MODE, P_DT_W0, P_DT_KPW, P_DT_KIW, P_DT_CREF) = range(76, 91)
+N_P = 91
 N_PLL_P = 6
 """PLL parameter slots p[P_PLL0 : P_PLL0 + N_PLL_P] (the built-ins use K_p, K_i)."""
 P_KP_PLL, P_KI_PLL = P_PLL0, P_PLL0 + 1
@@ -58,6 +72,9 @@ N_REC = 14
 # GSC records (w1 frame, like the others): i_f, v_dc, applied e_f; out has N_REC_GSC columns
 (R_IFD, R_IFQ, R_VDC, R_EFD, R_EFQ) = range(14, 19)
 N_REC_GSC = 19
+# drive-train records: generator and turbine speed [p.u.]; out has N_REC_DRIVE columns
+(R_WG, R_WT) = range(19, 21)
+N_REC_DRIVE = 21
 
 # --- status codes -------------------------------------------------------------------------
 ST_OK, ST_NONFINITE, ST_BOUND, ST_TRIP = 0, 1, 2, 3

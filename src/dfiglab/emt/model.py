@@ -37,9 +37,10 @@ __all__ = [
 STATE_NAMES: tuple[str, ...] = ("psi_t_d", "psi_t_q", "psi_r_d", "psi_r_q", "theta_pll",
                                 "x_pll", "theta_slip", "x_pll_2", "x_pll_3", "v_c_d", "v_c_q",
                                 "i_f_d", "i_f_q", "v_dc", "theta_pll_gsc", "x_pll_gsc",
-                                "x_pll_gsc_2", "x_pll_gsc_3")
-"""Names of the continuous state ``y`` (index = position; the last seven only with the
-grid-side converter, ``gsc.enabled``)."""
+                                "x_pll_gsc_2", "x_pll_gsc_3", "omega_g_deviation",
+                                "omega_t_deviation", "shaft_twist_deviation")
+"""Names of the continuous state ``y`` (index = position; 11-17 only with the grid-side
+converter, ``gsc.enabled``, 18-20 with the drive train, ``drive_train.enabled``)."""
 
 QUANTITY_NAMES: dict[int, tuple[str, str]] = {
     K.Q_IS: ("|i_s|", "state_bound_pu"), K.Q_IR: ("|i_r|", "state_bound_pu"),
@@ -477,7 +478,8 @@ def initial_state(case: Case, p: np.ndarray, op: OperatingPoint) -> InitialState
     i_s = complex(op.i_sd0, op.i_sq0) * rot
     i_r = complex(op.i_rd0, op.i_rq0) * rot
     i_f = complex(op.i_fd0, op.i_fq0) * rot if gsc else 0j
-    y = np.zeros(K.N_Y_GSC if gsc else K.N_Y)
+    # the drive train's speed and twist deviations (after the GSC's slots) start at 0
+    y = np.zeros(K.N_Y_DRIVE if p[K.P_DRIVE] else K.N_Y_GSC if gsc else K.N_Y)
     if gsc:
         y[K.Y_IF_D], y[K.Y_IF_Q] = i_f.real, i_f.imag
         y[K.Y_VDC] = 1.0
@@ -490,7 +492,8 @@ def initial_state(case: Case, p: np.ndarray, op: OperatingPoint) -> InitialState
     v_r = complex(op.v_rd0, op.v_rq0)
     # the outer loops' filter and PI states (after the GSC's slots) start at 0: the
     # operating point's rotor current is their feed-forward (emt/outer_steps.py)
-    ctrl = np.zeros(K.N_CTRL_OUTER if p[K.P_OUTER] else K.N_CTRL_GSC if gsc else K.N_CTRL)
+    ctrl = np.zeros(K.N_CTRL_DRIVE if p[K.P_DRIVE] else K.N_CTRL_OUTER if p[K.P_OUTER]
+                    else K.N_CTRL_GSC if gsc else K.N_CTRL)
     ctrl[K.C_XI_D], ctrl[K.C_XI_Q] = v_r.real, v_r.imag
     v_sync = v_r * rot
     ctrl[K.C_VA_D], ctrl[K.C_VA_Q] = v_sync.real, v_sync.imag

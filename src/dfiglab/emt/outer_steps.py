@@ -85,13 +85,15 @@ def tustin_pi(ctrl, slot, x, kp, ki, ts):
 
 
 @jit()
-def outer_references(p, ctrl, vsd, vsq, isd, isq):
+def outer_references(p, ctrl, vsd, vsq, isd, isq, p_ref):
     """The rotor current references (d, q) in the PLL frame at t_k: the operating point's
-    plus the outer PIs' outputs on the filtered deviations (module docstring)."""
+    plus the outer PIs' outputs on the filtered deviations (module docstring); ``p_ref``
+    the deviation of the P loop's reference (the drive train's torque reference, eq.
+    (D4), not filtered; 0 without it)."""
     m_p, m_q = outer_measurements(p, vsd, vsq, isd, isq)
     b0, a, ts = p[P_OF_B0], p[P_OF_A], p[P_TS]
     x_p = tustin_lowpass(ctrl, C_OF_P, m_p, b0, a)
     x_q = tustin_lowpass(ctrl, C_OF_Q, m_q, b0, a)
-    u_d = tustin_pi(ctrl, C_OZ_P, x_p, p[P_OKP_P], p[P_OKI_P], ts)
+    u_d = tustin_pi(ctrl, C_OZ_P, x_p - p_ref, p[P_OKP_P], p[P_OKI_P], ts)
     u_q = tustin_pi(ctrl, C_OZ_Q, x_q, p[P_OKP_Q], p[P_OKI_Q], ts)
     return p[P_IRD_REF] + u_d, p[P_IRQ_REF] + u_q

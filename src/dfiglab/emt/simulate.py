@@ -49,7 +49,7 @@ from dfiglab.system import build_system, require
 
 __all__ = ["SimulationResult", "StationaryRecord", "SimulationDivergedError",
            "SimulationEventError", "simulate_case", "simulate_scenario", "OUTPUT_COLUMNS",
-           "GSC_OUTPUT_COLUMNS",
+           "GSC_OUTPUT_COLUMNS", "DRIVE_OUTPUT_COLUMNS",
            "equilibrium_offset"]
 
 OUTPUT_COLUMNS: tuple[tuple[str, str], ...] = (
@@ -72,6 +72,10 @@ GSC_OUTPUT_COLUMNS: tuple[tuple[str, str], ...] = (
 """Columns added after :data:`OUTPUT_COLUMNS` with the grid-side converter
 (``gsc.enabled``): its filter current i_f (into the GSC) and applied voltage e_f in the
 RSC's PLL (control) frame, and the DC-link voltage [p.u. of machine.dc_voltage_v]."""
+
+DRIVE_OUTPUT_COLUMNS: tuple[tuple[str, str], ...] = (("omega_g", "pu"), ("omega_t", "pu"))
+"""Columns added last with the drive train (``drive_train.enabled``): generator and turbine
+speed [p.u. of the synchronous mechanical speed]."""
 
 _TWO_PI_3 = 2.0 * math.pi / 3.0
 
@@ -200,7 +204,8 @@ def _record_columns(case: Case) -> int:
     return emt_layout(case).record_columns
 
 
-def _to_timeseries(raw: np.ndarray, t: np.ndarray, w1: float) -> TimeSeries:
+def _to_timeseries(raw: np.ndarray, t: np.ndarray, w1: float, gsc: bool = False,
+                   drive: bool = False) -> TimeSeries:
     vs = raw[:, K.R_VSD] + 1j * raw[:, K.R_VSQ]
     i_s = raw[:, K.R_ISD] + 1j * raw[:, K.R_ISQ]
     i_r = raw[:, K.R_IRD] + 1j * raw[:, K.R_IRQ]
@@ -221,11 +226,14 @@ def _to_timeseries(raw: np.ndarray, t: np.ndarray, w1: float) -> TimeSeries:
                vs_c.real, vs_c.imag, ir_c.real, ir_c.imag, vr_c.real, vr_c.imag,
                raw[:, K.R_G12], raw[:, K.R_G22]])
     columns = OUTPUT_COLUMNS
-    if raw.shape[1] > K.N_REC:                                 # grid-side converter
+    if gsc:                                                    # grid-side converter
         i_f_c = (raw[:, K.R_IFD] + 1j * raw[:, K.R_IFQ]) * rot_c
         e_f_c = (raw[:, K.R_EFD] + 1j * raw[:, K.R_EFQ]) * rot_c
         cols += [i_f_c.real, i_f_c.imag, raw[:, K.R_VDC], e_f_c.real, e_f_c.imag]
         columns = OUTPUT_COLUMNS + GSC_OUTPUT_COLUMNS
+    if drive:                                                  # drive train
+        cols += [raw[:, K.R_WG], raw[:, K.R_WT]]
+        columns = columns + DRIVE_OUTPUT_COLUMNS
     names = tuple(n for n, _ in columns)
     units = tuple(u for _, u in columns)
     return TimeSeries(t, np.column_stack(cols), names, units)
@@ -259,7 +267,9 @@ def _apply_event(ev: SimEvent, case: Case, options: SimOptions, p: np.ndarray,
                                            f"the grid element {grid.name!r} given to the run")
             if key in ("converter.sample_time_s", "converter.delay_samples",
                        "pll.discretization", "gsc.enabled", "gsc.delay_samples", "gsc.pll",
-                       "gsc.q_control", "outer.enabled", "outer.q_control"):
+                       "gsc.q_control", "outer.enabled", "outer.q_control",
+                       "drive_train.enabled", "drive_train.torque_control") or (
+                    key == "machine.rotor_frequency_hz" and case.drive_train.enabled):
                 raise SimulationEventError(f"event at t = {ev.t_s:g} s: {key} cannot change "
                                            f"during a run")
         try:
@@ -408,7 +418,8 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
         message = _failure_message(status, int(info[2]), int(info[3]) * ts, options)
     rows = min(n_rows, (k_done + decimation - 1) // decimation)
     t = np.arange(rows) * decimation * ts
-    ts_out = _to_timeseries(out[:rows], t, case.omega1)
+    ts_out = _to_timeseries(out[:rows], t, case.omega1, case.gsc.enabled,
+                            case.drive_train.enabled)
     stationary = None
     if record is not None:
         m = max(0, min(rk1, k_done) - rk0)
