@@ -173,9 +173,11 @@ class ScanSpec:
     def for_case(self, case: Case) -> ScanSpec:
         """This spec with ``tones_per_run`` and ``settle_s`` resolved for ``case`` (see the
         fields)."""
-        # a converter with its DC link, or the outer loops (P, Q = products of v_s and i_s):
-        # two tones would mix at their difference frequency; both have slow transients
-        mixing = bool(steady_state_branches(case)) or case.outer.enabled
+        # a converter with its DC link, the outer loops (P, Q = products of v_s and i_s) or
+        # the drive train (T_e, a product of currents): two tones would mix at their
+        # difference frequency; all have slow transients
+        mixing = (bool(steady_state_branches(case)) or case.outer.enabled
+                  or case.drive_train.enabled)
         return replace(self,
                        tones_per_run=self.tones_per_run or (1 if mixing else 6),
                        settle_s=(3.0 if mixing else 0.6) if self.settle_s is None else self.settle_s)
@@ -512,13 +514,14 @@ def adapted_runs(runs: list[ScanRun], outcomes: list[dict], spec: ScanSpec) -> l
 def model_for_scan(case: Case, f_hz, spec: ScanSpec | None = None) -> FrequencyResponse:
     """The analytical Y_ab (eq. (9)) of the case's device at the PCC (the stator path, or
     with ``gsc.enabled`` the whole turbine, with ``outer.enabled`` the stator path with
-    the outer loops, eq. (T3): :func:`dfiglab.system.build_system`) with the
+    the outer loops, eq. (T3), with ``drive_train.enabled`` the drive train, eq. (D6):
+    :func:`dfiglab.system.build_system`) with the
     simulator's R_s and the scan's PLL type, on the scan frequencies ``f_hz`` [Hz]
     (shape (n,)) -> (n, 2, 2) [p.u.]."""
     if spec is not None:
         case = scan_case(case, spec)
     c = with_overrides(case, {"model.include_stator_resistance": True})
-    if not steady_state_branches(c) and not c.outer.enabled:    # the paper's stator path
+    if not (steady_state_branches(c) or c.outer.enabled or c.drive_train.enabled):
         return admittance_alphabeta(c, f_hz)
     from dfiglab.device import admittance
     from dfiglab.system import build_system

@@ -102,13 +102,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _device_options(case) -> dict:
     """With the grid-side converter (or the outer loops): the flag and the whole device's
     describe()."""
-    if not (case.gsc.enabled or case.outer.enabled):
+    if not (case.gsc.enabled or case.outer.enabled or case.drive_train.enabled):
         return {}
     from dfiglab.params import with_overrides
     from dfiglab.system import build_system
 
     c = with_overrides(case, {"model.include_stator_resistance": True})
-    flag = "gsc.enabled" if case.gsc.enabled else "outer.enabled"
+    flag = ("gsc.enabled" if case.gsc.enabled else "drive_train.enabled"
+            if case.drive_train.enabled else "outer.enabled")
     return {flag: True, "device": build_system(c).device.describe()}
 
 
@@ -182,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
         f_lo, f_hi = 0.8 * f_lo, 1.25 * f_hi
     f_line = np.geomspace(f_lo, f_hi, 600)
     f_line = f_line[np.abs(f_line - 2 * case.machine.f1_hz) > 1e-3]
-    if case.gsc.enabled or case.outer.enabled:   # the whole device (parts: the paper's)
+    if case.gsc.enabled or case.outer.enabled or case.drive_train.enabled:   # whole device
         lines = {"full": model_for_scan(case, f_line)}
     else:
         lines = admittance_parts_alphabeta(
