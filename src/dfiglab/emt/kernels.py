@@ -180,6 +180,17 @@ def grid_source(t, p, tone_f, tone_a):
     return vd, vq
 
 
+def _unbound(*args):
+    raise RuntimeError("a kernel template ran unspecialised: build it with kernels_for")
+
+
+bound_pll_rhs = bound_pll_sample = bound_plant_rhs = bound_rk4_interval = _unbound
+"""The templates' per-kernel callees (the PLL type's continuous and sample steps, and the
+specialised plant and RK4 of the same kernel): placeholders here, rebound in each kernel's
+namespace by :func:`kernels_for` (numba freezes them as globals, so it inlines them). Their
+own names: the public :func:`plant_rhs` and :func:`run_samples` have other signatures."""
+
+
 def _plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, ef_d, ef_q):
     """Right-hand side dy/dt of the plant and of the PLL's continuous states (the PLL
     type's ``pll_rhs``, :mod:`dfiglab.emt.pll_steps`; template, see :func:`kernels_for`).
@@ -226,14 +237,14 @@ def _plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, dy, ef_d, ef_q):
         vsd = vgd - rg * isd - lg * (disd - w1 * isq)
         vsq = vgq - rg * isq - lg * (disq + w1 * isd)
     q = P_PLL0
-    (dy[Y_THETA], dy[Y_XPLL], dy[Y_XPLL2], dy[Y_XPLL3]) = pll_rhs(  # noqa: F405 (bound per PLL type by kernels_for)
+    (dy[Y_THETA], dy[Y_XPLL], dy[Y_XPLL2], dy[Y_XPLL3]) = bound_pll_rhs(
         y[Y_THETA], y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3], vsd, vsq,
         p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4], p[q + 5])
     dy[Y_THETA_SL] = wsl
     if gsc:
         if p[P_GSC_OWN] != 0.0:
             g = P_PLLG0
-            (dy[Y_THETA_G], dy[Y_XG1], dy[Y_XG2], dy[Y_XG3]) = pll_rhs(  # noqa: F405
+            (dy[Y_THETA_G], dy[Y_XG1], dy[Y_XG2], dy[Y_XG3]) = bound_pll_rhs(
                 y[Y_THETA_G], y[Y_XG1], y[Y_XG2], y[Y_XG3], vsd, vsq,
                 p[g], p[g + 1], p[g + 2], p[g + 3], p[g + 4], p[g + 5])
         else:
@@ -249,16 +260,16 @@ def _rk4_interval(t0, h_total, nsub, y, vr_d, vr_q, p, tone_f, tone_a, k1, k2, k
     n = y.shape[0]
     for m in range(nsub):
         t = t0 + m * h
-        plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, k1, ef_d, ef_q)
+        bound_plant_rhs(t, y, vr_d, vr_q, p, tone_f, tone_a, k1, ef_d, ef_q)
         for i in range(n):
             tmp[i] = y[i] + 0.5 * h * k1[i]
-        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k2, ef_d, ef_q)
+        bound_plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k2, ef_d, ef_q)
         for i in range(n):
             tmp[i] = y[i] + 0.5 * h * k2[i]
-        plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k3, ef_d, ef_q)
+        bound_plant_rhs(t + 0.5 * h, tmp, vr_d, vr_q, p, tone_f, tone_a, k3, ef_d, ef_q)
         for i in range(n):
             tmp[i] = y[i] + h * k3[i]
-        plant_rhs(t + h, tmp, vr_d, vr_q, p, tone_f, tone_a, k4, ef_d, ef_q)
+        bound_plant_rhs(t + h, tmp, vr_d, vr_q, p, tone_f, tone_a, k4, ef_d, ef_q)
         for i in range(n):
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
@@ -318,7 +329,7 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
         k = k_start + i
         t = k * ts
         # --- measurements at t_k (PCC voltage: left limit, previous converter voltages)
-        vsd, vsq = plant_rhs(t, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a, k1,
+        vsd, vsq = bound_plant_rhs(t, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a, k1,
                              ef_d, ef_q)
         isd, isq, ird, irq = machine_currents(p, y, gsc)
         if ird * ird + irq * irq > p[P_ITRIP] * p[P_ITRIP]:
@@ -372,12 +383,12 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
             ef_q = ctrl[C_EA_Q]
         # --- PLL sample step: omega_pll - omega_1 at t_k [rad/s], discrete update
         q = P_PLL0
-        dw, y[Y_THETA], y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3] = pll_sample(  # noqa: F405 (bound per PLL type by kernels_for)
+        dw, y[Y_THETA], y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3] = bound_pll_sample(
             th, y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3], vq_c, vsd, vsq,
             p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4], p[q + 5], ts)
         if gsc_own:
             g = P_PLLG0
-            dwg, y[Y_THETA_G], y[Y_XG1], y[Y_XG2], y[Y_XG3] = pll_sample(  # noqa: F405
+            dwg, y[Y_THETA_G], y[Y_XG1], y[Y_XG2], y[Y_XG3] = bound_pll_sample(
                 y[Y_THETA_G], y[Y_XG1], y[Y_XG2], y[Y_XG3], vqg_c, vsd, vsq,
                 p[g], p[g + 1], p[g + 2], p[g + 3], p[g + 4], p[g + 5], ts)
         # --- records
@@ -422,7 +433,7 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
         if what >= 0:
             return stop(info, ST_BOUND, k + 1, what, k)
         # --- plant (and continuous PLL states) over [t_k, t_k + T_s]
-        rk4_interval(t, ts, nsub, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a,  # noqa: F405 (bound per PLL type by kernels_for)
+        bound_rk4_interval(t, ts, nsub, y, ctrl[C_VA_D], ctrl[C_VA_Q], p, tone_f, tone_a,
                      k1, k2, k3, k4, tmp, ef_d, ef_q)
         y[Y_THETA] = wrap_angle(y[Y_THETA])
         y[Y_THETA_SL] = wrap_angle(y[Y_THETA_SL])
@@ -515,11 +526,12 @@ def kernels_for(pll_rhs, pll_sample, gsc: bool = False, outer: bool = False,
         ns["GSC_ON"] = bool(gsc)
         ns["OUTER_ON"] = bool(outer)
         ns["DRIVE_ON"] = bool(drive)
-        ns["pll_rhs"], ns["pll_sample"] = pll_rhs, pll_sample
-        ns["plant_rhs"] = _specialise(_plant_rhs, ns, tag)
-        ns["rk4_interval"] = _specialise(_rk4_interval, ns, tag)
+        ns["bound_pll_rhs"], ns["bound_pll_sample"] = pll_rhs, pll_sample
+        ns["bound_plant_rhs"] = _specialise(_plant_rhs, ns, tag)
+        ns["bound_rk4_interval"] = _specialise(_rk4_interval, ns, tag)
         ns["run_samples"] = _specialise(_run_samples, ns, tag)
-        _KERNELS[key] = Kernels(ns["plant_rhs"], ns["rk4_interval"], ns["run_samples"])
+        _KERNELS[key] = Kernels(ns["bound_plant_rhs"], ns["bound_rk4_interval"],
+                                ns["run_samples"])
     return _KERNELS[key]
 
 

@@ -204,8 +204,12 @@ def _record_columns(case: Case) -> int:
     return emt_layout(case).record_columns
 
 
-def _to_timeseries(raw: np.ndarray, t: np.ndarray, w1: float, gsc: bool = False,
+def _to_timeseries(raw: np.ndarray, t: np.ndarray, w1: float, gsc: bool | None = None,
                    drive: bool = False) -> TimeSeries:
+    """The output columns of the kernel's record rows ``raw``; ``gsc`` None: the GSC's
+    columns when ``raw`` has more than the stator path's (and no drive train)."""
+    if gsc is None:
+        gsc = raw.shape[1] > K.N_REC and not drive
     vs = raw[:, K.R_VSD] + 1j * raw[:, K.R_VSQ]
     i_s = raw[:, K.R_ISD] + 1j * raw[:, K.R_ISQ]
     i_r = raw[:, K.R_IRD] + 1j * raw[:, K.R_IRQ]
