@@ -405,8 +405,9 @@ def test_refusals_name_the_field():
     sy = build_system(with_overrides(PAPER_CASE, BASE))
     assert sy.case.model.include_stator_resistance
     with pytest.raises(UnsupportedElementError, match="drive train"):
-        require(sy, "simulate")
+        require(sy, "discrete model")
     require(sy, "state space")
+    require(sy, "simulate")            # tests/test_turbine_emt_drive_train.py
 
 
 def test_subsynchronous_results_say_the_drive_train_is_included():
