@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dfiglab import PAPER_CASE, with_overrides
 from dfiglab.emt import kernels as K
@@ -102,6 +104,24 @@ def test_flat_run_with_the_drive_train_stays_at_the_operating_point(extra):
     w0 = case.machine.rotor_frequency_hz / case.machine.f1_hz
     assert np.abs(out[:, K.R_WG] - w0).max() < 1e-9
     assert np.abs(out[:, K.R_WT] - w0).max() < 1e-9
+
+
+@settings(max_examples=12, deadline=None)
+@given(h_t=st.floats(0.05, 50.0), h_g=st.floats(0.01, 20.0), k=st.floats(1e-3, 1e4),
+       d_sh=st.one_of(st.just(0.0), st.floats(1e-3, 1e3)),
+       control=st.sampled_from(["mppt", "speed_pi", "fixed"]),
+       outer=st.booleans(), f_r=st.floats(35.0, 65.0))
+def test_any_drive_train_starts_at_its_equilibrium(h_t, h_g, k, d_sh, control, outer, f_r):
+    """Whatever the shaft (its whole allowed range), torque control, speed and outer loops:
+    the operating point is the equilibrium (one sample moves no state by more than 1e-12)."""
+    from dfiglab.emt.simulate import equilibrium_offset
+    c = with_overrides(PAPER_CASE, {**DRIVE, "drive_train.h_turbine_s": h_t,
+                                    "drive_train.h_generator_s": h_g,
+                                    "drive_train.k_shaft_pu": k, "drive_train.d_shaft_pu": d_sh,
+                                    "drive_train.torque_control": control,
+                                    "outer.enabled": outer,
+                                    "machine.rotor_frequency_hz": f_r})
+    assert equilibrium_offset(c) < 1e-12
 
 
 def _pencil_poles(x: np.ndarray, dt: float, order: int) -> np.ndarray:

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from dfiglab import PAPER_CASE, with_overrides
 from dfiglab.boundary import critical_value
@@ -204,6 +206,26 @@ def test_unstable_subsynchronous_mode_growth_and_frequency_vs_state_space():
     fit = fit_mode(ts.t_s, x, 1.0, 4.0)
     assert abs(fit.growth_per_s - mode.real_per_s) < 0.2, (fit, mode.real_per_s)
     assert abs(fit.f_hz - (mode.f_dq_hz + c.machine.f1_hz)) < 0.1, (fit, mode.f_dq_hz)
+
+
+def _gain(high):
+    """0 (an axis without that term) or a meaningful gain up to ``high``."""
+    return st.one_of(st.just(0.0), st.floats(1e-3, high))
+
+
+@settings(max_examples=12, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(kp=_gain(5.0), ki=_gain(500.0), kq=_gain(5.0), kiq=_gain(500.0),
+       f_hz=st.floats(0.1, 1e4),
+       q=st.sampled_from(["reactive_power", "voltage"]), p_ref=st.floats(-1.0, -0.2))
+def test_any_outer_loop_setting_starts_at_its_equilibrium(kp, ki, kq, kiq, f_hz, q, p_ref):
+    """Whatever the gains, filter (its whole allowed range) and q loop: the operating point
+    is the sampled system's equilibrium (one sample moves no state by more than 1e-12)."""
+    c = with_overrides(PAPER_CASE, {**OUTER, "outer.p_kp": kp, "outer.p_ki": ki,
+                                    "outer.q_kp": kq, "outer.q_ki": kiq,
+                                    "outer.filter_hz": f_hz, "outer.q_control": q,
+                                    "operating.p_ref_pu": p_ref})
+    assert equilibrium_offset(c) < 1e-12
 
 
 def test_equilibrium_offset_and_summary_name_the_outer_loops():
