@@ -67,7 +67,6 @@ from dfiglab.emt.layout import (
     P_CINV,
     P_DRIVE,
     P_DT_CREF,
-    P_DT_W0,
     P_G12,
     P_G22,
     P_GSC,
@@ -94,34 +93,10 @@ from dfiglab.emt.layout import (
     P_VLIM,
     P_W1,
     P_WSL,
-    R_DW,
-    R_EFD,
-    R_EFQ,
-    R_G12,
-    R_G22,
-    R_IFD,
-    R_IFQ,
-    R_IRD,
-    R_IRQ,
-    R_ISD,
-    R_ISQ,
-    R_THETA,
-    R_THETA_SL,
-    R_VDC,
-    R_VRD,
-    R_VRQ,
-    R_VSD,
-    R_VSQ,
-    R_VSQ_CTRL,
-    R_WG,
-    R_WT,
     ST_BOUND,
     ST_OK,
     ST_TRIP,
     Y_DWG,
-    Y_DWT,
-    Y_IF_D,
-    Y_IF_Q,
     Y_PSI_RD,
     Y_PSI_RQ,
     Y_PSI_TD,
@@ -131,7 +106,6 @@ from dfiglab.emt.layout import (
     Y_THETA_SL,
     Y_VC_D,
     Y_VC_Q,
-    Y_VDC,
     Y_XG1,
     Y_XG2,
     Y_XG3,
@@ -146,6 +120,7 @@ from dfiglab.emt.outer_steps import (
     tustin_pi,
 )
 from dfiglab.emt.pll_steps import wrap_angle
+from dfiglab.emt.records import record_row, stationary_row
 
 __all__ = ["JIT_FLAGS", "grid_source", "plant_rhs", "run_samples",
            "Kernels", "kernels_for", "pll_frame_gains"]
@@ -393,41 +368,10 @@ def _run_samples(y, ctrl, buf, p, tone_f, tone_a, k_start, n_samples, dec, out,
                 p[g], p[g + 1], p[g + 2], p[g + 3], p[g + 4], p[g + 5], ts)
         # --- records
         if k % dec == 0:
-            r = k // dec
-            out[r, R_VSD] = vsd
-            out[r, R_VSQ] = vsq
-            out[r, R_ISD] = isd
-            out[r, R_ISQ] = isq
-            out[r, R_IRD] = ird
-            out[r, R_IRQ] = irq
-            out[r, R_THETA] = th
-            out[r, R_DW] = dw
-            out[r, R_THETA_SL] = y[Y_THETA_SL]
-            out[r, R_VRD] = ctrl[C_VA_D]
-            out[r, R_VRQ] = ctrl[C_VA_Q]
-            out[r, R_VSQ_CTRL] = vq_c
-            out[r, R_G12] = g12
-            out[r, R_G22] = g22
-            if gsc:
-                out[r, R_IFD] = y[Y_IF_D]
-                out[r, R_IFQ] = y[Y_IF_Q]
-                out[r, R_VDC] = y[Y_VDC]
-                out[r, R_EFD] = ef_d
-                out[r, R_EFQ] = ef_q
-            if drive:
-                out[r, R_WG] = p[P_DT_W0] + y[Y_DWG]
-                out[r, R_WT] = p[P_DT_W0] + y[Y_DWT]
+            record_row(out, k // dec, p, y, ctrl, vsd, vsq, isd, isq, ird, irq, th, dw, vq_c,
+                       g12, g22, gsc, ef_d, ef_q, drive)
         if rec_k0 <= k < rec_k1:
-            wt = p[P_W1] * t
-            cw, sw = math.cos(wt), math.sin(wt)
-            j = k - rec_k0
-            rec[j, 0] = cw * vsd - sw * vsq
-            rec[j, 1] = sw * vsd + cw * vsq
-            rec[j, 2] = cw * isd - sw * isq
-            rec[j, 3] = sw * isd + cw * isq
-            if gsc:
-                rec[j, 4] = cw * y[Y_IF_D] - sw * y[Y_IF_Q]
-                rec[j, 5] = sw * y[Y_IF_D] + cw * y[Y_IF_Q]
+            stationary_row(rec, k - rec_k0, p, t, y, vsd, vsq, isd, isq, gsc)
         # --- divergence at t_k: PCC voltage, apparent power, PLL frequency, controller
         what = bound_at_sample(p, ctrl, vsd, vsq, isd, isq, dw, dwg, gsc_own)
         if what >= 0:
@@ -477,11 +421,12 @@ DRIVE_ON = False
 _GSC_STEPS = (machine_currents, gsc_frame, gsc_grid_rhs, gsc_node_rhs, gsc_control,
               hold_through_delay, outer_measurements, tustin_lowpass, tustin_pi,
               outer_references, slip_with_speed, electrical_torque, drive_train_rhs,
-              torque_reference, bound_at_sample, bound_after_step, stop)
+              torque_reference, bound_at_sample, bound_after_step, stop, record_row,
+              stationary_row)
 """The step functions of :mod:`dfiglab.emt.gsc_steps` (GSC and the shared delay buffer),
-:mod:`dfiglab.emt.outer_steps`, :mod:`dfiglab.emt.drive_steps` and
-:mod:`dfiglab.emt.divergence` in the loop: part of the cache fingerprint, numba does not
-see changes in callees."""
+:mod:`dfiglab.emt.outer_steps`, :mod:`dfiglab.emt.drive_steps`,
+:mod:`dfiglab.emt.divergence` and :mod:`dfiglab.emt.records` in the loop: part of the cache
+fingerprint, numba does not see changes in callees."""
 
 
 def _fingerprint(*fns) -> str:
