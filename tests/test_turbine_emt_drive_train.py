@@ -210,6 +210,17 @@ def test_speed_is_recorded_and_the_drive_train_cannot_be_switched_during_a_run()
             simulate_case(case, 0.02, events=[SimEvent(0.01, set=((key, value),))])
 
 
+def test_the_simulator_refuses_the_decoupling_feed_forward_by_name():
+    """The kernel has no decoupling feed-forward (current_control.decoupling): a run with it
+    is refused by name before it starts, with and without the drive train."""
+    from dfiglab.elements import UnsupportedElementError
+    for extra in ({}, DRIVE):
+        case = with_overrides(PAPER_CASE, {**extra, "grid.x_over_r": 10.0,
+                                           "current_control.decoupling": "feed_forward"})
+        with pytest.raises(UnsupportedElementError, match="decoupling"):
+            simulate_case(case, 0.01)
+
+
 def _report() -> None:
     """The numbers of docs/turbine.md section 6 (about a minute):
     ``PYTHONPATH=src python tests/test_turbine_emt_drive_train.py``."""
