@@ -108,9 +108,10 @@ def _device_options(case) -> dict:
     from dfiglab.system import build_system
 
     c = with_overrides(case, {"model.include_stator_resistance": True})
-    flag = ("gsc.enabled" if case.gsc.enabled else "drive_train.enabled"
-            if case.drive_train.enabled else "outer.enabled")
-    return {flag: True, "device": build_system(c).device.describe()}
+    if not case.gsc.enabled:             # the outer loops or the drive train: that device
+        flag = "drive_train.enabled" if case.drive_train.enabled else "outer.enabled"
+        return {flag: True, "device": build_system(c).device.describe()}
+    return {"gsc.enabled": True, "device": build_system(c).device.describe()}
 
 
 def run(args: argparse.Namespace) -> int:
