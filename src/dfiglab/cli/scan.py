@@ -100,17 +100,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _device_options(case) -> dict:
-    """With the grid-side converter (or the outer loops): the flag and the whole device's
-    describe()."""
-    if not (case.gsc.enabled or case.outer.enabled or case.drive_train.enabled):
+    """With the grid-side converter (or the drive train, or the outer loops): the flag and
+    the whole device's describe()."""
+    on = [key for key, flag in (("gsc.enabled", case.gsc.enabled),
+                                ("drive_train.enabled", case.drive_train.enabled),
+                                ("outer.enabled", case.outer.enabled)) if flag]
+    if not on:
         return {}
     from dfiglab.params import with_overrides
     from dfiglab.system import build_system
 
     c = with_overrides(case, {"model.include_stator_resistance": True})
-    if not case.gsc.enabled:             # the outer loops or the drive train: that device
-        flag = "drive_train.enabled" if case.drive_train.enabled else "outer.enabled"
-        return {flag: True, "device": build_system(c).device.describe()}
+    if on[0] != "gsc.enabled":           # the outer loops or the drive train: that device
+        return {on[0]: True, "device": build_system(c).device.describe()}
     return {"gsc.enabled": True, "device": build_system(c).device.describe()}
 
 

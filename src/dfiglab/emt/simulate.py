@@ -422,8 +422,8 @@ def simulate_case(case: Case, duration_s: float, *, events: Sequence[SimEvent] =
         message = _failure_message(status, int(info[2]), int(info[3]) * ts, options)
     rows = min(n_rows, (k_done + decimation - 1) // decimation)
     t = np.arange(rows) * decimation * ts
-    ts_out = _to_timeseries(out[:rows], t, case.omega1, case.gsc.enabled,
-                            case.drive_train.enabled)
+    # the GSC's columns from the record width (the drive train is refused with the GSC)
+    ts_out = _to_timeseries(out[:rows], t, case.omega1, None, case.drive_train.enabled)
     stationary = None
     if record is not None:
         m = max(0, min(rk1, k_done) - rk0)
