@@ -161,6 +161,10 @@ def test_predicted_channels_are_the_recorded_ones(gsc):
     case = load_case("paper", {"gsc.enabled": gsc, "grid.scr": 3.0})
     ts = simulate_case(case, 0.01).timeseries
     assert channel_names(case) == ts.names and len(ts.names) == (26 if gsc else 21)
+    if not gsc:                            # the drive train's speeds come last
+        case = load_case("paper", {"drive_train.enabled": True, "grid.scr": 3.0})
+        ts = simulate_case(case, 0.01).timeseries
+        assert channel_names(case) == ts.names and ts.names[-2:] == ("omega_g", "omega_t")
 
 
 def test_channel_patterns_select_exactly_their_matches_in_recording_order():

@@ -121,11 +121,10 @@ def _load(args: argparse.Namespace):
 
 def channel_names(case) -> tuple[str, ...]:
     """The waveform channels a run of ``case`` records (more with the grid-side
-    converter)."""
-    from dfiglab.emt.simulate import GSC_OUTPUT_COLUMNS, OUTPUT_COLUMNS
+    converter or the drive train)."""
+    from dfiglab.emt.simulate import output_columns
 
-    columns = OUTPUT_COLUMNS + (GSC_OUTPUT_COLUMNS if case.gsc.enabled else ())
-    return tuple(n for n, _ in columns)
+    return tuple(n for n, _ in output_columns(case))
 
 
 def select_channels(text: str, names: tuple[str, ...]) -> tuple[str, ...]:

@@ -49,7 +49,7 @@ from dfiglab.system import build_system, require
 
 __all__ = ["SimulationResult", "StationaryRecord", "SimulationDivergedError",
            "SimulationEventError", "simulate_case", "simulate_scenario", "OUTPUT_COLUMNS",
-           "GSC_OUTPUT_COLUMNS", "DRIVE_OUTPUT_COLUMNS",
+           "GSC_OUTPUT_COLUMNS", "DRIVE_OUTPUT_COLUMNS", "output_columns",
            "equilibrium_offset"]
 
 OUTPUT_COLUMNS: tuple[tuple[str, str], ...] = (
@@ -76,6 +76,17 @@ RSC's PLL (control) frame, and the DC-link voltage [p.u. of machine.dc_voltage_v
 DRIVE_OUTPUT_COLUMNS: tuple[tuple[str, str], ...] = (("omega_g", "pu"), ("omega_t", "pu"))
 """Columns added last with the drive train (``drive_train.enabled``): generator and turbine
 speed [p.u. of the synchronous mechanical speed]."""
+
+
+
+def output_columns(case: Case) -> tuple[tuple[str, str], ...]:
+    """The (name, unit) columns a run of ``case`` records: the stator path's, then the
+    converter branch's (:func:`dfiglab.operating.steady_state_branches`), then the drive
+    train's, in the order :func:`_to_timeseries` writes them."""
+    from dfiglab.operating import steady_state_branches
+    cols = OUTPUT_COLUMNS + (GSC_OUTPUT_COLUMNS if steady_state_branches(case) else ())
+    return cols + (DRIVE_OUTPUT_COLUMNS if case.drive_train.enabled else ())
+
 
 _TWO_PI_3 = 2.0 * math.pi / 3.0
 
