@@ -7,10 +7,11 @@ ratios, with the absolute goal divided by the numpy import time of the machine t
 were set on (0.11 s, 2 shared cores): --help/--version <= 2.7x, analyze <= 9x, simulate <= 9x.
 Peak memory (max RSS of the child) is printed too.
 
-``simulate fig9 --no-plot`` is also set against the bare kernel run in a process of its own
-(``BARE``: the imports, the scenario, the kernel and nothing written): the ratio is what the
-outputs (CSV, NPZ, spectrum.json with its mode fit, summary.json, the manifest) cost on top
-of the simulation; ``--stages`` prints where one process spends its time (imports, scenario,
+``simulate fig9 --no-plot`` is also set against numba's own start-up (``NUMBA_FLOOR``: one
+cached trivial function, the floor of any numba kernel) and against the bare kernel run in a
+process of its own (``BARE``: the imports, the scenario, the kernel and nothing written): the
+ratio is what the outputs (CSV, NPZ, spectrum.json with its mode fit, summary.json, the
+manifest) cost on top of the simulation; ``--stages`` prints where one process spends its time (imports, scenario,
 kernel, each file).
 
 Run: python benchmarks/bench_startup.py [N] [--stages]   (exit status 1 when a ratio goal is
@@ -48,6 +49,15 @@ def run_once(argv: list[str]) -> tuple[float, float]:
         raise RuntimeError(f"{' '.join(argv)} exited {p.returncode}")
     return wall, usage.ru_maxrss / 1024.0
 
+
+NUMBA_FLOOR = ("from numba import njit\n\n\n"
+               "@njit(cache=True)\n"
+               "def f(x):\n"
+               "    return x + 1\n\n\n"
+               "f(1)\n")
+"""numba's own start-up: its import and one cached function loaded and called (the target
+initialisation, which imports scipy.linalg for numba's BLAS check). No numba kernel can start
+faster; ``simulate`` is set against it."""
 
 BARE = ("from dfiglab.scenarios import load_scenario\n"
         "from dfiglab.emt.simulate import simulate_scenario\n"
@@ -120,6 +130,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"simulate fig9 --no-plot {whole:.3f} s vs the bare kernel run in its own process "
               f"{bare:.3f} s ({bare_mb:.0f} MB): {whole / bare:.2f}x (the outputs cost "
               f"{whole - bare:.3f} s)")
+        floor_py = out / "numba_floor.py"          # numba caches only functions of a file
+        floor_py.write_text(NUMBA_FLOOR)
+        run_once([sys.executable, str(floor_py)])              # its cache
+        floor, _ = median_of([sys.executable, str(floor_py)], n)
+        print(f"numba's own start-up (one cached function) {floor:.3f} s = "
+              f"{floor / base:.1f}x numpy import; simulate fig9 --no-plot is {whole / floor:.2f}x "
+              f"that floor (the 1 s goal is {1.0 / REFERENCE_NUMPY_S:.1f}x numpy import)")
         if "--stages" in args:
             for label, sec in stages():
                 print(f"  {label:<44} {sec:6.3f} s")
