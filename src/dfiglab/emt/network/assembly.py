@@ -44,7 +44,8 @@ class NetworkArrays:
     Tables as :mod:`dfiglab.emt.network.layout`; ``xn`` the network state, ``Y``, ``CTRL``,
     ``BUF``, ``P`` one row per turbine (single-turbine slots); ``fac`` the factor of the
     nodal matrix of the algebraic buses (ptr, idx, val, diag); ``cases`` each turbine's
-    simulated case; ``steps`` the PLL step pairs of the slots."""
+    simulated case; ``steps`` the PLL step pairs of the slots; ``substeps`` the RK4 substeps
+    per sample (:func:`stable_substeps`)."""
 
     br_i: np.ndarray
     br_f: np.ndarray
@@ -62,6 +63,7 @@ class NetworkArrays:
     w1: float
     cases: list
     steps: tuple
+    substeps: int
     branch_names: tuple[str, ...]
     bus_names: tuple[str, ...]
     turbine_names: tuple[str, ...]
@@ -246,6 +248,24 @@ def _initial_network_state(nsys, br_i, br_f, emf) -> np.ndarray:
     return xn
 
 
+RK4_STABLE_STEP = 2.5
+"""Largest |lambda| h kept by the substeps (RK4 is stable to 2 sqrt(2) on the imaginary
+axis; the margin covers the turbines' own fast modes)."""
+
+
+def stable_substeps(nsys, sample_time_s: float, substeps: int) -> int:
+    """RK4 substeps per control sample: ``substeps`` (the option), or more when the
+    network's fastest natural frequency (its passive poles, shifted by omega_1 into the
+    common frame) needs a shorter step: |lambda_max| h <= :data:`RK4_STABLE_STEP`. Cable
+    networks (pi sections at tens of kHz) need 5-10 at T_s = 100 us; without shunt
+    capacitance the option is kept (the one-turbine network runs as the single turbine)."""
+    p = np.asarray(nsys.passive_poles_per_s, complex)
+    if p.size == 0 or not any(c > 0 for c in nsys.pu.c_bus):
+        return int(substeps)
+    lam = float(np.max(np.abs(p))) + nsys.pu.omega1
+    return max(int(substeps), int(np.ceil(lam * sample_time_s / RK4_STABLE_STEP)))
+
+
 def assemble(nsys, options: SimOptions | None = None) -> NetworkArrays:
     """The kernel arrays of ``nsys`` at its load-flow operating point (build it with
     ``updates={"model.include_stator_resistance": True}``: the simulator keeps R_s).
@@ -292,6 +312,7 @@ def assemble(nsys, options: SimOptions | None = None) -> NetworkArrays:
         np.asarray([tm.scale for tm in nsys.turbines], float), np.asarray(rows),
         np.asarray([st.y for st in states]), np.asarray([st.ctrl for st in states]), buf,
         _initial_network_state(nsys, br_i, br_f, emf), pu.omega1, cases, tuple(steps),
+        stable_substeps(nsys, cases[0].converter.sample_time_s, options.substeps),
         tuple(f"{b.kind}.{b.name}" for b in pu.branches), tuple(pu.bus_names),
         tuple(tm.turbine.name for tm in nsys.turbines))
     factorise_nodal(arr)
