@@ -88,8 +88,9 @@ def resolve_events(texts, nsys) -> list:
     turbine = {tm.turbine.name: k for k, tm in enumerate(nsys.turbines)}
     source = {pu.branches[j].name: s for s, (j, _) in enumerate(pu.source_emf)}
     out = []
-    for text in texts:
-        t, kind, name, what, value = parse_event(text)
+    parsed = sorted((parse_event(text) + (text,) for text in texts), key=lambda e: e[0])
+    case_sets: dict[str, dict] = {}
+    for t, kind, name, what, value, text in parsed:
         key = f"{kind}.{name}.{what}"
         if kind == "turbine":
             names = list(turbine) if name == "*" else [name]
@@ -103,8 +104,9 @@ def resolve_events(texts, nsys) -> list:
                     raise ParameterError(f"--event: {key}: expected trip or a case key with "
                                          "a value (e.g. operating.p_ref_pu=-0.5)")
                 else:
+                    case_sets.setdefault(nm, {})[what] = value
                     out.append(NetworkAction(t, "turbine", turbine[nm], "set",
-                                             ((what, value),), text))
+                                             _set_point(nsys, case_sets, nm, t), text))
         elif kind == "source" and what in ("phase", "voltage"):
             if name not in source:
                 raise ParameterError(f"--event: source {name!r} does not exist")
@@ -129,3 +131,23 @@ def resolve_events(texts, nsys) -> list:
             raise ParameterError(f"--event: {kind!r} is not an element kind with events "
                                  f"(allowed: {', '.join(_BRANCH_KINDS)}, turbine)")
     return sorted(out, key=lambda a: a.t_s)
+
+
+def _set_point(nsys, case_sets: dict, name: str, t: float):
+    """(case, operating point, bus voltage) of turbine ``name`` after the case keys set so
+    far: the load flow of the network with every turbine's new case (as the single-turbine
+    simulator takes the operating point of the new case on its grid); the other turbines
+    keep their references (their controllers do not see the change)."""
+    from dataclasses import replace
+
+    from dfiglab.network.loadflow import load_flow
+    from dfiglab.params import with_overrides
+    net = nsys.network
+    try:
+        turbines = tuple(replace(tb, case=with_overrides(tb.case, case_sets[tb.name]))
+                         if tb.name in case_sets else tb for tb in net.turbines)
+        lf = load_flow(replace(net, turbines=turbines))
+    except ParameterError as exc:
+        raise ParameterError(f"--event at t = {t:g} s: turbine.{name}: {exc}") from None
+    tb = next(tb for tb in turbines if tb.name == name)
+    return tb.case, lf.turbine_ops[name], lf.voltage(tb.bus)

@@ -6,7 +6,7 @@ with timed events on any element, and returns the selected channels (docs/networ
 Events (:class:`NetworkAction`, resolved to element indices by
 :mod:`dfiglab.network.events`): a breaker opens or closes a branch, a series capacitor is
 bypassed or inserted, a turbine trips, a turbine's case keys change (a power set-point step:
-its current references come from its operating point at the bus voltage of the load flow),
+its current references come from its operating point in the load flow of the new cases),
 a source's EMF steps in phase or magnitude. Each applies at the control sample nearest its
 time, between kernel calls.
 """
@@ -25,7 +25,7 @@ from dfiglab.emt import layout as K
 from dfiglab.emt.model import MAX_RECORD_BYTES, MAX_SAMPLES, QUANTITY_NAMES, STATE_NAMES, SimOptions
 from dfiglab.emt.network import layout as NL
 from dfiglab.emt.network.assembly import NetworkArrays, assemble, refactorise, turbine_row
-from dfiglab.params import ParameterError, with_overrides
+from dfiglab.params import ParameterError
 from dfiglab.timeseries import TimeSeries
 
 __all__ = ["NetworkAction", "Channels", "NetworkSimulationResult", "simulate_network",
@@ -191,7 +191,7 @@ def _apply(act: NetworkAction, arr: NetworkArrays, nsys, options: SimOptions) ->
             arr.tb_i[j, NL.TI_ON] = 0
             refactorise(arr)
         else:
-            _set_turbine(act, arr, nsys, options)
+            _set_turbine(act, arr, options)
     elif act.kind == "source":
         e = complex(*arr.emf[j])
         if act.action == "phase_step_deg":
@@ -201,18 +201,16 @@ def _apply(act: NetworkAction, arr: NetworkArrays, nsys, options: SimOptions) ->
         arr.emf[j] = e.real, e.imag
 
 
-def _set_turbine(act: NetworkAction, arr: NetworkArrays, nsys, options: SimOptions) -> None:
-    """New case keys for one turbine: its parameter row re-packed at the operating point of
-    the new case at the load flow's bus voltage (the controller's references change; the
-    states do not)."""
+def _set_turbine(act: NetworkAction, arr: NetworkArrays, options: SimOptions) -> None:
+    """New case keys for one turbine: ``act.value`` = (case, operating point, bus voltage)
+    of the new load flow (:func:`dfiglab.network.events.resolve_events`); its parameter
+    row is re-packed there (its current references change; the states do not)."""
     from dfiglab.emt.model import simulation_case
-    from dfiglab.operating import operating_point_at_voltage
-    tm = nsys.turbines[j := act.index]
+    j = act.index
+    case, op, v = act.value
     try:
-        case = simulation_case(with_overrides(arr.cases[j], dict(act.value)), options)
-        v = complex(nsys.loadflow.voltages[tm.bus])
-        op = operating_point_at_voltage(case, abs(v))
-    except Exception as exc:        # ParameterError, NoOperatingPointError: one line
+        case = simulation_case(case, options)
+    except ParameterError as exc:
         raise ParameterError(f"event at t = {act.t_s:g} s: turbine.{arr.turbine_names[j]}: "
                              f"{exc}") from None
     p, _ = turbine_row(case, op, options, v)

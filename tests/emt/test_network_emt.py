@@ -1,0 +1,211 @@
+"""Network EMT (issue 23, section 1): the one-turbine network is today's single-turbine
+simulator, a flat start stays at the load flow, events keep the current law, and the
+unstable mode of series-compensated farms is the state-space eigenvalue."""
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from dfiglab.emt import SimEvent, simulate_case
+from dfiglab.emt.network.simulate import Channels, simulate_network
+from dfiglab.network.events import parse_event, resolve_events
+from dfiglab.network.netfile import network_from_dict
+from dfiglab.network.nodal import build_network_system
+from dfiglab.network.statespace import network_model, network_modes
+from dfiglab.network.templates import case_network_text, farm_template
+from dfiglab.params import PAPER_CASE, ParameterError, with_overrides
+from dfiglab.spectrum import fit_mode
+
+RS = {"model.include_stator_resistance": True}
+
+
+def _one_turbine(sets):
+    case = with_overrides(PAPER_CASE, sets)
+    turbine_sets = {k: v for k, v in sets.items() if not k.startswith("grid.")}
+    net = network_from_dict(tomllib.loads(case_network_text(case, "paper", turbine_sets)))
+    return case, build_network_system(net, RS)
+
+
+def _farm(strings, per, k, rotor_hz=None):
+    data = tomllib.loads(farm_template(strings, per, k))
+    if rotor_hz is not None:
+        for tb, f in zip(data["turbine"], rotor_hz, strict=True):
+            tb["set"]["machine.rotor_frequency_hz"] = float(f)
+    return network_from_dict(data)
+
+
+# --- (a) one turbine: the same waveforms as dfiglab simulate --------------------------------
+
+@pytest.mark.parametrize("sets", [
+    {"pll.kp_pu": 2.57, "grid.scr": 2.3},                               # unstable, growing
+    {"grid.series_compensation": 0.3, "grid.x_over_r": 10.0, "grid.scr": 3.0,
+     "reshaping.mode": "gz1"},
+    {"pll.discretization": "sampled", "grid.scr": 2.5},
+    {"pll.discretization": "symmetrical", "grid.scr": 2.5, "converter.delay_samples": 2.5},
+])
+def test_one_turbine_network_is_the_single_turbine_simulator(sets):
+    """Same case on both sides; the network kernel integrates a linear change of variables
+    of the single-turbine plant (psi_t = psi_s + l_g i_s, the source current as a state on
+    the current-law invariant), and RK4 commutes with linear maps: the difference is
+    round-off plus the load flow's tolerance (1e-11 p.u. of power), bounded by 1e-12."""
+    case, nsys = _one_turbine(sets)
+    ref = simulate_case(case, 0.3, raise_on_divergence=False)
+    got = simulate_network(nsys, 0.3, channels=Channels(("T1",), ("pcc",), ()))
+    assert not got.diverged and not ref.diverged
+    ts = got.turbines["T1"]
+    assert ts.names == ref.timeseries.names
+    for name in ts.names:
+        x, y = ts.column(name), ref.timeseries.column(name)
+        scale = 1.0 if name not in ("f_pll", "pll_angle_error") else 100.0   # Hz, deg
+        assert np.max(np.abs(x - y)) <= 1e-12 * scale, name
+    # the bus voltage is the turbine's terminal voltage
+    np.testing.assert_allclose(got.buses.column("pcc.v"),
+                               np.hypot(ts.column("v_sd"), ts.column("v_sq")), atol=1e-13)
+
+
+def test_one_turbine_events_are_the_single_turbine_events():
+    """A set-point step (operating point of the new case on the same grid, as the single
+    turbine's event) and a grid phase step give the single-turbine waveforms."""
+    case, nsys = _one_turbine({"grid.scr": 3.0, "grid.x_over_r": 8.0})
+    acts = resolve_events(["t=0.1 turbine.T1.operating.p_ref_pu=-0.7",
+                           "t=0.2 source.grid.phase=3"], nsys)
+    got = simulate_network(nsys, 0.4, actions=acts, channels=Channels(("T1",), (), ()))
+    ref = simulate_case(case, 0.4, events=[SimEvent(0.1, (("operating.p_ref_pu", -0.7),)),
+                                           SimEvent(0.2, grid_phase_step_deg=3.0)])
+    assert [w for _, w in got.events_applied] == ["t=0.1 turbine.T1.operating.p_ref_pu=-0.7",
+                                                  "t=0.2 source.grid.phase=3"]
+    for name in ("p", "q", "i_rd", "i_rq", "v_sd", "v_sq"):
+        # the new load flow and the closed-form operating point agree to ~1e-11
+        np.testing.assert_allclose(got.turbines["T1"].column(name),
+                                   ref.timeseries.column(name), atol=1e-9, err_msg=name)
+    p = got.turbines["T1"].column("p")
+    assert abs(p[-1] - (-0.7)) < 0.02 and abs(p[900] - (-1.0)) < 0.02   # the step happened
+
+
+# --- (c) flat start ------------------------------------------------------------------------
+
+def test_flat_start_of_a_farm_stays_at_the_load_flow():
+    """Cables (pi sections), transformer, export line: the phasor steady state of the load
+    flow is the equilibrium of the EMT up to the load flow's tolerance; 0.1 s of run keep
+    every bus within 1e-9 p.u. and the turbines' control-frame quantities within 1e-8."""
+    nsys = build_network_system(_farm(2, 3, 0.0), RS)
+    names = nsys.pu.bus_names
+    r = simulate_network(nsys, 0.1, channels=Channels(None, names, ()))
+    assert not r.diverged
+    lf = np.abs(nsys.loadflow.voltages)
+    for k, b in enumerate(names):
+        assert np.max(np.abs(r.buses.column(f"{b}.v") - lf[k])) < 1e-9, b
+    for ts in r.turbines.values():
+        for col in ("i_rd", "i_rq", "v_sd", "v_sq"):
+            x = ts.column(col)
+            assert np.max(np.abs(x - x[0])) < 1e-8, col
+    assert r.summary()["checks"]["bus.mv"]["ok"] is True
+
+
+# --- events: breakers and trips ----------------------------------------------------------
+
+def _parallel_export(k=0.0):
+    data = tomllib.loads(farm_template(1, 2, k))
+    line = next(ln for ln in data["line"] if ln["name"] == "export")
+    data["line"].append({**line, "name": "export2", "series_compensation": 0.0})
+    return network_from_dict(data)
+
+
+def test_breaker_open_and_reclose_returns_to_the_load_flow():
+    nsys = build_network_system(_parallel_export(), RS)
+    acts = resolve_events(["t=0.05 line.export2.open", "t=0.3 line.export2.close"], nsys)
+    r = simulate_network(nsys, 1.5, actions=acts, decimation=10,
+                         channels=Channels(None, ("hv", "mv"), ("line.export", "line.export2")))
+    assert not r.diverged, r.message
+    i2 = r.branches.column("line.export2.i")
+    t = r.t_s
+    assert np.all(i2[(t > 0.051) & (t < 0.3)] == 0.0)          # open: no current
+    i1 = r.branches.column("line.export.i")
+    assert np.max(i1[(t > 0.2) & (t < 0.3)]) > 1.5 * i1[0]      # the other line takes it
+    lf = np.abs(nsys.loadflow.voltages)
+    idx = nsys.pu.bus_names.index("mv")
+    dev = np.abs(r.buses.column("mv.v") - lf[idx])
+    # back at the load flow once the transient of the reclosure has decayed
+    assert dev[-1] < 1e-3 * np.max(dev[(t > 0.05) & (t < 0.3)])
+
+
+def test_trip_keeps_the_current_law_and_lowers_the_export():
+    nsys = build_network_system(_farm(1, 3, 0.0), RS)
+    acts = resolve_events(["t=0.05 turbine.T1_3.trip"], nsys)
+    names = nsys.pu.bus_names
+    r = simulate_network(nsys, 0.6, actions=acts,
+                         channels=Channels(("T1_3", "T1_1"), names, None))
+    assert not r.diverged, r.message
+    p = r.totals.column("source.grid.p")
+    # the grid receives about 2/3 of the farm's power after the trip (losses aside)
+    assert p[-1] == pytest.approx(2.0 / 3.0 * p[0], rel=0.05)
+    assert np.all(r.turbines["T1_3"].column("i_sa")[r.t_s > 0.0501] ==
+                  r.turbines["T1_3"].column("i_sa")[-1])       # frozen after the trip
+
+
+@pytest.mark.parametrize("text, named", [
+    ("t=0.5 line.nope.open", "line 'nope'"), ("t=x line.export.open", "time"),
+    ("line.export.open", "does not parse"), ("t=0.5 filter.f.bypass", "filter 'f'"),
+    ("t=0.1 line.c1_1.bypass", "no series capacitor"),
+    ("t=0.1 source.grid.voltage=7", "allowed (0, 2]"), ("t=0.1 bus.mv.open", "element kind"),
+    ("t=0.1 turbine.T9.trip", "turbine 'T9'")])
+def test_bad_event_is_refused_by_name(text, named):
+    nsys = build_network_system(_farm(1, 2, 0.3), RS)
+    with pytest.raises(ParameterError, match=named.replace("(", r"\(").replace("]", r"\]")):
+        resolve_events([text], nsys)
+
+
+def test_event_grammar():
+    assert parse_event("t=0.5 line.L2.open") == (0.5, "line", "L2", "open", None)
+    assert parse_event("t = 1 turbine.T1.operating.p_ref_pu = -0.5") == (
+        1.0, "turbine", "T1", "operating.p_ref_pu", -0.5)
+
+
+def test_output_size_is_refused_before_the_run():
+    nsys = build_network_system(_farm(1, 2, 0.0), RS)
+    with pytest.raises(ParameterError, match="MiB"):
+        simulate_network(nsys, 1.0, max_record_bytes=1e5)
+
+
+def test_gsc_turbine_is_refused_by_name():
+    case, nsys = _one_turbine({"gsc.enabled": True, "grid.scr": 3.0})
+    with pytest.raises(ParameterError, match="turbine.T1: gsc.enabled"):
+        simulate_network(nsys, 0.1)
+
+
+# --- (b) the unstable mode of compensated farms: EMT vs the state-space eigenvalue ---------
+
+FARMS = [(2, 3, 0.5, 0), (1, 4, 0.5, 1), (3, 2, 0.55, 2), (2, 2, 0.5, 3), (1, 3, 0.6, 4)]
+"""(strings, per string, series compensation, seed of the rotor frequencies 45-55 Hz)."""
+
+
+def farm_mode_comparison(strings, per, k, seed, duration_s=1.4):
+    """(EMT growth [1/s], EMT frequency [Hz], state-space growth, frequency) of the least
+    damped mode of a compensated farm with spread wind speeds (rotor frequencies drawn
+    from U(45, 55) Hz): a 0.005 deg grid phase step excites it, ``fit_mode`` fits the hv
+    bus voltage from 0.4 s on; the state space takes the delay as a Pade approximant."""
+    rng = np.random.default_rng(seed)
+    net = _farm(strings, per, k, rng.uniform(45.0, 55.0, strings * per))
+    md = network_modes(network_model(build_network_system(
+        net, {**RS, "converter.delay_model": "pade"})))
+    ev = md.eigenvalues[md.eigenvalues.imag > 0]
+    z = ev[np.argmax(ev.real)]
+    nsys = build_network_system(net, RS)
+    r = simulate_network(nsys, duration_s, channels=Channels((), ("hv",), ()),
+                         actions=resolve_events(["t=0.05 source.grid.phase=0.005"], nsys))
+    x = (r.buses.column("hv.v_d") + 1j * r.buses.column("hv.v_q")) * np.exp(
+        2j * np.pi * nsys.f1_hz * r.t_s)
+    f_ss = nsys.f1_hz + z.imag / (2 * np.pi)
+    fit = fit_mode(r.t_s, x, 0.4, r.simulated_s, f1_hz=nsys.f1_hz, f_guess_hz=f_ss)
+    return fit.growth_per_s, fit.f_hz, float(z.real), f_ss
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("farm", FARMS[:3])
+def test_unstable_mode_of_compensated_farms_is_the_state_space_eigenvalue(farm):
+    """Within 0.2 1/s and 0.1 Hz (issue 23, section 3): the EMT samples the controller
+    (T_s, 1.5-sample delay), the state space takes a continuous Pade delay."""
+    g, f, g_ss, f_ss = farm_mode_comparison(*farm)
+    assert g_ss > 0                                # an unstable mode is compared
+    assert abs(g - g_ss) <= 0.2 and abs(f - f_ss) <= 0.1
