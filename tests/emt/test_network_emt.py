@@ -211,3 +211,33 @@ def test_unstable_mode_of_compensated_farms_is_the_state_space_eigenvalue(farm):
     g, f, g_ss, f_ss = farm_mode_comparison(*farm)
     assert g_ss > 0                                # an unstable mode is compared
     assert abs(g - g_ss) <= 0.2 and abs(f - f_ss) <= 0.1
+
+
+# --- the command ---------------------------------------------------------------------------
+
+def test_cli_simulate_network_with_scenario_file_and_events(tmp_path, capsys):
+    import json
+
+    from dfiglab.cli import main
+    farm = tmp_path / "farm.toml"
+    assert main(["network", "init", str(farm), "--strings", "1", "--per-string", "2"]) == 0
+    capsys.readouterr()
+    scen = tmp_path / "trip.toml"
+    scen.write_text('duration_s = 0.2\nchannels = ["bus.mv", "bus.grid", "turbine.T1_1", '
+                    '"source.grid"]\n[[event]]\nt_s = 0.05\ndo = "turbine.T1_2.trip"\n')
+    out = tmp_path / "out"
+    assert main(["simulate", "--network", str(farm), str(scen), "--event",
+                 "t=0.1 source.grid.voltage=0.95", "--out", str(out), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert [e["what"] for e in d["events"]] == ["t=0.05 turbine.T1_2.trip",
+                                                 "t=0.1 source.grid.voltage=0.95"]
+    assert d["checks"]["turbine.T1_1"]["ok"] and d["checks"]["bus.mv"]["ok"]
+    assert "source.grid.p" in d["channels"] and "T1_1.p" in d["channels"]
+    assert (out / "waveforms.csv").exists() and (out / "waveforms.npz").exists()
+    # refusals: one line, exit 2, before anything runs
+    for argv, named in ([["--event", "t=0.1 line.zz.open"], "line 'zz'"],
+                        [["--channels", "bus.nope"], "bus 'nope'"],
+                        [["--duration", "50", "--channels", "all"], "MiB"]):
+        assert main(["simulate", "--network", str(farm), "--out", str(tmp_path / "o2"),
+                     *argv]) == 2
+        assert named in capsys.readouterr().err

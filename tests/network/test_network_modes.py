@@ -115,7 +115,7 @@ def test_cli_modes_and_analyze_network(tmp_path, capsys):
     assert main(["analyze", "--network", str(path), "--case", "paper"]) == 2
     assert "--case: not with --network" in capsys.readouterr().err
     assert main(["simulate", "--network", str(path)]) == 2
-    assert "time domain of a network is not implemented" in capsys.readouterr().err
+    assert "--out DIR is required" in capsys.readouterr().err      # (simulated: docs/networks.md)
 
 
 def test_farm_study_figure_is_a_figure():

@@ -33,7 +33,8 @@ def register(subparsers) -> None:
                    "(docs/scenarios.md); default with --case: steady")
     p.add_argument("--list", action="store_true", help="list the built-in scenarios")
     p.add_argument("--network", default=None, metavar="FILE",
-                   help="(refused: the time domain of networks is not implemented yet)")
+                   help="a network file: simulate the network (docs/networks.md); SCENARIO "
+                        "is then an optional network scenario file")
     p.add_argument("--out", metavar="DIR", help="output directory")
     p.add_argument("--force", action="store_true", help="write into a non-empty --out")
     p.add_argument("--decimation", type=int, default=None, metavar="N",
@@ -72,6 +73,8 @@ def register(subparsers) -> None:
                    metavar="KEY=VALUE", help="override a parameter of the scenario's initial "
                    "case, e.g. --set gsc.enabled=true (keys and ranges: `dfiglab case show`, "
                    "docs/cases.md)")
+    from dfiglab.cli.simulate_network import add_network_arguments
+    add_network_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -210,9 +213,8 @@ def run(args: argparse.Namespace) -> int:
                 print(f"{name:8s} {desc}")
         return 0
     if args.network is not None:                 # docs/networks.md
-        return fail("simulate --network: the time domain of a network is not implemented; "
-                    "use analyze --network or modes --network (frequency domain, state space)",
-                    args.json)
+        from dfiglab.cli.simulate_network import run_network
+        return run_network(args)
     if not args.scenario and args.case is None:
         return fail("simulate: give a scenario (built-in name or file), --case FILE or --list",
                     args.json)

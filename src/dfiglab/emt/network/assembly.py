@@ -243,7 +243,7 @@ def _initial_network_state(nsys, br_i, br_f, emf) -> np.ndarray:
         vc = -1j * br.elastance / w1 * i
         xn[2 * j:2 * j + 2] = i.real, i.imag
         xn[2 * (nb + j):2 * (nb + j) + 2] = vc.real, vc.imag
-    for n, c in enumerate(pu.c_bus):
+    for n in range(v.size):
         xn[4 * nb + 2 * n:4 * nb + 2 * n + 2] = v[n].real, v[n].imag
     return xn
 

@@ -31,80 +31,24 @@ The control step per turbine is that of the single-turbine kernel (the same orde
 operations): measurement at t_k, PLL frame, reshaping branch, Tustin PI, the delay through
 :func:`~dfiglab.emt.gsc_steps.hold_through_delay`, the PLL's sample step. The PLL types are
 dispatched per turbine by a slot number (``TI_PLL``); the slots ``PLL_RHS_k`` /
-``PLL_SAMPLE_k`` are rebound per set of PLL types by :func:`network_kernels_for` (numba
-compiles each set once and caches it on disk).
+``PLL_SAMPLE_k`` are rebound per set of PLL types by
+:func:`dfiglab.emt.network.control.network_kernels_for` (numba compiles each set once and
+caches it on disk); the control step and the sample loop are in that module.
 """
 
 from __future__ import annotations
 
-import hashlib
-import math
-import types as _pytypes
-from dataclasses import dataclass
-
-import numpy as np
-
-from dfiglab.emt.gsc_steps import hold_through_delay, machine_currents
+from dfiglab.emt.gsc_steps import machine_currents
 from dfiglab.emt.jit import jit
-from dfiglab.emt.kernels import pll_frame_gains
 from dfiglab.emt.layout import (
-    C_F1,
-    C_F2,
     C_VA_D,
     C_VA_Q,
-    C_XI_D,
-    C_XI_Q,
-    P_A1,
-    P_A2,
-    P_B0,
-    P_B1,
-    P_B2,
-    P_BOUND,
     P_C11,
     P_C12,
-    P_FLUXBOUND,
-    P_G12,
-    P_G22,
-    P_IRD_REF,
-    P_IRQ_REF,
-    P_ITRIP,
-    P_KI_I,
-    P_KP_I,
-    P_NDELAY,
     P_PLL0,
     P_RR,
     P_RS,
-    P_SBOUND,
-    P_VBOUND,
-    P_VLIM,
-    P_WBOUND,
     P_WSL,
-    Q_CTRL,
-    Q_F_PLL,
-    Q_IR,
-    Q_IS,
-    Q_PSI_R,
-    Q_PSI_T,
-    Q_S,
-    Q_VS,
-    R_DW,
-    R_G12,
-    R_G22,
-    R_IRD,
-    R_IRQ,
-    R_ISD,
-    R_ISQ,
-    R_THETA,
-    R_THETA_SL,
-    R_VRD,
-    R_VRQ,
-    R_VSD,
-    R_VSQ,
-    R_VSQ_CTRL,
-    ST_BOUND,
-    ST_NONFINITE,
-    ST_OK,
-    ST_TRIP,
     Y_PSI_RD,
     Y_PSI_RQ,
     Y_PSI_TD,
@@ -127,15 +71,19 @@ from dfiglab.emt.network.layout import (
     BI_B,
     BI_SRC,
     BUS_CINV,
-    EK_BUS,
-    EK_TURBINE,
     TI_BUS,
     TI_ON,
     TI_PLL,
 )
-from dfiglab.emt.pll_steps import no_sample_update, srf_continuous_rhs, wrap_angle
+from dfiglab.emt.pll_steps import no_sample_update, srf_continuous_rhs
 
-__all__ = ["NetworkKernels", "network_kernels_for", "solve_factored"]
+__all__ = ["solve_factored", "TEMPLATES"]
+
+TEMPLATES = ("_pll_rhs", "_pll_sample", "_known_voltages", "_across", "_branch_h",
+             "_turbine_h", "_network_derivatives", "_turbine_derivatives", "_network_rhs",
+             "_stage", "_accumulate", "_rk4")
+"""The plant's templates: plain functions that :func:`dfiglab.emt.network.control.
+network_kernels_for` compiles per set of PLL types (with the ``PLL_*_k`` slots bound)."""
 
 # --- the PLL slots (rebound per set of PLL types by network_kernels_for) -------------------
 PLL_RHS_0 = PLL_RHS_1 = PLL_RHS_2 = srf_continuous_rhs
@@ -389,227 +337,3 @@ def _accumulate(stage, kn, kY, accn, accY):
     for m in range(kY.shape[0]):
         for i in range(kY.shape[1]):
             accY[m, i] = wgt * kY[m, i] + (0.0 if first else accY[m, i])
-
-
-def _rsc_sample(p, y, ctrl, buf, vsd, vsq, slot, ts, rec):
-    """The rotor-side controller of one turbine at t_k (as the single-turbine kernel):
-    currents, trip, PLL frame, reshaping branch (eqs. (12)-(14)), Tustin current PI with
-    the optional voltage limit, the delayed hold, then the PLL's sample step. ``rec``
-    (N_REC,) <- the record row. Returns ST_OK or ST_TRIP."""
-    isd, isq, ird, irq = machine_currents(p, y, False)
-    if ird * ird + irq * irq > p[P_ITRIP] * p[P_ITRIP]:
-        return ST_TRIP
-    kpi, kii = p[P_KP_I], p[P_KI_I]
-    kp_tustin = kpi + 0.5 * kii * ts
-    th = y[Y_THETA]
-    co, si = math.cos(th), math.sin(th)
-    amp_f, amp_b = pll_frame_gains(p, y)
-    cf, sf = amp_f * co, amp_f * si
-    vq_c = -sf * vsd + cf * vsq
-    ird_c = cf * ird + sf * irq
-    irq_c = -sf * ird + cf * irq
-    g = p[P_B0] * vq_c + ctrl[C_F1]
-    ctrl[C_F1] = p[P_B1] * vq_c - p[P_A1] * g + ctrl[C_F2]
-    ctrl[C_F2] = p[P_B2] * vq_c - p[P_A2] * g
-    g12 = p[P_G12] * g
-    g22 = p[P_G22] * g
-    ed = p[P_IRD_REF] - (ird_c + g12)
-    eq = p[P_IRQ_REF] - (irq_c + g22)
-    ud = kp_tustin * ed + ctrl[C_XI_D]
-    uq = kp_tustin * eq + ctrl[C_XI_Q]
-    umag = math.sqrt(ud * ud + uq * uq)
-    if umag > p[P_VLIM]:
-        ud *= p[P_VLIM] / umag
-        uq *= p[P_VLIM] / umag
-    else:
-        ctrl[C_XI_D] += kii * ts * ed
-        ctrl[C_XI_Q] += kii * ts * eq
-    hold_through_delay(ctrl, C_VA_D, C_VA_Q, buf, 0, int(p[P_NDELAY]),
-                       amp_b * (co * ud - si * uq), amp_b * (si * ud + co * uq))
-    dw, y[Y_THETA], y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3] = _pll_sample(
-        slot, th, y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3], vq_c, vsd, vsq, p, P_PLL0, ts)
-    rec[R_VSD], rec[R_VSQ], rec[R_ISD], rec[R_ISQ] = vsd, vsq, isd, isq
-    rec[R_IRD], rec[R_IRQ], rec[R_THETA], rec[R_DW] = ird, irq, th, dw
-    rec[R_THETA_SL], rec[R_VRD], rec[R_VRQ] = y[Y_THETA_SL], ctrl[C_VA_D], ctrl[C_VA_Q]
-    rec[R_VSQ_CTRL], rec[R_G12], rec[R_G22] = vq_c, g12, g22
-    return ST_OK
-
-
-def _bounds_at_sample(p, ctrl, rec):
-    """Divergence of one turbine at t_k: |v_s|, |S|, PLL frequency, controller finite
-    (-1: none, else the Q_* code)."""
-    vsd, vsq = rec[R_VSD], rec[R_VSQ]
-    v2 = vsd * vsd + vsq * vsq
-    i2 = rec[R_ISD] * rec[R_ISD] + rec[R_ISQ] * rec[R_ISQ]
-    dw = rec[R_DW]
-    if not (math.isfinite(vsd) and math.isfinite(vsq)) or v2 > p[P_VBOUND] * p[P_VBOUND]:
-        return Q_VS
-    if v2 * i2 > p[P_SBOUND] * p[P_SBOUND]:
-        return Q_S
-    if not math.isfinite(dw) or abs(dw) > p[P_WBOUND]:
-        return Q_F_PLL
-    for m in range(ctrl.shape[0]):
-        if not math.isfinite(ctrl[m]):
-            return Q_CTRL
-    return -1
-
-
-def _bounds_after_step(p, y):
-    """Divergence of one turbine at t_{k+1}: a state not finite (its index), |i_s|, |i_r|,
-    the fluxes (Q_* code); -1: none."""
-    for m in range(y.shape[0]):
-        if not math.isfinite(y[m]):
-            return m
-    isd, isq, ird, irq = machine_currents(p, y, False)
-    bound, fb = p[P_BOUND], p[P_FLUXBOUND]
-    if isd * isd + isq * isq > bound * bound:
-        return Q_IS
-    if ird * ird + irq * irq > bound * bound:
-        return Q_IR
-    if y[Y_PSI_TD] * y[Y_PSI_TD] + y[Y_PSI_TQ] * y[Y_PSI_TQ] > fb * fb:
-        return Q_PSI_T
-    if y[Y_PSI_RD] * y[Y_PSI_RD] + y[Y_PSI_RQ] * y[Y_PSI_RQ] > fb * fb:
-        return Q_PSI_R
-    return -1
-
-
-def _fail(info, status, k_kept, what, k, kind, element):
-    info[0], info[1], info[2], info[3], info[4], info[5] = (status, k_kept, what, k, kind,
-                                                            element)
-    return status
-
-
-def _run_samples(xn, Y, CTRL, BUF, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg,
-                 fac_ptr, fac_idx, fac_val, fac_diag, w1, ts, nsub, v_bound, k_start,
-                 n_samples, dec, rec_t, rec_b, rec_br, out_t, out_b, out_br, info):
-    """Advance the network and every turbine's controller by ``n_samples`` samples.
-
-    At each t_k: the bus voltages from the nodal equation (left limit, rotor voltages of
-    the previous interval); every in-service turbine's controller (:func:`_rsc_sample`);
-    records every ``dec``-th sample (turbines ``rec_t``: the single-turbine R_* columns;
-    buses ``rec_b``: v_d, v_q; branches ``rec_br``: i_d, i_q); divergence at t_k (each
-    turbine's bounds, every bus |v| <= ``v_bound``); then RK4 over [t_k, t_k + T_s] and
-    divergence at t_{k+1} (every state finite, each turbine's current and flux bounds).
-    ``info`` (N_INFO,) as :mod:`dfiglab.emt.network.layout`. Returns the status."""
-    nt = tb_i.shape[0]
-    nbus = bus_f.shape[0]
-    nb = br_i.shape[0]
-    nx = xn.shape[0]
-    kn = np.zeros(nx)
-    tmpn = np.zeros(nx)
-    accn = np.zeros(nx)
-    kY = np.zeros(Y.shape)
-    tmpY = np.zeros(Y.shape)
-    accY = np.zeros(Y.shape)
-    v = np.zeros((nbus, 2))
-    w = np.zeros((nb, 2))
-    rhs = np.zeros((fac_diag.shape[0], 2))
-    rec = np.zeros((nt, out_t.shape[2]))
-    slot_of = np.full(nt, -1)
-    for s in range(rec_t.shape[0]):
-        slot_of[rec_t[s]] = s
-    for i in range(n_samples):
-        k = k_start + i
-        _network_rhs(xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg,
-                     fac_ptr, fac_idx, fac_val, fac_diag, w1, kn, kY, v, w, rhs)
-        for m in range(nt):
-            if tb_i[m, TI_ON] == 0:
-                continue
-            p = P[m]
-            n = tb_i[m, TI_BUS]
-            if _rsc_sample(p, Y[m], CTRL[m], BUF[m], v[n, 0], v[n, 1], tb_i[m, TI_PLL], ts,
-                           rec[m]) != ST_OK:
-                return _fail(info, ST_TRIP, k, -1, k, EK_TURBINE, m)
-        if k % dec == 0:
-            r = k // dec
-            for s in range(rec_t.shape[0]):
-                out_t[r, s, :] = rec[rec_t[s]]
-            for s in range(rec_b.shape[0]):
-                out_b[r, s, 0] = v[rec_b[s], 0]
-                out_b[r, s, 1] = v[rec_b[s], 1]
-            for s in range(rec_br.shape[0]):
-                out_br[r, s, 0] = xn[2 * rec_br[s]]
-                out_br[r, s, 1] = xn[2 * rec_br[s] + 1]
-        for m in range(nt):
-            if tb_i[m, TI_ON] != 0:
-                what = _bounds_at_sample(P[m], CTRL[m], rec[m])
-                if what >= 0:
-                    return _fail(info, ST_BOUND, k + 1, what, k, EK_TURBINE, m)
-        for n in range(nbus):
-            v2 = v[n, 0] * v[n, 0] + v[n, 1] * v[n, 1]
-            if not math.isfinite(v2) or v2 > v_bound * v_bound:
-                return _fail(info, ST_BOUND, k + 1, Q_VS, k, EK_BUS, n)
-        _rk4(ts, nsub, xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg,
-             fac_ptr, fac_idx, fac_val, fac_diag, w1, kn, kY, tmpn, tmpY, accn, accY, v, w,
-             rhs)
-        for m in range(nt):
-            if tb_i[m, TI_ON] == 0:
-                continue
-            Y[m, Y_THETA] = wrap_angle(Y[m, Y_THETA])
-            Y[m, Y_THETA_SL] = wrap_angle(Y[m, Y_THETA_SL])
-            what = _bounds_after_step(P[m], Y[m])
-            if what >= 0:
-                st = ST_NONFINITE if what < 100 else ST_BOUND
-                return _fail(info, st, k + 1, what, k + 1, EK_TURBINE, m)
-        for j in range(nx):
-            if not math.isfinite(xn[j]):
-                return _fail(info, ST_NONFINITE, k + 1, j, k + 1, EK_BUS, -1)
-    return _fail(info, ST_OK, k_start + n_samples, -1, -1, -1, -1)
-
-
-# --- one specialised, disk-cached kernel per set of PLL types ----------------------------------
-@dataclass(frozen=True)
-class NetworkKernels:
-    """The network time loop for one tuple of PLL step pairs (slot k: ``steps[k]``)."""
-
-    network_rhs: object
-    run_samples: object
-
-
-_KERNELS: dict[tuple, NetworkKernels] = {}
-_TEMPLATES = ("_pll_rhs", "_pll_sample", "_known_voltages", "_across", "_branch_h",
-              "_turbine_h", "_network_derivatives", "_turbine_derivatives", "_network_rhs",
-              "_stage", "_accumulate", "_rk4", "_rsc_sample", "_bounds_at_sample",
-              "_bounds_after_step", "_fail", "_run_samples")
-"""Every template, compiled in this order into the namespace of one set of PLL types."""
-
-
-def _fingerprint(fns) -> str:
-    h = hashlib.sha1()
-    for fn in fns:
-        py = getattr(fn, "py_func", fn)
-        code = py.__code__
-        h.update(f"{py.__module__}.{py.__qualname__}".encode())
-        h.update(code.co_code)
-        h.update(repr(code.co_consts).encode())
-        h.update(repr(code.co_names).encode())
-    return h.hexdigest()[:12]
-
-
-def network_kernels_for(steps: tuple) -> NetworkKernels:
-    """The network kernels with the PLL steps ``steps`` = ((rhs, sample), ...) in the slots
-    0, 1, 2 (at most :data:`~dfiglab.emt.network.layout.N_PLL_SLOTS`; unused slots repeat
-    the last pair). Built once per process and tuple; cached on disk under a name that
-    changes with the code of every step it calls."""
-    from dfiglab.emt.network.layout import N_PLL_SLOTS
-    steps = tuple(steps)
-    if not 1 <= len(steps) <= N_PLL_SLOTS:
-        raise ValueError(f"network kernel: {len(steps)} PLL types, 1 to {N_PLL_SLOTS} allowed")
-    steps = steps + (steps[-1],) * (N_PLL_SLOTS - len(steps))
-    if steps not in _KERNELS:
-        g = globals()
-        callees = [f for pair in steps for f in pair] + [
-            machine_currents, hold_through_delay, pll_frame_gains, wrap_angle, solve_factored]
-        tag = _fingerprint(callees + [g[name] for name in _TEMPLATES])
-        ns = dict(g)
-        for k, (rhs, sample) in enumerate(steps):
-            ns[f"PLL_RHS_{k}"], ns[f"PLL_SAMPLE_{k}"] = rhs, sample
-        for name in _TEMPLATES:
-            tmpl = g[name]
-            fn = _pytypes.FunctionType(tmpl.__code__, ns, tmpl.__name__, tmpl.__defaults__)
-            fn.__qualname__ = f"network{name}__{tag}"
-            fn.__doc__ = tmpl.__doc__
-            fn.__module__ = __name__
-            ns[name] = jit()(fn)
-        _KERNELS[steps] = NetworkKernels(ns["_network_rhs"], ns["_run_samples"])
-    return _KERNELS[steps]

@@ -265,7 +265,7 @@ def simulate_network(nsys, duration_s: float, *, actions=(), options: SimOptions
     -------
     NetworkSimulationResult
     """
-    from dfiglab.emt.network.kernel import network_kernels_for
+    from dfiglab.emt.network.control import network_kernels_for
     from dfiglab.emt.simulate import SimulationDivergedError, _to_timeseries
 
     options = SimOptions() if options is None else options

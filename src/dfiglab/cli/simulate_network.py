@@ -1,0 +1,169 @@
+"""``dfiglab simulate --network FILE [SCENARIO] --out DIR``: the network in the time domain
+(docs/networks.md, "Time domain"), with events from ``--event`` and an optional network
+scenario file; writes waveforms (CSV + NPZ ...) of the selected channels and summary.json
+with a divergence check per recorded turbine and bus."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+import tomllib
+from pathlib import Path
+
+from dfiglab.cli.common import commit_out_dir, fail, prepare_out_dir, print_json, to_jsonable
+from dfiglab.cli.written import print_written, staged_files
+from dfiglab.params import ParameterError
+
+__all__ = ["add_network_arguments", "run_network", "SCENARIO_KEYS"]
+
+SUMMARY = "summary.json"
+SCENARIO_KEYS = ("duration_s", "decimation", "channels", "substeps", "event")
+"""Keys of a network scenario file (docs/networks.md)."""
+DEFAULT_DURATION_S = 1.0
+MAX_RECORD_MIB = 512.0
+
+
+def add_network_arguments(p) -> None:
+    """The options of ``simulate --network`` (added to the simulate parser)."""
+    g = p.add_argument_group("network (with --network FILE; SCENARIO is then an optional "
+                             "network scenario file)")
+    g.add_argument("--event", dest="events", action="append", default=[], metavar="EVENT",
+                   help="a timed event, repeatable: 't=0.5 line.L2.open' (close, bypass, "
+                        "insert), 't=1 turbine.T1.trip', 't=1 turbine.T1.operating.p_ref_pu"
+                        "=-0.5', 't=1 source.grid.phase=10', 't=1 source.grid.voltage=0.9'")
+    g.add_argument("--channels", default=None, metavar="LIST",
+                   help="what to record, comma separated: turbine.NAME, bus.NAME, "
+                        "<kind>.NAME (a branch), or all (default: the buses without "
+                        "turbines, each string's head turbine, the branches between them)")
+    g.add_argument("--duration", type=float, default=None, metavar="S",
+                   help=f"simulated time [s] (default: the scenario's, else "
+                        f"{DEFAULT_DURATION_S:g})")
+    g.add_argument("--max-record-mib", type=float, default=MAX_RECORD_MIB, metavar="MIB",
+                   help=f"refuse a run whose records exceed this [MiB] (default "
+                        f"{MAX_RECORD_MIB:g})")
+
+
+def _scenario(path: str | None) -> dict:
+    if path is None:
+        return {}
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ParameterError(f"network scenario {path!r}: {exc}") from None
+    bad = sorted(set(data) - set(SCENARIO_KEYS))
+    if bad:
+        raise ParameterError(f"network scenario: unknown key {bad[0]!r} (allowed: "
+                             f"{', '.join(SCENARIO_KEYS)})")
+    return data
+
+
+def _channels(text, nsys):
+    from dfiglab.emt.network.simulate import Channels
+    if text is None:
+        return None
+    items = text if isinstance(text, list) else [t.strip() for t in str(text).split(",")]
+    if items == ["all"]:
+        return Channels(tuple(tm.turbine.name for tm in nsys.turbines),
+                        tuple(nsys.pu.bus_names),
+                        tuple(f"{b.kind}.{b.name}" for b in nsys.pu.branches))
+    tur, bus, br = [], [], []
+    for item in items:
+        kind, _, name = str(item).partition(".")
+        if not name:
+            raise ParameterError(f"--channels: {item!r}: expected turbine.NAME, bus.NAME, "
+                                 "line.NAME (any branch kind) or all")
+        (tur if kind == "turbine" else bus if kind == "bus" else br).append(
+            name if kind in ("turbine", "bus") else str(item))
+    return Channels(tuple(tur), tuple(bus), tuple(br))
+
+
+def _number(value, key: str, lo: float, hi: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo < value <= hi:
+        raise ParameterError(f"{key}: {value!r} is out of range, allowed ({lo:g}, {hi:g}]")
+    return value
+
+
+def _combined(result):
+    """One TimeSeries of every recorded channel (turbine columns as ``<name>.<column>``)."""
+    import numpy as np
+
+    from dfiglab.timeseries import TimeSeries
+    cols, names, units = [], [], []
+    for ts in (result.totals, result.buses, result.branches):
+        cols.append(ts.values)
+        names += list(ts.names)
+        units += list(ts.units)
+    for tname, ts in result.turbines.items():
+        cols.append(ts.values)
+        names += [f"{tname}.{c}" for c in ts.names]
+        units += list(ts.units)
+    values = np.column_stack(cols) if cols else np.zeros((result.t_s.size, 0))
+    return TimeSeries(result.t_s, values, tuple(names), tuple(units))
+
+
+def run_network(args: argparse.Namespace) -> int:
+    """``simulate --network``: load, check and size everything, run, write."""
+    t_cmd = time.perf_counter()
+    from dfiglab.io.formats import export, parse_formats
+    from dfiglab.operating import NoOperatingPointError
+    if not args.out:
+        return fail("simulate --network: --out DIR is required", args.json)
+    try:
+        from dfiglab.emt.model import SimOptions
+        from dfiglab.emt.network.simulate import simulate_network
+        from dfiglab.network.events import events_from_table, resolve_events
+        from dfiglab.network.netfile import load_network
+        from dfiglab.network.nodal import build_network_system
+        scen = _scenario(args.scenario)
+        net = load_network(args.network, args.overrides)
+        nsys = build_network_system(net, {"model.include_stator_resistance": True})
+        texts = events_from_table(scen.get("event", [])) + list(args.events)
+        actions = resolve_events(texts, nsys)
+        duration = _number(args.duration if args.duration is not None
+                           else scen.get("duration_s", DEFAULT_DURATION_S), "--duration", 0, 1e4)
+        dec = args.decimation if args.decimation is not None else scen.get("decimation", 1)
+        if isinstance(dec, bool) or not isinstance(dec, int) or dec < 1:
+            raise ParameterError(f"--decimation: expected an integer >= 1, got {dec!r}")
+        options = SimOptions(substeps=scen.get("substeps", 2),
+                             pll=args.pll if args.pll is not None else None)
+        channels = _channels(args.channels if args.channels is not None
+                             else scen.get("channels"), nsys)
+        formats = parse_formats(args.format, "waveforms", "csv,npz")
+        mib = _number(args.max_record_mib, "--max-record-mib", 0, 1e6)
+        out = prepare_out_dir(args.out, args.force, expected=(SUMMARY, "waveforms.csv"))
+        result = simulate_network(nsys, duration, actions=actions, options=options,
+                                  decimation=dec, channels=channels,
+                                  max_record_bytes=mib * 1024**2)
+    except (ParameterError, NoOperatingPointError) as exc:
+        return fail(str(exc), args.json)
+    ts = _combined(result)
+    meta = {"network": net.name, "frame": "common frame rotating at omega_1 (d, q) for buses "
+            "and branches [p.u. system base]; turbine columns as dfiglab simulate",
+            "s_base_mva": net.s_base_mva, "decimation": dec}
+    try:
+        files = {k: ", ".join(v) for k, v in export(ts, out / "waveforms", formats, meta).items()}
+    except ParameterError as exc:
+        return fail(str(exc), args.json)
+    files["summary"] = SUMMARY
+    summary = {"network": net.name, "source": str(args.network), **result.summary(),
+               "files": files, "channels": list(ts.names), "substeps": None,
+               "command_s": time.perf_counter() - t_cmd}
+    from dfiglab.emt.network.assembly import stable_substeps
+    summary["substeps"] = stable_substeps(
+        nsys, nsys.turbines[0].case.converter.sample_time_s, options.substeps)
+    (out / SUMMARY).write_text(json.dumps(to_jsonable(summary), indent=2))
+    names = staged_files(out)
+    try:
+        out = commit_out_dir(out)
+    except ParameterError as exc:
+        return fail(str(exc), args.json)
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{net.name}: simulated {result.simulated_s:g} s of {len(nsys.turbines)} turbines "
+              f"in {result.wall_s:.2f} s; wrote {len(names)} files to {out}:")
+        print_written(out, names)
+    if result.diverged:
+        return fail(result.message, False, status=1)
+    return 0
