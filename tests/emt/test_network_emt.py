@@ -241,3 +241,26 @@ def test_cli_simulate_network_with_scenario_file_and_events(tmp_path, capsys):
         assert main(["simulate", "--network", str(farm), "--out", str(tmp_path / "o2"),
                      *argv]) == 2
         assert named in capsys.readouterr().err
+
+
+# --- scans at a bus of a farm (issue 23, section 2) ------------------------------------------
+
+def test_scan_at_the_grid_bus_is_the_nodal_model():
+    """Injection through the grid source's EMF of a 2-turbine farm (cables, transformer,
+    export line): the admittance of the rest of the network at the grid bus against the
+    nodal model (source removed, Kron-reduced). Tolerance 5 % of |Y| (the scan tests' for
+    the sampled controller; measured 0.5-1.7 %); without the turbines the model is off by
+    far more (the check can fail)."""
+    from dfiglab.emt.network.scan import rest_admittance, scan_at_source
+    nsys = build_network_system(_farm(1, 2, 0.0), RS)
+    f = [20.0, 80.0, 230.0]
+    sc = scan_at_source(nsys, "grid", f)
+    ym = rest_admittance(nsys, "grid", f)
+    err = np.linalg.norm(sc.y - ym, axis=(1, 2)) / np.linalg.norm(ym, axis=(1, 2))
+    assert np.all(err < 0.05), err
+    # the passive network alone (turbines out of service) is not what was scanned
+    data = tomllib.loads(farm_template(1, 2, 0.0))
+    data["turbine"][1]["in_service"] = False
+    other = rest_admittance(build_network_system(network_from_dict(data), RS), "grid", f)
+    assert np.all(np.linalg.norm(sc.y - other, axis=(1, 2)) > 3 * np.linalg.norm(
+        sc.y - ym, axis=(1, 2)))

@@ -174,7 +174,7 @@ def _fail(info, status, k_kept, what, k, kind, element):
     return status
 
 
-def _run_samples(xn, Y, CTRL, BUF, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg,
+def _run_samples(tones, xn, Y, CTRL, BUF, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg,
                  fac_ptr, fac_idx, fac_val, fac_diag, w1, ts, nsub, v_bound, k_start,
                  n_samples, dec, rec_t, rec_b, rec_br, out_t, out_b, out_br, info):
     """Advance the network and every turbine's controller by ``n_samples`` samples.
@@ -205,7 +205,7 @@ def _run_samples(xn, Y, CTRL, BUF, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bu
         slot_of[rec_t[s]] = s
     for i in range(n_samples):
         k = k_start + i
-        _network_rhs(xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg,
+        _network_rhs(k * ts, tones, xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg,
                      fac_ptr, fac_idx, fac_val, fac_diag, w1, kn, kY, v, w, rhs)
         for m in range(nt):
             if tb_i[m, TI_ON] == 0:
@@ -234,7 +234,7 @@ def _run_samples(xn, Y, CTRL, BUF, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bu
             v2 = v[n, 0] * v[n, 0] + v[n, 1] * v[n, 1]
             if not math.isfinite(v2) or v2 > v_bound * v_bound:
                 return _fail(info, ST_BOUND, k + 1, Q_VS, k, EK_BUS, n)
-        _rk4(ts, nsub, xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg,
+        _rk4(k * ts, tones, ts, nsub, xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg,
              fac_ptr, fac_idx, fac_val, fac_diag, w1, kn, kY, tmpn, tmpY, accn, accY, v, w,
              rhs)
         for m in range(nt):

@@ -38,6 +38,8 @@ caches it on disk); the control step and the sample loop are in that module.
 
 from __future__ import annotations
 
+import math
+
 from dfiglab.emt.gsc_steps import machine_currents
 from dfiglab.emt.jit import jit
 from dfiglab.emt.layout import (
@@ -79,7 +81,7 @@ from dfiglab.emt.pll_steps import no_sample_update, srf_continuous_rhs
 
 __all__ = ["solve_factored", "TEMPLATES"]
 
-TEMPLATES = ("_pll_rhs", "_pll_sample", "_known_voltages", "_across", "_branch_h",
+TEMPLATES = ("_pll_rhs", "_pll_sample", "_known_voltages", "_across", "_source_emf", "_branch_h",
              "_turbine_h", "_network_derivatives", "_turbine_derivatives", "_network_rhs",
              "_stage", "_accumulate", "_rk4")
 """The plant's templates: plain functions that :func:`dfiglab.emt.network.control.
@@ -161,7 +163,21 @@ def _across(br_i, br_f, j, v):
     return ud, uq
 
 
-def _branch_h(xn, br_i, br_f, emf, j, nb, w1):
+def _source_emf(t, tones, emf, s, w1):
+    """EMF of source s in the common frame at time t: its phasor plus the injected tones
+    (rows of ``tones``: source, f [Hz, signed, stationary frame], a_re, a_im, t_start [s]),
+    sum a e^{j (2 pi f - w1) t} for t >= t_start (as the single turbine's grid source)."""
+    ed, eq = emf[s, 0], emf[s, 1]
+    for k in range(tones.shape[0]):
+        if int(tones[k, 0]) == s and t >= tones[k, 4]:
+            ang = (2.0 * math.pi * tones[k, 1] - w1) * t
+            c, si = math.cos(ang), math.sin(ang)
+            ed += tones[k, 2] * c - tones[k, 3] * si
+            eq += tones[k, 2] * si + tones[k, 3] * c
+    return ed, eq
+
+
+def _branch_h(t, tones, xn, br_i, br_f, emf, j, nb, w1):
     """h_j of branch j: (-R i - v_c - E) / L - j w1 i."""
     g = br_f[j, BF_G]
     idd, iq = xn[2 * j], xn[2 * j + 1]
@@ -169,8 +185,9 @@ def _branch_h(xn, br_i, br_f, emf, j, nb, w1):
     eq = xn[2 * (nb + j) + 1]
     s = br_i[j, BI_SRC]
     if s >= 0:
-        ed += emf[s, 0]
-        eq += emf[s, 1]
+        sd, sq = _source_emf(t, tones, emf, s, w1)
+        ed += sd
+        eq += sq
     r = br_f[j, BF_R]
     return g * (-r * idd - ed) + w1 * iq, g * (-r * iq - eq) - w1 * idd
 
@@ -189,7 +206,7 @@ def _turbine_h(p, y, vr_d, vr_q, scale, w1, dy):
     return scale * hd, scale * hq, isd, isq
 
 
-def _network_rhs(xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg, fac_ptr,
+def _network_rhs(t, tones, xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg, fac_ptr,
                  fac_idx, fac_val, fac_diag, w1, dxn, dY, v, w, rhs):
     """dxn/dt, dY/dt of the network and its turbines; ``v`` (n_bus, 2) <- the bus voltages
     (the algebraic ones from the factorised nodal equation). ``w`` (n_branch, 2) and
@@ -202,7 +219,7 @@ def _network_rhs(xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg
     for j in range(nb):
         if br_f[j, BF_CLOSED] == 0.0:
             continue
-        hd, hq = _branch_h(xn, br_i, br_f, emf, j, nb, w1)
+        hd, hq = _branch_h(t, tones, xn, br_i, br_f, emf, j, nb, w1)
         w[j, 0], w[j, 1] = hd, hq
         ud, uq = _across(br_i, br_f, j, v)
         g = br_f[j, BF_G]
@@ -299,18 +316,21 @@ def _turbine_derivatives(Y, P, tb_i, w1, dY, v):
         dy[Y_VC_D] = dy[Y_VC_Q] = 0.0           # no grid inside a network turbine
 
 
-def _rk4(ts, nsub, xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg, fac_ptr,
+def _rk4(t0, tones, ts, nsub, xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg, fac_ptr,
          fac_idx, fac_val, fac_diag, w1, kn, kY, tmpn, tmpY, accn, accY, v, w, rhs):
-    """Fixed-step RK4 over one sample in ``nsub`` substeps (rotor voltages held)."""
+    """Fixed-step RK4 over one sample [t0, t0 + ts] in ``nsub`` substeps (rotor voltages
+    held)."""
     h = ts / nsub
-    for _ in range(nsub):
+    for sub in range(nsub):
+        t = t0 + sub * h
         for stage in range(4):
+            ti = t if stage == 0 else (t + h if stage == 3 else t + 0.5 * h)
             if stage == 0:
-                _network_rhs(xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f,
+                _network_rhs(ti, tones, xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f,
                              bus_alg, fac_ptr, fac_idx, fac_val, fac_diag, w1, kn, kY, v, w,
                              rhs)
             else:
-                _network_rhs(tmpn, tmpY, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f,
+                _network_rhs(ti, tones, tmpn, tmpY, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f,
                              bus_alg, fac_ptr, fac_idx, fac_val, fac_diag, w1, kn, kY, v, w,
                              rhs)
             _accumulate(stage, kn, kY, accn, accY)

@@ -241,7 +241,8 @@ def _failure(info, options: SimOptions, ts: float, arr: NetworkArrays) -> tuple[
 def simulate_network(nsys, duration_s: float, *, actions=(), options: SimOptions | None = None,
                      decimation: int = 1, channels: Channels | None = None,
                      chunk_s: float = 0.1, raise_on_divergence: bool = False,
-                     max_record_bytes: float = MAX_RECORD_BYTES) -> NetworkSimulationResult:
+                     max_record_bytes: float = MAX_RECORD_BYTES,
+                     injection=()) -> NetworkSimulationResult:
     """Simulate the network ``nsys`` for ``duration_s`` [s] from its load flow.
 
     Parameters
@@ -260,6 +261,9 @@ def simulate_network(nsys, duration_s: float, *, actions=(), options: SimOptions
         What to record (default :func:`default_channels`).
     max_record_bytes : float
         Refuse the run up front when its records would take more [bytes].
+    injection : sequence of (source index, f [Hz], amplitude [p.u., complex], t_start [s])
+        Tones a e^{j 2 pi f t} (stationary frame, f signed) added to a source's EMF from
+        t_start on: the perturbation of a scan by injection (:mod:`dfiglab.emt.network.scan`).
 
     Returns
     -------
@@ -290,6 +294,10 @@ def simulate_network(nsys, duration_s: float, *, actions=(), options: SimOptions
     estimate_network_run(n, decimation, (rec_t.size, rec_b.size, rec_br.size),
                          arr.tb_i.shape[0] + arr.br_i.shape[0], max_record_bytes)
     kern = network_kernels_for(arr.steps)
+    tones = np.array([[float(si), float(f), complex(a).real, complex(a).imag, float(t0)]
+                      for si, f, a, t0 in injection], float).reshape(-1, 5)
+    if not np.all(np.isfinite(tones)):
+        raise ParameterError("injection: tone frequencies, amplitudes and times must be finite")
     by_k: dict[int, list[NetworkAction]] = {}
     for a in sorted(actions, key=lambda a: a.t_s):
         by_k.setdefault(int(round(a.t_s / ts)), []).append(a)
@@ -308,7 +316,7 @@ def simulate_network(nsys, duration_s: float, *, actions=(), options: SimOptions
             applied.append((k0 * ts, a.label or f"{a.kind} {a.index} {a.action}"))
         t0 = time.perf_counter()
         status = kern.run_samples(
-            arr.xn, arr.Y, arr.CTRL, arr.BUF, arr.P, arr.tb_i, arr.tb_scale, arr.br_i,
+            tones, arr.xn, arr.Y, arr.CTRL, arr.BUF, arr.P, arr.tb_i, arr.tb_scale, arr.br_i,
             arr.br_f, arr.emf, arr.bus_f, arr.bus_alg, *arr.fac, arr.w1, ts,
             arr.substeps, options.voltage_bound_pu, k0, k1 - k0, decimation, rec_t, rec_b,
             rec_br, out_t, out_b, out_br, info)

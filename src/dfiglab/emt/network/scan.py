@@ -1,0 +1,119 @@
+"""Frequency scan of a network at a source's bus by injection in the network EMT: the
+admittance of everything the source feeds (the rest of the network, turbines included) in
+the sequence frame of :mod:`dfiglab.network.nodal` (docs/networks.md, "Time domain").
+
+Per dq frequency f (> 0), two runs inject a small tone into the source's EMF, one at the
+stationary frequency f_1 + f and one at f_1 - f; in each, the bus voltage v and the current
+the source delivers into the network i (= minus its branch current) are fitted over a window
+of whole periods as x(t) = c_0 + A e^{j 2 pi f t} + B e^{-j 2 pi f t} in the common frame.
+The sequence vectors are [A, conj(B)] (the channels of nodal.py: stationary f_1 + f and the
+conjugate of f_1 - f), and the 2 x 2 admittance is Y = [i_1 i_2] [v_1 v_2]^-1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dfiglab.params import ParameterError
+
+__all__ = ["NetworkScan", "scan_at_source", "rest_admittance", "MAX_SCAN_FREQUENCIES"]
+
+MAX_SCAN_FREQUENCIES = 200
+
+
+@dataclass(frozen=True)
+class NetworkScan:
+    """Scanned sequence-frame admittance ``y`` (n, 2, 2) [p.u. system base] at dq
+    frequencies ``f_hz`` (n,) [Hz] at ``bus``, into the network from source ``source``."""
+
+    f_hz: np.ndarray
+    y: np.ndarray
+    bus: str
+    source: str
+
+
+def _fit(t: np.ndarray, x: np.ndarray, f: float) -> tuple[complex, complex]:
+    """(A, B) of x = c0 + A e^{j w t} + B e^{-j w t} by least squares."""
+    w = 2 * np.pi * f
+    m = np.column_stack([np.ones_like(t), np.exp(1j * w * t), np.exp(-1j * w * t)])
+    c = np.linalg.lstsq(m, x, rcond=None)[0]
+    return complex(c[1]), complex(c[2])
+
+
+def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
+                   settle_s: float = 0.3, periods: int = 10, options=None) -> NetworkScan:
+    """Scan the network at the bus of ``source`` (a source of the network file).
+
+    Parameters
+    ----------
+    nsys : NetworkSystem (R_s kept).
+    source : name of the source whose EMF carries the tones; the scan is at its bus.
+    f_hz : dq frequencies [Hz], each > 0 and != f_1 (n <= :data:`MAX_SCAN_FREQUENCIES`).
+    amplitude_pu : tone amplitude [p.u.] (small signal).
+    settle_s : time from the tone's start to the window [s].
+    periods : whole periods of f in the fit window (at least 0.1 s).
+    """
+    from dfiglab.emt.network.simulate import Channels, simulate_network
+    pu = nsys.pu
+    names = [pu.branches[j].name for j, _ in pu.source_emf]
+    if source not in names:
+        raise ParameterError(f"--source: {source!r} is not a source (sources: "
+                             f"{', '.join(names)})")
+    s_idx = names.index(source)
+    j = pu.source_emf[s_idx][0]
+    br = pu.branches[j]
+    f = np.atleast_1d(np.asarray(f_hz, float))
+    f1 = pu.f1_hz
+    if f.size > MAX_SCAN_FREQUENCIES or not np.all(np.isfinite(f)) or np.any(f <= 0) \
+            or np.any(np.isclose(f, f1)):
+        raise ParameterError(f"f_hz: 1 to {MAX_SCAN_FREQUENCIES} finite dq frequencies > 0 "
+                             f"and != f_1 = {f1:g} Hz")
+    y = np.empty((f.size, 2, 2), complex)
+    bus = pu.bus_names[br.a]
+    t0 = 0.01
+    for k, fk in enumerate(f):
+        window = max(0.1, periods / fk)
+        dur = t0 + settle_s + window
+        v_cols, i_cols = [], []
+        for f_stat in (f1 + fk, f1 - fk):
+            r = simulate_network(nsys, dur, options=options,
+                                 channels=Channels((), (bus,), (f"source.{br.name}",)),
+                                 injection=((s_idx, f_stat, amplitude_pu, t0),))
+            if r.diverged:
+                raise ParameterError(f"scan at {fk:g} Hz: the run diverged ({r.message}); "
+                                     "the scan needs a stable network")
+            m = r.t_s >= t0 + settle_s
+            t = r.t_s[m]
+            v = r.buses.column(f"{bus}.v_d")[m] + 1j * r.buses.column(f"{bus}.v_q")[m]
+            i = -(r.branches.column(f"source.{br.name}.i_d")[m]
+                  + 1j * r.branches.column(f"source.{br.name}.i_q")[m])
+            av, bv = _fit(t, v, fk)
+            ai, bi = _fit(t, i, fk)
+            v_cols.append([av, np.conj(bv)])
+            i_cols.append([ai, np.conj(bi)])
+        y[k] = np.array(i_cols).T @ np.linalg.inv(np.array(v_cols).T)
+    return NetworkScan(f, y, bus, source)
+
+
+def rest_admittance(nsys, source: str, f_hz) -> np.ndarray:
+    """The nodal model of what :func:`scan_at_source` measures: the (n, 2, 2)
+    sequence-frame admittance at the source's bus of the network without that source (the
+    nodal admittance of :mod:`dfiglab.network.nodal` with the source's branch removed,
+    Kron-reduced onto the bus), at dq frequencies ``f_hz`` [Hz]."""
+    pu = nsys.pu
+    s = 2j * np.pi * np.atleast_1d(np.asarray(f_hz, float))
+    y = nsys.nodal_admittance_seq(s)
+    j = next(j for j, _ in pu.source_emf if pu.branches[j].name == source)
+    br = pu.branches[j]
+    k, w1 = br.a, pu.omega1
+    for ch, p in enumerate((s + 1j * w1, s - 1j * w1)):
+        y[:, 2 * k + ch, 2 * k + ch] -= 1.0 / br.impedance(p)
+    idx = [2 * k, 2 * k + 1]
+    rest = [m for m in range(y.shape[1]) if m not in idx]
+    a = y[:, idx][:, :, idx]
+    if not rest:
+        return a
+    b, c, d = y[:, idx][:, :, rest], y[:, rest][:, :, rest], y[:, rest][:, :, idx]
+    return a - b @ np.linalg.solve(c, d)
