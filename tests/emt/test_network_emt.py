@@ -248,19 +248,36 @@ def test_cli_simulate_network_with_scenario_file_and_events(tmp_path, capsys):
 def test_scan_at_the_grid_bus_is_the_nodal_model():
     """Injection through the grid source's EMF of a 2-turbine farm (cables, transformer,
     export line): the admittance of the rest of the network at the grid bus against the
-    nodal model (source removed, Kron-reduced). Tolerance 5 % of |Y| (the scan tests' for
-    the sampled controller; measured 0.5-1.7 %); without the turbines the model is off by
-    far more (the check can fail)."""
+    nodal model (source removed, Kron-reduced). Tolerance 1 % of |Y|: the nodal model is
+    continuous, the EMT's controller sampled (measured 0.05, 0.19, 0.48 %; 1.2 % at 600 Hz,
+    where the hold's images grow); without one turbine the model is off by far more (the
+    check can fail)."""
     from dfiglab.emt.network.scan import rest_admittance, scan_at_source
     nsys = build_network_system(_farm(1, 2, 0.0), RS)
     f = [20.0, 80.0, 230.0]
     sc = scan_at_source(nsys, "grid", f)
     ym = rest_admittance(nsys, "grid", f)
     err = np.linalg.norm(sc.y - ym, axis=(1, 2)) / np.linalg.norm(ym, axis=(1, 2))
-    assert np.all(err < 0.05), err
+    assert np.all(err < 0.01), err
     # the passive network alone (turbines out of service) is not what was scanned
     data = tomllib.loads(farm_template(1, 2, 0.0))
     data["turbine"][1]["in_service"] = False
     other = rest_admittance(build_network_system(network_from_dict(data), RS), "grid", f)
     assert np.all(np.linalg.norm(sc.y - other, axis=(1, 2)) > 3 * np.linalg.norm(
         sc.y - ym, axis=(1, 2)))
+
+
+def test_cli_scan_network_at_a_bus(tmp_path, capsys):
+    import json
+
+    from dfiglab.cli import main
+    farm = tmp_path / "farm.toml"
+    assert main(["network", "init", str(farm), "--strings", "1", "--per-string", "1"]) == 0
+    capsys.readouterr()
+    assert main(["scan", "--network", str(farm), "--bus", "grid", "--freqs", "60",
+                 "--out", str(tmp_path / "s"), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["bus"] == "grid" and d["max_relative_error"] < 0.01
+    assert main(["scan", "--network", str(farm), "--bus", "mv", "--out",
+                 str(tmp_path / "s2")]) == 2
+    assert "'mv' has no source" in capsys.readouterr().err

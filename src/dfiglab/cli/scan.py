@@ -96,6 +96,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="repeat every run at half amplitude; the relative difference of Y "
                         "per point goes to errors.csv")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--network", default=None, metavar="FILE",
+                   help="scan a network at --bus by injection in the network EMT, against "
+                        "the nodal model (docs/networks.md, 'Time domain')")
+    p.add_argument("--bus", default=None, metavar="NAME", help="with --network: a bus with "
+                   "a source (the tones enter through its EMF)")
     p.set_defaults(func=run)
 
 
@@ -117,6 +122,9 @@ def _device_options(case) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.network is not None:
+        from dfiglab.cli.simulate_network import run_network_scan
+        return run_network_scan(args)
     try:
         case = case_from_args(args)
         f = (np.asarray(args.freqs, float) if args.freqs else

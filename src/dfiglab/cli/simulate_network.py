@@ -167,3 +167,57 @@ def run_network(args: argparse.Namespace) -> int:
     if result.diverged:
         return fail(result.message, False, status=1)
     return 0
+
+
+SCAN_FILE = "scan.json"
+DEFAULT_SCAN_HZ = (20.0, 80.0, 230.0)
+
+
+def run_network_scan(args: argparse.Namespace) -> int:
+    """``scan --network FILE --bus NAME``: the admittance of the rest of the network at a
+    source's bus by injection in the network EMT, with the nodal model and the error."""
+    import numpy as np
+
+    from dfiglab.operating import NoOperatingPointError
+    try:
+        from dfiglab.emt.network.scan import rest_admittance, scan_at_source
+        from dfiglab.network.netfile import load_network
+        from dfiglab.network.nodal import build_network_system
+        if args.bus is None:
+            raise ParameterError("scan --network: --bus NAME is required (a bus with a source)")
+        net = load_network(args.network, args.overrides)
+        srcs = [s.name for s in net.sources if s.bus == args.bus]
+        if not srcs:
+            raise ParameterError(f"--bus: {args.bus!r} has no source (the scan injects "
+                                 "through a source's EMF; sources at "
+                                 f"{', '.join(s.bus for s in net.sources)})")
+        f = np.asarray(args.freqs if args.freqs else DEFAULT_SCAN_HZ, float)
+        amp = _number(args.amplitude, "--amplitude", 0, 0.2)
+        out = prepare_out_dir(args.out, args.force, expected=(SCAN_FILE,))
+        nsys = build_network_system(net, {"model.include_stator_resistance": True})
+        t0 = time.perf_counter()
+        sc = scan_at_source(nsys, srcs[0], f, amplitude_pu=amp)
+        wall = time.perf_counter() - t0
+    except (ParameterError, NoOperatingPointError) as exc:
+        return fail(str(exc), args.json)
+    ym = rest_admittance(nsys, srcs[0], sc.f_hz)
+    err = np.linalg.norm(sc.y - ym, axis=(1, 2)) / np.linalg.norm(ym, axis=(1, 2))
+    d = {"network": net.name, "bus": sc.bus, "source": sc.source, "wall_s": wall,
+         "frame": "sequence frame of the nodal model: channel 1 at f_1 + f, channel 2 the "
+                  "conjugate at f_1 - f (stationary); admittance into the network from the "
+                  "bus, source removed, p.u. system base",
+         "points": [{"f_dq_hz": float(fk), "scan": sc.y[k].tolist(), "model": ym[k].tolist(),
+                     "relative_error": float(err[k])} for k, fk in enumerate(sc.f_hz)],
+         "max_relative_error": float(err.max())}
+    (out / SCAN_FILE).write_text(json.dumps(to_jsonable(d), indent=2))
+    try:
+        out = commit_out_dir(out)
+    except ParameterError as exc:
+        return fail(str(exc), args.json)
+    if args.json:
+        print_json(d)
+    else:
+        print(f"{net.name}: scanned bus {sc.bus} at {sc.f_hz.size} frequencies in {wall:.1f} s; "
+              f"largest error against the nodal model {100 * err.max():.2f} %; wrote "
+              f"{out / SCAN_FILE}")
+    return 0

@@ -5,7 +5,8 @@ the sequence frame of :mod:`dfiglab.network.nodal` (docs/networks.md, "Time doma
 Per dq frequency f (> 0), two runs inject a small tone into the source's EMF, one at the
 stationary frequency f_1 + f and one at f_1 - f; in each, the bus voltage v and the current
 the source delivers into the network i (= minus its branch current) are fitted over a window
-of whole periods as x(t) = c_0 + A e^{j 2 pi f t} + B e^{-j 2 pi f t} in the common frame.
+of whole periods as x(t) = A e^{j 2 pi f t} + B e^{-j 2 pi f t} + slow terms in the common
+frame (:func:`_fit`).
 The sequence vectors are [A, conj(B)] (the channels of nodal.py: stationary f_1 + f and the
 conjugate of f_1 - f), and the 2 x 2 admittance is Y = [i_1 i_2] [v_1 v_2]^-1.
 """
@@ -34,12 +35,20 @@ class NetworkScan:
     source: str
 
 
-def _fit(t: np.ndarray, x: np.ndarray, f: float) -> tuple[complex, complex]:
-    """(A, B) of x = c0 + A e^{j w t} + B e^{-j w t} by least squares."""
+def _fit(t: np.ndarray, x: np.ndarray, f: float, f1: float, slow_order: int = 2
+         ) -> tuple[complex, complex]:
+    """(A, B) of x = A e^{j w t} + B e^{-j w t} + slow terms, by least squares: a
+    polynomial of degree ``slow_order`` in t at 0 Hz (the operating point and its slow drift)
+    and at -f_1 (the stator flux's decaying "DC offset" of the stationary frame, which the
+    injection's start excites; as :func:`dfiglab.scan._phasors_ls`)."""
     w = 2 * np.pi * f
-    m = np.column_stack([np.ones_like(t), np.exp(1j * w * t), np.exp(-1j * w * t)])
+    tau = (t - t.mean()) / (t[-1] - t[0])
+    rot = np.exp(-2j * np.pi * f1 * t)
+    slow = [tau ** k for k in range(slow_order + 1)]
+    m = np.column_stack([np.exp(1j * w * t), np.exp(-1j * w * t)] + slow
+                        + [rot * p for p in slow])
     c = np.linalg.lstsq(m, x, rcond=None)[0]
-    return complex(c[1]), complex(c[2])
+    return complex(c[0]), complex(c[1])
 
 
 def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
@@ -89,8 +98,8 @@ def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
             v = r.buses.column(f"{bus}.v_d")[m] + 1j * r.buses.column(f"{bus}.v_q")[m]
             i = -(r.branches.column(f"source.{br.name}.i_d")[m]
                   + 1j * r.branches.column(f"source.{br.name}.i_q")[m])
-            av, bv = _fit(t, v, fk)
-            ai, bi = _fit(t, i, fk)
+            av, bv = _fit(t, v, fk, f1)
+            ai, bi = _fit(t, i, fk, f1)
             v_cols.append([av, np.conj(bv)])
             i_cols.append([ai, np.conj(bi)])
         y[k] = np.array(i_cols).T @ np.linalg.inv(np.array(v_cols).T)
