@@ -145,6 +145,11 @@ def run_network(args: argparse.Namespace) -> int:
         files = {k: ", ".join(v) for k, v in export(ts, out / "waveforms", formats, meta).items()}
     except ParameterError as exc:
         return fail(str(exc), args.json)
+    if not args.no_plot and result.t_s.size:
+        from dfiglab.plots.network_timeseries import plot_network_run
+        fig = plot_network_run(result, f"{net.name}: {len(nsys.turbines)} turbines")
+        fig.savefig(out / "waveforms.png", dpi=110)
+        files["plot"] = "waveforms.png"
     files["summary"] = SUMMARY
     summary = {"network": net.name, "source": str(args.network), **result.summary(),
                "files": files, "channels": list(ts.names), "substeps": None,

@@ -209,6 +209,7 @@ def _run_samples(tones, xn, Y, CTRL, BUF, P, tb_i, tb_scale, br_i, br_f, emf, bu
                      fac_ptr, fac_idx, fac_val, fac_diag, w1, kn, kY, v, w, rhs)
         for m in range(nt):
             if tb_i[m, TI_ON] == 0:
+                rec[m, :] = 0.0                # a tripped turbine records zeros
                 continue
             p = P[m]
             n = tb_i[m, TI_BUS]
