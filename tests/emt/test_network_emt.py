@@ -170,9 +170,29 @@ def test_output_size_is_refused_before_the_run():
         simulate_network(nsys, 1.0, max_record_bytes=1e5)
 
 
-def test_gsc_turbine_is_refused_by_name():
-    case, nsys = _one_turbine({"gsc.enabled": True, "grid.scr": 3.0})
-    with pytest.raises(ParameterError, match="turbine.T1: gsc.enabled"):
+@pytest.mark.parametrize("sets", [{"gsc.enabled": True, "grid.scr": 3.0},
+                                  {"gsc.enabled": True, "gsc.pll": "own", "grid.scr": 2.5,
+                                   "pll.kp_pu": 4.0}])
+def test_one_turbine_network_with_the_gsc_is_the_single_turbine_simulator(sets):
+    """The grid-side converter's filter is a second inductive element at the bus, its DC
+    link and controller the single kernel's (gsc_steps.gsc_control): every column within
+    1e-11 p.u. (the load flow with the GSC meets the set-points to a mismatch of 1e-11 p.u.
+    of power, the case's fixed point to 1e-10; measured 2e-12 with the shared PLL, 3e-14 with
+    its own), the Hz/deg columns within 1e-9."""
+    case, nsys = _one_turbine(sets)
+    ref = simulate_case(case, 0.3)
+    got = simulate_network(nsys, 0.3, channels=Channels(("T1",), ("pcc",), ()))
+    ts = got.turbines["T1"]
+    assert not got.diverged and ts.names == ref.timeseries.names
+    assert "v_dc" in ts.names
+    for name in ts.names:
+        scale = 1.0 if name not in ("f_pll", "pll_angle_error") else 100.0
+        assert np.max(np.abs(ts.column(name) - ref.timeseries.column(name))) <= 1e-11 * scale, name
+
+
+def test_outer_loops_are_refused_by_name():
+    case, nsys = _one_turbine({"outer.enabled": True, "grid.scr": 3.0})
+    with pytest.raises(ParameterError, match="turbine.T1: outer.enabled"):
         simulate_network(nsys, 0.1)
 
 

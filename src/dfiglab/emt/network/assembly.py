@@ -3,9 +3,9 @@ branch, bus and turbine tables, the factorised nodal matrix of the algebraic bus
 turbines' parameter rows (:func:`dfiglab.emt.model.pack_params` with the network as their
 grid) and the initial state at the load-flow operating point (docs/networks.md).
 
-What the network EMT cannot simulate is refused by name before anything runs: the
-grid-side converter and the outer loops of a turbine (their kernels are single-turbine
-only so far), a branch without inductance (its current would be algebraic).
+What the network EMT cannot simulate is refused by name before anything runs: the outer
+loops of a turbine (their kernel is single-turbine only so far), a branch without
+inductance (its current would be algebraic).
 """
 
 from __future__ import annotations
@@ -70,14 +70,21 @@ class NetworkArrays:
 
 
 def _check_turbine(name: str, case) -> None:
-    if case.gsc.enabled:
-        raise UnsupportedElementError(
-            f"simulate --network: turbine.{name}: gsc.enabled has no network time-domain "
-            "model yet (the stator path is simulated); allowed false")
     if case.outer.enabled:
         raise UnsupportedElementError(
             f"simulate --network: turbine.{name}: outer.enabled has no network time-domain "
             "model yet; allowed false")
+
+
+def _gsc_pll_steps(name: str, case):
+    """(rhs, sample) of the GSC's own PLL (``gsc.pll = own``), None without one."""
+    if not case.gsc.enabled or case.gsc.pll != "own":
+        return None
+    from dfiglab.gsc import gsc_pll_case
+    try:
+        return tuple(kernel_steps(gsc_pll_case(case)))
+    except (ParameterError, ValueError) as exc:
+        raise ParameterError(f"turbine.{name}: gsc.pll: {exc}") from None
 
 
 def turbine_row(case, op, options: SimOptions, v_bus: complex):
@@ -137,6 +144,8 @@ def factorise_nodal(arr: NetworkArrays) -> None:
         n = int(arr.tb_i[t, NL.TI_BUS])
         if arr.tb_i[t, NL.TI_ON] and n in pos:
             m[pos[n], pos[n]] += arr.tb_scale[t] * arr.P[t, K.P_C11]
+            if arr.tb_i[t, NL.TI_GSC]:
+                m[pos[n], pos[n]] += arr.tb_scale[t] / arr.P[t, K.P_LF]
     order = _min_degree_order(na, edges)
     mp = m[np.ix_(order, order)]
     try:
@@ -190,6 +199,9 @@ def refactorise(arr: NetworkArrays) -> None:
         g = arr.tb_scale[t] * p[K.P_C11]
         elems.append(("t", t, g, [(int(arr.bus_alg[n]), 1.0)]))
         resid[arr.bus_alg[n]] += arr.tb_scale[t] * i_s
+        if arr.tb_i[t, NL.TI_GSC]:
+            elems.append(("f", t, arr.tb_scale[t] / p[K.P_LF], [(int(arr.bus_alg[n]), 1.0)]))
+            resid[arr.bus_alg[n]] += arr.tb_scale[t] * arr.Y[t, K.Y_IF_D:K.Y_IF_Q + 1]
     if not np.any(resid):
         return
     from dfiglab.emt.network.kernel import solve_factored
@@ -199,6 +211,8 @@ def refactorise(arr: NetworkArrays) -> None:
         di = -g * sum((c * lam[k] for k, c in ends), np.zeros(2))
         if kind == "b":
             arr.xn[2 * j:2 * j + 2] += di
+        elif kind == "f":            # the GSC's filter current (turbine base)
+            arr.Y[j, K.Y_IF_D:K.Y_IF_Q + 1] += di / arr.tb_scale[j]
         else:                        # d(scale i_s) = di at fixed psi_r: d psi_s = di / (scale c11)
             arr.Y[j, K.Y_PSI_TD:K.Y_PSI_TQ + 1] += di / g
 
@@ -292,8 +306,10 @@ def assemble(nsys, options: SimOptions | None = None) -> NetworkArrays:
             pair = tuple(kernel_steps(case))
         except (ParameterError, ValueError) as exc:
             raise ParameterError(f"turbine.{name}: {exc}") from None
-        if pair not in steps:
-            steps.append(pair)
+        pair_g = _gsc_pll_steps(name, case)
+        for pr in (pair, pair_g):
+            if pr is not None and pr not in steps:
+                steps.append(pr)
         if len(steps) > NL.N_PLL_SLOTS:
             raise ParameterError(f"turbine.{name}: more than {NL.N_PLL_SLOTS} PLL types in "
                                  "one network (pll.discretization)")
@@ -301,16 +317,23 @@ def assemble(nsys, options: SimOptions | None = None) -> NetworkArrays:
         rows.append(p)
         states.append(st)
         cases.append(case)
-        tb_i.append((tm.bus, steps.index(pair), 1))
+        gsc = bool(p[K.P_GSC])
+        tb_i.append((tm.bus, steps.index(pair), 1, int(gsc),
+                     steps.index(pair_g) if pair_g is not None else 0))
     nt = len(rows)
     depth = max(1, *(st.buf.shape[0] for st in states))
-    buf = np.zeros((nt, depth, 2))
+    n_y = max(st.y.size for st in states)
+    n_c = max(st.ctrl.size for st in states)
+    buf = np.zeros((nt, depth, max(st.buf.shape[1] for st in states)))
+    y0 = np.zeros((nt, n_y))
+    c0 = np.zeros((nt, n_c))
     for k, st in enumerate(states):
-        buf[k, :st.buf.shape[0]] = st.buf
+        buf[k, :st.buf.shape[0], :st.buf.shape[1]] = st.buf
+        y0[k, :st.y.size] = st.y
+        c0[k, :st.ctrl.size] = st.ctrl
     arr = NetworkArrays(
         br_i, br_f, emf, bus_f, np.full(c_bus.size, -1, np.int64), (), np.asarray(tb_i, np.int64),
-        np.asarray([tm.scale for tm in nsys.turbines], float), np.asarray(rows),
-        np.asarray([st.y for st in states]), np.asarray([st.ctrl for st in states]), buf,
+        np.asarray([tm.scale for tm in nsys.turbines], float), np.asarray(rows), y0, c0, buf,
         _initial_network_state(nsys, br_i, br_f, emf), pu.omega1, cases, tuple(steps),
         stable_substeps(nsys, cases[0].converter.sample_time_s, options.substeps),
         tuple(f"{b.kind}.{b.name}" for b in pu.branches), tuple(pu.bus_names),

@@ -12,10 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dfiglab.emt.gsc_steps import hold_through_delay, machine_currents
+from dfiglab.emt.gsc_steps import gsc_control, gsc_frame, hold_through_delay, machine_currents
 from dfiglab.emt.jit import jit
 from dfiglab.emt.kernels import pll_frame_gains
 from dfiglab.emt.layout import (
+    C_EA_D,
+    C_EA_Q,
     C_F1,
     C_F2,
     C_VA_D,
@@ -31,6 +33,8 @@ from dfiglab.emt.layout import (
     P_FLUXBOUND,
     P_G12,
     P_G22,
+    P_GSC_OWN,
+    P_IFBOUND,
     P_IRD_REF,
     P_IRQ_REF,
     P_ITRIP,
@@ -38,27 +42,37 @@ from dfiglab.emt.layout import (
     P_KP_I,
     P_NDELAY,
     P_PLL0,
+    P_PLLG0,
     P_SBOUND,
     P_VBOUND,
+    P_VDCBOUND,
     P_VLIM,
     P_WBOUND,
     Q_CTRL,
     Q_F_PLL,
+    Q_F_PLL_GSC,
+    Q_IF,
     Q_IR,
     Q_IS,
     Q_PSI_R,
     Q_PSI_T,
     Q_S,
+    Q_VDC,
     Q_VS,
     R_DW,
+    R_EFD,
+    R_EFQ,
     R_G12,
     R_G22,
+    R_IFD,
+    R_IFQ,
     R_IRD,
     R_IRQ,
     R_ISD,
     R_ISQ,
     R_THETA,
     R_THETA_SL,
+    R_VDC,
     R_VRD,
     R_VRQ,
     R_VSD,
@@ -68,32 +82,42 @@ from dfiglab.emt.layout import (
     ST_NONFINITE,
     ST_OK,
     ST_TRIP,
+    Y_IF_D,
+    Y_IF_Q,
     Y_PSI_RD,
     Y_PSI_RQ,
     Y_PSI_TD,
     Y_PSI_TQ,
     Y_THETA,
+    Y_THETA_G,
     Y_THETA_SL,
+    Y_VDC,
+    Y_XG1,
+    Y_XG2,
+    Y_XG3,
     Y_XPLL,
     Y_XPLL2,
     Y_XPLL3,
 )
 from dfiglab.emt.network import kernel as plant
 from dfiglab.emt.network.kernel import _network_rhs, _pll_sample, _rk4, solve_factored
-from dfiglab.emt.network.layout import EK_BUS, EK_TURBINE, TI_BUS, TI_ON, TI_PLL
+from dfiglab.emt.network.layout import EK_BUS, EK_TURBINE, TI_BUS, TI_GSC, TI_ON, TI_PLL, TI_PLL_G
 from dfiglab.emt.pll_steps import wrap_angle
 
 __all__ = ["NetworkKernels", "network_kernels_for"]
 
 
-def _rsc_sample(p, y, ctrl, buf, vsd, vsq, slot, ts, rec):
+def _rsc_sample(p, y, ctrl, buf, vsd, vsq, slot, ts, rec, gsc, slot_g):
     """The rotor-side controller of one turbine at t_k (as the single-turbine kernel):
     currents, trip, PLL frame, reshaping branch (eqs. (12)-(14)), Tustin current PI with
-    the optional voltage limit, the delayed hold, then the PLL's sample step. ``rec``
-    (N_REC,) <- the record row. Returns ST_OK or ST_TRIP."""
+    the optional voltage limit, the delayed hold; with the grid-side converter (``gsc``) its
+    controller (:func:`~dfiglab.emt.gsc_steps.gsc_control`, the frame angle of t_k); then
+    the PLL's sample step and the GSC's own PLL's (slot ``slot_g``). ``rec`` <- the record
+    row (N_REC, or N_REC_GSC columns). Returns (ST_OK or ST_TRIP, the own PLL's
+    omega - omega_1 [rad/s], 0 without one)."""
     isd, isq, ird, irq = machine_currents(p, y, False)
     if ird * ird + irq * irq > p[P_ITRIP] * p[P_ITRIP]:
-        return ST_TRIP
+        return ST_TRIP, 0.0
     kpi, kii = p[P_KP_I], p[P_KI_I]
     kp_tustin = kpi + 0.5 * kii * ts
     th = y[Y_THETA]
@@ -121,16 +145,27 @@ def _rsc_sample(p, y, ctrl, buf, vsd, vsq, slot, ts, rec):
         ctrl[C_XI_Q] += kii * ts * eq
     hold_through_delay(ctrl, C_VA_D, C_VA_Q, buf, 0, int(p[P_NDELAY]),
                        amp_b * (co * ud - si * uq), amp_b * (si * ud + co * uq))
+    vqg_c = 0.0
+    if gsc:
+        vqg_c = gsc_control(p, y, ctrl, buf, vsd, vsq, th)[1]
     dw, y[Y_THETA], y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3] = _pll_sample(
         slot, th, y[Y_XPLL], y[Y_XPLL2], y[Y_XPLL3], vq_c, vsd, vsq, p, P_PLL0, ts)
+    dwg = 0.0
+    if gsc and p[P_GSC_OWN] != 0.0:
+        dwg, y[Y_THETA_G], y[Y_XG1], y[Y_XG2], y[Y_XG3] = _pll_sample(
+            slot_g, y[Y_THETA_G], y[Y_XG1], y[Y_XG2], y[Y_XG3], vqg_c, vsd, vsq, p, P_PLLG0,
+            ts)
     rec[R_VSD], rec[R_VSQ], rec[R_ISD], rec[R_ISQ] = vsd, vsq, isd, isq
     rec[R_IRD], rec[R_IRQ], rec[R_THETA], rec[R_DW] = ird, irq, th, dw
     rec[R_THETA_SL], rec[R_VRD], rec[R_VRQ] = y[Y_THETA_SL], ctrl[C_VA_D], ctrl[C_VA_Q]
     rec[R_VSQ_CTRL], rec[R_G12], rec[R_G22] = vq_c, g12, g22
-    return ST_OK
+    if gsc:
+        rec[R_IFD], rec[R_IFQ], rec[R_VDC] = y[Y_IF_D], y[Y_IF_Q], y[Y_VDC]
+        rec[R_EFD], rec[R_EFQ] = ctrl[C_EA_D], ctrl[C_EA_Q]
+    return ST_OK, dwg
 
 
-def _bounds_at_sample(p, ctrl, rec):
+def _bounds_at_sample(p, ctrl, rec, dwg):
     """Divergence of one turbine at t_k: |v_s|, |S|, PLL frequency, controller finite
     (-1: none, else the Q_* code)."""
     vsd, vsq = rec[R_VSD], rec[R_VSQ]
@@ -143,13 +178,15 @@ def _bounds_at_sample(p, ctrl, rec):
         return Q_S
     if not math.isfinite(dw) or abs(dw) > p[P_WBOUND]:
         return Q_F_PLL
+    if not math.isfinite(dwg) or abs(dwg) > p[P_WBOUND]:
+        return Q_F_PLL_GSC
     for m in range(ctrl.shape[0]):
         if not math.isfinite(ctrl[m]):
             return Q_CTRL
     return -1
 
 
-def _bounds_after_step(p, y):
+def _bounds_after_step(p, y, gsc):
     """Divergence of one turbine at t_{k+1}: a state not finite (its index), |i_s|, |i_r|,
     the fluxes (Q_* code); -1: none."""
     for m in range(y.shape[0]):
@@ -165,6 +202,11 @@ def _bounds_after_step(p, y):
         return Q_PSI_T
     if y[Y_PSI_RD] * y[Y_PSI_RD] + y[Y_PSI_RQ] * y[Y_PSI_RQ] > fb * fb:
         return Q_PSI_R
+    if gsc:
+        if y[Y_IF_D] * y[Y_IF_D] + y[Y_IF_Q] * y[Y_IF_Q] > p[P_IFBOUND] * p[P_IFBOUND]:
+            return Q_IF
+        if not (p[P_VDCBOUND] * y[Y_VDC] > 1.0 and y[Y_VDC] < p[P_VDCBOUND]):
+            return Q_VDC
     return -1
 
 
@@ -200,9 +242,7 @@ def _run_samples(tones, xn, Y, CTRL, BUF, P, tb_i, tb_scale, br_i, br_f, emf, bu
     w = np.zeros((nb, 2))
     rhs = np.zeros((fac_diag.shape[0], 2))
     rec = np.zeros((nt, out_t.shape[2]))
-    slot_of = np.full(nt, -1)
-    for s in range(rec_t.shape[0]):
-        slot_of[rec_t[s]] = s
+    dwg = np.zeros(nt)
     for i in range(n_samples):
         k = k_start + i
         _network_rhs(k * ts, tones, xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg,
@@ -213,8 +253,10 @@ def _run_samples(tones, xn, Y, CTRL, BUF, P, tb_i, tb_scale, br_i, br_f, emf, bu
                 continue
             p = P[m]
             n = tb_i[m, TI_BUS]
-            if _rsc_sample(p, Y[m], CTRL[m], BUF[m], v[n, 0], v[n, 1], tb_i[m, TI_PLL], ts,
-                           rec[m]) != ST_OK:
+            st, dwg[m] = _rsc_sample(p, Y[m], CTRL[m], BUF[m], v[n, 0], v[n, 1],
+                                     tb_i[m, TI_PLL], ts, rec[m], tb_i[m, TI_GSC] != 0,
+                                     tb_i[m, TI_PLL_G])
+            if st != ST_OK:
                 return _fail(info, ST_TRIP, k, -1, k, EK_TURBINE, m)
         if k % dec == 0:
             r = k // dec
@@ -228,7 +270,7 @@ def _run_samples(tones, xn, Y, CTRL, BUF, P, tb_i, tb_scale, br_i, br_f, emf, bu
                 out_br[r, s, 1] = xn[2 * rec_br[s] + 1]
         for m in range(nt):
             if tb_i[m, TI_ON] != 0:
-                what = _bounds_at_sample(P[m], CTRL[m], rec[m])
+                what = _bounds_at_sample(P[m], CTRL[m], rec[m], dwg[m])
                 if what >= 0:
                     return _fail(info, ST_BOUND, k + 1, what, k, EK_TURBINE, m)
         for n in range(nbus):
@@ -243,7 +285,10 @@ def _run_samples(tones, xn, Y, CTRL, BUF, P, tb_i, tb_scale, br_i, br_f, emf, bu
                 continue
             Y[m, Y_THETA] = wrap_angle(Y[m, Y_THETA])
             Y[m, Y_THETA_SL] = wrap_angle(Y[m, Y_THETA_SL])
-            what = _bounds_after_step(P[m], Y[m])
+            gsc = tb_i[m, TI_GSC] != 0
+            if gsc:
+                Y[m, Y_THETA_G] = wrap_angle(Y[m, Y_THETA_G])
+            what = _bounds_after_step(P[m], Y[m], gsc)
             if what >= 0:
                 st = ST_NONFINITE if what < 100 else ST_BOUND
                 return _fail(info, st, k + 1, what, k + 1, EK_TURBINE, m)
@@ -295,7 +340,8 @@ def network_kernels_for(steps: tuple) -> NetworkKernels:
         g, gp = globals(), vars(plant)
         templates = [gp[name] for name in plant.TEMPLATES] + [g[name] for name in _TEMPLATES]
         callees = [f for pair in steps for f in pair] + [
-            machine_currents, hold_through_delay, pll_frame_gains, wrap_angle, solve_factored]
+            machine_currents, hold_through_delay, pll_frame_gains, wrap_angle, solve_factored,
+            gsc_control, gsc_frame]
         tag = _fingerprint(callees + templates)
         ns = {**gp, **g}
         for k, (rhs, sample) in enumerate(steps):

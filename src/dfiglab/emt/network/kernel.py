@@ -43,22 +43,36 @@ import math
 from dfiglab.emt.gsc_steps import machine_currents
 from dfiglab.emt.jit import jit
 from dfiglab.emt.layout import (
+    C_EA_D,
+    C_EA_Q,
     C_VA_D,
     C_VA_Q,
     P_C11,
     P_C12,
+    P_GSC_OWN,
+    P_HC2,
+    P_LF,
     P_PLL0,
+    P_PLLG0,
+    P_RF,
     P_RR,
     P_RS,
     P_WSL,
+    Y_IF_D,
+    Y_IF_Q,
     Y_PSI_RD,
     Y_PSI_RQ,
     Y_PSI_TD,
     Y_PSI_TQ,
     Y_THETA,
+    Y_THETA_G,
     Y_THETA_SL,
     Y_VC_D,
     Y_VC_Q,
+    Y_VDC,
+    Y_XG1,
+    Y_XG2,
+    Y_XG3,
     Y_XPLL,
     Y_XPLL2,
     Y_XPLL3,
@@ -74,15 +88,18 @@ from dfiglab.emt.network.layout import (
     BI_SRC,
     BUS_CINV,
     TI_BUS,
+    TI_GSC,
     TI_ON,
     TI_PLL,
+    TI_PLL_G,
 )
 from dfiglab.emt.pll_steps import no_sample_update, srf_continuous_rhs
 
 __all__ = ["solve_factored", "TEMPLATES"]
 
 TEMPLATES = ("_pll_rhs", "_pll_sample", "_known_voltages", "_across", "_source_emf", "_branch_h",
-             "_turbine_h", "_network_derivatives", "_turbine_derivatives", "_network_rhs",
+             "_turbine_h", "_network_derivatives", "_filter_h", "_gsc_derivatives",
+             "_turbine_derivatives", "_network_rhs",
              "_stage", "_accumulate", "_rk4")
 """The plant's templates: plain functions that :func:`dfiglab.emt.network.control.
 network_kernels_for` compiles per set of PLL types (with the ``PLL_*_k`` slots bound)."""
@@ -244,13 +261,18 @@ def _network_rhs(t, tones, xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_
             g = tb_scale[m] * P[m, P_C11]
             rhs[k, 0] -= hd + g * v[n, 0]
             rhs[k, 1] -= hq + g * v[n, 1]
+            if tb_i[m, TI_GSC] != 0:              # the GSC's filter: a second inductor
+                fd, fq = _filter_h(P[m], Y[m], CTRL[m], w1)
+                gf = tb_scale[m] / P[m, P_LF]
+                rhs[k, 0] -= tb_scale[m] * fd + gf * v[n, 0]
+                rhs[k, 1] -= tb_scale[m] * fq + gf * v[n, 1]
     solve_factored(fac_ptr, fac_idx, fac_val, fac_diag, rhs)
     for n in range(nbus):
         if bus_alg[n] >= 0:
             v[n, 0] = rhs[bus_alg[n], 0]
             v[n, 1] = rhs[bus_alg[n], 1]
     _network_derivatives(xn, br_i, br_f, bus_f, bus_alg, tb_i, tb_scale, Y, P, w1, dxn, v, w)
-    _turbine_derivatives(Y, P, tb_i, w1, dY, v)
+    _turbine_derivatives(Y, CTRL, P, tb_i, w1, dY, v)
 
 
 def _network_derivatives(xn, br_i, br_f, bus_f, bus_alg, tb_i, tb_scale, Y, P, w1, dxn, v, w):
@@ -285,6 +307,9 @@ def _network_derivatives(xn, br_i, br_f, bus_f, bus_alg, tb_i, tb_scale, Y, P, w
         if tb_i[m, TI_ON] == 0 or bus_alg[n] >= 0:
             continue
         isd, isq, _, _ = machine_currents(P[m], Y[m], False)
+        if tb_i[m, TI_GSC] != 0:
+            isd += Y[m, Y_IF_D]
+            isq += Y[m, Y_IF_Q]
         dxn[ob_v + 2 * n] -= tb_scale[m] * isd
         dxn[ob_v + 2 * n + 1] -= tb_scale[m] * isq
     for n in range(bus_f.shape[0]):
@@ -296,7 +321,33 @@ def _network_derivatives(xn, br_i, br_f, bus_f, bus_alg, tb_i, tb_scale, Y, P, w
             dxn[o] = dd
 
 
-def _turbine_derivatives(Y, P, tb_i, w1, dY, v):
+def _filter_h(p, y, ctrl, w1):
+    """h of the GSC's filter current (turbine base): (-e_f - R_f i_f) / l_f - j w1 i_f, e_f
+    the held GSC voltage (docs/gsc.md, "Time domain")."""
+    lf = p[P_LF]
+    ifd, ifq = y[Y_IF_D], y[Y_IF_Q]
+    return ((-ctrl[C_EA_D] - p[P_RF] * ifd) / lf + w1 * ifq,
+            (-ctrl[C_EA_Q] - p[P_RF] * ifq) / lf - w1 * ifd)
+
+
+def _gsc_derivatives(p, y, ctrl, slot_g, w1, dy, vsd, vsq):
+    """Filter current, DC link 2 H_c v_dc dv_dc/dt = e_f . i_f - v_r . i_r and the GSC's
+    own PLL (as :func:`dfiglab.emt.gsc_steps.gsc_node_rhs` and the single-turbine plant)."""
+    fd, fq = _filter_h(p, y, ctrl, w1)
+    dy[Y_IF_D] = vsd / p[P_LF] + fd
+    dy[Y_IF_Q] = vsq / p[P_LF] + fq
+    _, _, ird, irq = machine_currents(p, y, False)
+    p_g = ctrl[C_EA_D] * y[Y_IF_D] + ctrl[C_EA_Q] * y[Y_IF_Q]
+    p_r = ctrl[C_VA_D] * ird + ctrl[C_VA_Q] * irq
+    dy[Y_VDC] = (p_g - p_r) / (p[P_HC2] * y[Y_VDC])
+    if p[P_GSC_OWN] != 0.0:
+        (dy[Y_THETA_G], dy[Y_XG1], dy[Y_XG2], dy[Y_XG3]) = _pll_rhs(
+            slot_g, y[Y_THETA_G], y[Y_XG1], y[Y_XG2], y[Y_XG3], vsd, vsq, p, P_PLLG0)
+    else:
+        dy[Y_THETA_G] = dy[Y_XG1] = dy[Y_XG2] = dy[Y_XG3] = 0.0
+
+
+def _turbine_derivatives(Y, CTRL, P, tb_i, w1, dY, v):
     """Stator flux (eq. (1), the bus voltage at its terminal), PLL, slip angle."""
     for m in range(tb_i.shape[0]):
         dy = dY[m]
@@ -314,6 +365,8 @@ def _turbine_derivatives(Y, P, tb_i, w1, dY, v):
             P_PLL0)
         dy[Y_THETA_SL] = p[P_WSL]
         dy[Y_VC_D] = dy[Y_VC_Q] = 0.0           # no grid inside a network turbine
+        if tb_i[m, TI_GSC] != 0:
+            _gsc_derivatives(p, y, CTRL[m], tb_i[m, TI_PLL_G], w1, dy, vsd, vsq)
 
 
 def _rk4(t0, tones, ts, nsub, xn, Y, CTRL, P, tb_i, tb_scale, br_i, br_f, emf, bus_f, bus_alg, fac_ptr,

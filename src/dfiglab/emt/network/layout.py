@@ -22,11 +22,12 @@ BUS_CINV = 0
 """1/C of the bus's shunt capacitance [1/(p.u. s)]; 0: no capacitance (an algebraic bus)."""
 N_BUSF = 1
 
-# --- turbine integer table tb_i (n_turbine, 3) --------------------------------------------
-TI_BUS, TI_PLL, TI_ON = range(3)
+# --- turbine integer table tb_i (n_turbine, 5) --------------------------------------------
+TI_BUS, TI_PLL, TI_ON, TI_GSC, TI_PLL_G = range(5)
 """bus index, PLL slot (0..N_PLL_SLOTS - 1, :mod:`dfiglab.emt.network.kernel`), 1 in
-service / 0 tripped."""
-N_TI = 3
+service / 0 tripped, 1 with the grid-side converter (its row then has the GSC slots of
+:mod:`dfiglab.emt.layout`), the PLL slot of the GSC's own PLL (``gsc.pll = own``)."""
+N_TI = 5
 N_PLL_SLOTS = 3
 """Distinct PLL types one network kernel holds (the built-ins are three)."""
 

@@ -37,7 +37,7 @@ ACTIONS = ("open", "close", "bypass", "insert", "trip", "set", "phase_step_deg",
 MAX_ELEMENT_SAMPLES = 2e10
 """Most (turbines + branches) x control samples of one run (about an hour of kernel time)."""
 
-_BYTES_TURBINE_ROW = 8 * (K.N_REC + 21 + 24)
+_BYTES_TURBINE_ROW = 8 * (K.N_REC_GSC + 26 + 30)
 """One recorded turbine per row: kernel columns, output columns, conversion temporaries."""
 
 
@@ -304,7 +304,8 @@ def simulate_network(nsys, duration_s: float, *, actions=(), options: SimOptions
     chunk = max(1, int(round(chunk_s / ts)))
     bounds = sorted({0, n, *range(0, n, chunk), *(k for k in by_k if k < n)})
     rows = (n + decimation - 1) // decimation
-    out_t = np.zeros((rows, rec_t.size, K.N_REC))
+    gsc = bool(np.any(arr.tb_i[:, NL.TI_GSC]))
+    out_t = np.zeros((rows, rec_t.size, K.N_REC_GSC if gsc else K.N_REC))
     out_b = np.zeros((rows, rec_b.size, 2))
     out_br = np.zeros((rows, rec_br.size, 2))
     info = np.zeros(NL.N_INFO, np.int64)
@@ -327,8 +328,9 @@ def simulate_network(nsys, duration_s: float, *, actions=(), options: SimOptions
     message, failed = _failure(info, options, ts, arr) if status != K.ST_OK else ("", "")
     r = min(rows, (k_done + decimation - 1) // decimation)
     t = np.arange(r) * decimation * ts
-    turbines = {arr.turbine_names[m]: _to_timeseries(out_t[:r, s], t, arr.w1)
-                for s, m in enumerate(rec_t)}
+    turbines = {arr.turbine_names[m]: _to_timeseries(
+        out_t[:r, s] if arr.tb_i[m, NL.TI_GSC] else out_t[:r, s, :K.N_REC], t, arr.w1)
+        for s, m in enumerate(rec_t)}
     buses = _complex_columns(out_b[:r], [arr.bus_names[k] for k in rec_b], "v", t)
     branches = _complex_columns(out_br[:r], [arr.branch_names[k] for k in rec_br], "i", t)
     result = NetworkSimulationResult(
