@@ -301,3 +301,15 @@ def test_cli_scan_network_at_a_bus(tmp_path, capsys):
     assert main(["scan", "--network", str(farm), "--bus", "mv", "--out",
                  str(tmp_path / "s2")]) == 2
     assert "'mv' has no source" in capsys.readouterr().err
+
+
+def test_scan_on_two_processes_is_the_serial_scan():
+    """The scan's runs are independent tasks: on a 2-process executor the admittance is
+    bit for bit the serial one."""
+    from dfiglab.emt.network.scan import scan_at_source
+    from dfiglab.executors import ProcessExecutor
+    nsys = build_network_system(_farm(1, 2, 0.0), RS)
+    serial = scan_at_source(nsys, "grid", [30.0, 120.0], periods=4)
+    with ProcessExecutor(n_workers=2) as ex:
+        par = scan_at_source(nsys, "grid", [30.0, 120.0], periods=4, executor=ex)
+    np.testing.assert_array_equal(par.y, serial.y)

@@ -104,3 +104,17 @@ def test_aggregate_in_the_time_domain_and_who_participates():
     # the turbine with the largest participation carries (one of) the largest shares of
     # the mode (the two strings are alike: ties within 5 %)
     assert share[max(part, key=part.get)] >= 0.95 * max(share.values())
+
+
+@pytest.mark.slow
+def test_scan_of_a_50_turbine_farm_on_a_2_worker_dask_cluster_is_the_serial_one():
+    """Issue 23, section 3: the scan's runs spread over a local 2-worker Dask cluster give
+    bit for bit the serial admittance (one frequency, two runs of 0.41 s of 50 turbines)."""
+    from dfiglab.emt.network.scan import scan_at_source
+    from dfiglab.executors import DaskExecutor
+    nsys = build_network_system(network_from_dict(tomllib.loads(farm_template(5, 10, 0.0))),
+                                RS)
+    serial = scan_at_source(nsys, "grid", [40.0], periods=4)
+    with DaskExecutor(n_workers=2, lost_timeout_s=600.0) as ex:
+        dask = scan_at_source(nsys, "grid", [40.0], periods=4, executor=ex)
+    np.testing.assert_array_equal(dask.y, serial.y)

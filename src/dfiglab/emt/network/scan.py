@@ -51,8 +51,40 @@ def _fit(t: np.ndarray, x: np.ndarray, f: float, f1: float, slow_order: int = 2
     return complex(c[0]), complex(c[1])
 
 
+def _scan_run(nsys, options, source_index: int, amplitude_pu: float, settle_s: float,
+              periods: int, task: tuple) -> tuple:
+    """One injection run of a scan: ``task`` = (point k, dq f [Hz], which 0/1: the tone at
+    f_1 + f or f_1 - f) -> (k, which, [A_v, conj B_v], [A_i, conj B_i]). A module-level
+    function of picklable arguments, so that any executor can run it."""
+    from dfiglab.emt.network.simulate import Channels, simulate_network
+    k, fk, which = task
+    pu = nsys.pu
+    j = pu.source_emf[source_index][0]
+    br = pu.branches[j]
+    bus = pu.bus_names[br.a]
+    f1 = pu.f1_hz
+    t0 = 0.01
+    dur = t0 + settle_s + max(0.1, periods / fk)
+    f_stat = f1 + fk if which == 0 else f1 - fk
+    r = simulate_network(nsys, dur, options=options,
+                         channels=Channels((), (bus,), (f"source.{br.name}",)),
+                         injection=((source_index, f_stat, amplitude_pu, t0),))
+    if r.diverged:
+        raise ParameterError(f"scan at {fk:g} Hz: the run diverged ({r.message}); the scan "
+                             "needs a stable network")
+    m = r.t_s >= t0 + settle_s
+    t = r.t_s[m]
+    v = r.buses.column(f"{bus}.v_d")[m] + 1j * r.buses.column(f"{bus}.v_q")[m]
+    i = -(r.branches.column(f"source.{br.name}.i_d")[m]
+          + 1j * r.branches.column(f"source.{br.name}.i_q")[m])
+    av, bv = _fit(t, v, fk, f1)
+    ai, bi = _fit(t, i, fk, f1)
+    return k, which, [av, np.conj(bv)], [ai, np.conj(bi)]
+
+
 def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
-                   settle_s: float = 0.3, periods: int = 10, options=None) -> NetworkScan:
+                   settle_s: float = 0.3, periods: int = 10, options=None,
+                   executor=None) -> NetworkScan:
     """Scan the network at the bus of ``source`` (a source of the network file).
 
     Parameters
@@ -63,47 +95,38 @@ def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
     amplitude_pu : tone amplitude [p.u.] (small signal).
     settle_s : time from the tone's start to the window [s].
     periods : whole periods of f in the fit window (at least 0.1 s).
+    executor : an executor of :mod:`dfiglab.executors` (default: serial, in this process);
+        the 2 n runs are independent tasks (the same results on any executor).
     """
-    from dfiglab.emt.network.simulate import Channels, simulate_network
+    from dfiglab.executors import SerialExecutor
     pu = nsys.pu
     names = [pu.branches[j].name for j, _ in pu.source_emf]
     if source not in names:
         raise ParameterError(f"--source: {source!r} is not a source (sources: "
                              f"{', '.join(names)})")
     s_idx = names.index(source)
-    j = pu.source_emf[s_idx][0]
-    br = pu.branches[j]
     f = np.atleast_1d(np.asarray(f_hz, float))
     f1 = pu.f1_hz
     if f.size > MAX_SCAN_FREQUENCIES or not np.all(np.isfinite(f)) or np.any(f <= 0) \
             or np.any(np.isclose(f, f1)):
         raise ParameterError(f"f_hz: 1 to {MAX_SCAN_FREQUENCIES} finite dq frequencies > 0 "
                              f"and != f_1 = {f1:g} Hz")
+    tasks = [(k, float(fk), which) for k, fk in enumerate(f) for which in (0, 1)]
+    cols: dict[tuple[int, int], tuple] = {}
+    ex = SerialExecutor() if executor is None else executor
+    for out in ex.map_unordered(_scan_run, tasks, nsys, options, s_idx, float(amplitude_pu),
+                                float(settle_s), int(periods)):
+        if out.error is not None:
+            raise ParameterError(f"scan run {out.task}: {out.error}")
+        k, which, vc, ic = out.result
+        cols[(k, which)] = (vc, ic)
     y = np.empty((f.size, 2, 2), complex)
-    bus = pu.bus_names[br.a]
-    t0 = 0.01
-    for k, fk in enumerate(f):
-        window = max(0.1, periods / fk)
-        dur = t0 + settle_s + window
-        v_cols, i_cols = [], []
-        for f_stat in (f1 + fk, f1 - fk):
-            r = simulate_network(nsys, dur, options=options,
-                                 channels=Channels((), (bus,), (f"source.{br.name}",)),
-                                 injection=((s_idx, f_stat, amplitude_pu, t0),))
-            if r.diverged:
-                raise ParameterError(f"scan at {fk:g} Hz: the run diverged ({r.message}); "
-                                     "the scan needs a stable network")
-            m = r.t_s >= t0 + settle_s
-            t = r.t_s[m]
-            v = r.buses.column(f"{bus}.v_d")[m] + 1j * r.buses.column(f"{bus}.v_q")[m]
-            i = -(r.branches.column(f"source.{br.name}.i_d")[m]
-                  + 1j * r.branches.column(f"source.{br.name}.i_q")[m])
-            av, bv = _fit(t, v, fk, f1)
-            ai, bi = _fit(t, i, fk, f1)
-            v_cols.append([av, np.conj(bv)])
-            i_cols.append([ai, np.conj(bi)])
-        y[k] = np.array(i_cols).T @ np.linalg.inv(np.array(v_cols).T)
-    return NetworkScan(f, y, bus, source)
+    for k in range(f.size):
+        v = np.array([cols[(k, 0)][0], cols[(k, 1)][0]]).T
+        i = np.array([cols[(k, 0)][1], cols[(k, 1)][1]]).T
+        y[k] = i @ np.linalg.inv(v)
+    j = pu.source_emf[s_idx][0]
+    return NetworkScan(f, y, pu.bus_names[pu.branches[j].a], source)
 
 
 def rest_admittance(nsys, source: str, f_hz) -> np.ndarray:
