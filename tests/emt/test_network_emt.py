@@ -295,10 +295,10 @@ def test_cli_scan_network_at_a_bus(tmp_path, capsys):
     assert main(["network", "init", str(farm), "--strings", "1", "--per-string", "1"]) == 0
     capsys.readouterr()
     assert main(["scan", "--network", str(farm), "--bus", "grid", "--freqs", "60",
-                 "--out", str(tmp_path / "s"), "--json"]) == 0
+                 "--serial", "--out", str(tmp_path / "s"), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["bus"] == "grid" and d["max_relative_error"] < 0.01
-    assert main(["scan", "--network", str(farm), "--bus", "mv", "--out",
+    assert main(["scan", "--network", str(farm), "--bus", "mv", "--serial", "--out",
                  str(tmp_path / "s2")]) == 2
     assert "'mv' has no source" in capsys.readouterr().err
 
@@ -310,6 +310,6 @@ def test_scan_on_two_processes_is_the_serial_scan():
     from dfiglab.executors import ProcessExecutor
     nsys = build_network_system(_farm(1, 2, 0.0), RS)
     serial = scan_at_source(nsys, "grid", [30.0, 120.0], periods=4)
-    with ProcessExecutor(n_workers=2) as ex:
-        par = scan_at_source(nsys, "grid", [30.0, 120.0], periods=4, executor=ex)
+    par = scan_at_source(nsys, "grid", [30.0, 120.0], periods=4,
+                         executor=ProcessExecutor(n_workers=2))
     np.testing.assert_array_equal(par.y, serial.y)

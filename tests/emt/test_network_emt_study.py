@@ -115,6 +115,6 @@ def test_scan_of_a_50_turbine_farm_on_a_2_worker_dask_cluster_is_the_serial_one(
     nsys = build_network_system(network_from_dict(tomllib.loads(farm_template(5, 10, 0.0))),
                                 RS)
     serial = scan_at_source(nsys, "grid", [40.0], periods=4)
-    with DaskExecutor(n_workers=2, lost_timeout_s=600.0) as ex:
-        dask = scan_at_source(nsys, "grid", [40.0], periods=4, executor=ex)
+    dask = scan_at_source(nsys, "grid", [40.0], periods=4,
+                          executor=DaskExecutor(n_workers=2, lost_timeout_s=600.0))
     np.testing.assert_array_equal(dask.y, serial.y)

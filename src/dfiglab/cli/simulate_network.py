@@ -183,6 +183,7 @@ def run_network_scan(args: argparse.Namespace) -> int:
     source's bus by injection in the network EMT, with the nodal model and the error."""
     import numpy as np
 
+    from dfiglab.executors import ExecutorError, make_executor
     from dfiglab.operating import NoOperatingPointError
     try:
         from dfiglab.emt.network.scan import rest_admittance, scan_at_source
@@ -200,14 +201,20 @@ def run_network_scan(args: argparse.Namespace) -> int:
         amp = _number(args.amplitude, "--amplitude", 0, 0.2)
         out = prepare_out_dir(args.out, args.force, expected=(SCAN_FILE,))
         nsys = build_network_system(net, {"model.include_stator_resistance": True})
+        try:
+            executor = make_executor(serial=args.serial, scheduler=args.scheduler,
+                                     n_workers=args.workers)
+        except ValueError as exc:
+            raise ParameterError(str(exc)) from None
         t0 = time.perf_counter()
-        sc = scan_at_source(nsys, srcs[0], f, amplitude_pu=amp)
+        sc = scan_at_source(nsys, srcs[0], f, amplitude_pu=amp, executor=executor)
         wall = time.perf_counter() - t0
-    except (ParameterError, NoOperatingPointError) as exc:
+    except (ParameterError, NoOperatingPointError, ExecutorError) as exc:
         return fail(str(exc), args.json)
     ym = rest_admittance(nsys, srcs[0], sc.f_hz)
     err = np.linalg.norm(sc.y - ym, axis=(1, 2)) / np.linalg.norm(ym, axis=(1, 2))
     d = {"network": net.name, "bus": sc.bus, "source": sc.source, "wall_s": wall,
+         "executor": getattr(executor, "description", "serial"),
          "frame": "sequence frame of the nodal model: channel 1 at f_1 + f, channel 2 the "
                   "conjugate at f_1 - f (stationary); admittance into the network from the "
                   "bus, source removed, p.u. system base",

@@ -95,8 +95,9 @@ def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
     amplitude_pu : tone amplitude [p.u.] (small signal).
     settle_s : time from the tone's start to the window [s].
     periods : whole periods of f in the fit window (at least 0.1 s).
-    executor : an executor of :mod:`dfiglab.executors` (default: serial, in this process);
-        the 2 n runs are independent tasks (the same results on any executor).
+    executor : an executor of :mod:`dfiglab.executors`, not yet entered (default: serial,
+        in this process); the 2 n runs are independent tasks (the same results on any
+        executor). The scan enters and closes it.
     """
     from dfiglab.executors import SerialExecutor
     pu = nsys.pu
@@ -114,12 +115,13 @@ def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
     tasks = [(k, float(fk), which) for k, fk in enumerate(f) for which in (0, 1)]
     cols: dict[tuple[int, int], tuple] = {}
     ex = SerialExecutor() if executor is None else executor
-    for out in ex.map_unordered(_scan_run, tasks, nsys, options, s_idx, float(amplitude_pu),
-                                float(settle_s), int(periods)):
-        if out.error is not None:
-            raise ParameterError(f"scan run {out.task}: {out.error}")
-        k, which, vc, ic = out.result
-        cols[(k, which)] = (vc, ic)
+    with ex:                           # as dfiglab.scan.frequency_scan: the scan owns it
+        for out in ex.map_unordered(_scan_run, tasks, nsys, options, s_idx,
+                                    float(amplitude_pu), float(settle_s), int(periods)):
+            if out.error is not None:
+                raise ParameterError(f"scan run {out.task}: {out.error}")
+            k, which, vc, ic = out.result
+            cols[(k, which)] = (vc, ic)
     y = np.empty((f.size, 2, 2), complex)
     for k in range(f.size):
         v = np.array([cols[(k, 0)][0], cols[(k, 1)][0]]).T
