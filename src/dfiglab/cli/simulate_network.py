@@ -207,7 +207,8 @@ def run_network_scan(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise ParameterError(str(exc)) from None
         t0 = time.perf_counter()
-        sc = scan_at_source(nsys, srcs[0], f, amplitude_pu=amp, executor=executor)
+        sc = scan_at_source(nsys, srcs[0], f, amplitude_pu=amp, executor=executor,
+                            tones_per_run=args.tones_per_run or 1)
         wall = time.perf_counter() - t0
     except (ParameterError, NoOperatingPointError, ExecutorError) as exc:
         return fail(str(exc), args.json)

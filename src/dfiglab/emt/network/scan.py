@@ -19,7 +19,8 @@ import numpy as np
 
 from dfiglab.params import ParameterError
 
-__all__ = ["NetworkScan", "scan_at_source", "rest_admittance", "MAX_SCAN_FREQUENCIES"]
+__all__ = ["NetworkScan", "scan_at_source", "rest_admittance", "plan_tone_groups",
+           "MAX_SCAN_FREQUENCIES"]
 
 MAX_SCAN_FREQUENCIES = 200
 
@@ -35,56 +36,104 @@ class NetworkScan:
     source: str
 
 
-def _fit(t: np.ndarray, x: np.ndarray, f: float, f1: float, slow_order: int = 2
-         ) -> tuple[complex, complex]:
-    """(A, B) of x = A e^{j w t} + B e^{-j w t} + slow terms, by least squares: a
-    polynomial of degree ``slow_order`` in t at 0 Hz (the operating point and its slow drift)
-    and at -f_1 (the stator flux's decaying "DC offset" of the stationary frame, which the
-    injection's start excites; as :func:`dfiglab.scan._phasors_ls`)."""
-    w = 2 * np.pi * f
+def _fit(t: np.ndarray, x: np.ndarray, f, f1: float, slow_order: int = 2) -> np.ndarray:
+    """(n, 2) amplitudes (A_k, B_k) of x = sum_k A_k e^{j w_k t} + B_k e^{-j w_k t} + slow
+    terms, by least squares over the tones ``f`` [Hz]: a polynomial of degree
+    ``slow_order`` in t at 0 Hz (the operating point and its slow drift) and at -f_1 (the
+    stator flux's decaying "DC offset" of the stationary frame, which the injection's start
+    excites; as :func:`dfiglab.scan._phasors_ls`)."""
+    w = 2 * np.pi * np.atleast_1d(np.asarray(f, float))
     tau = (t - t.mean()) / (t[-1] - t[0])
     rot = np.exp(-2j * np.pi * f1 * t)
     slow = [tau ** k for k in range(slow_order + 1)]
-    m = np.column_stack([np.exp(1j * w * t), np.exp(-1j * w * t)] + slow
-                        + [rot * p for p in slow])
+    cols = [e for wk in w for e in (np.exp(1j * wk * t), np.exp(-1j * wk * t))]
+    m = np.column_stack(cols + slow + [rot * p for p in slow])
     c = np.linalg.lstsq(m, x, rcond=None)[0]
-    return complex(c[0]), complex(c[1])
+    return c[:2 * w.size].reshape(w.size, 2)
+
+
+def _window_s(group, periods: int) -> float:
+    """Fit window of a group of tones [s]: ``periods`` periods of its lowest frequency, at
+    least 0.1 s, and 4 / (the closest spacing of its lines) so that the least squares
+    separates them."""
+    lines = _lines(group)
+    gap = min((abs(a - b) for i, a in enumerate(lines) for b in lines[i + 1:]), default=np.inf)
+    return float(max(0.1, periods / min(group), 4.0 / gap if np.isfinite(gap) else 0.0))
+
+
+def _lines(group) -> list[float]:
+    """The common-frame frequencies a group measures: +f_k and -f_k per tone [Hz]."""
+    return [x for fk in group for x in (fk, -fk)]
+
+
+def plan_tone_groups(f_hz, f1_hz: float, tones_per_run: int, resolution_hz: float = 2.0
+                     ) -> list[tuple[float, ...]]:
+    """Frequencies grouped for multi-tone runs (at most ``tones_per_run`` per run), greedily
+    in rising order, so that in a group no measured line (+-f_k in the common frame) lies
+    within ``resolution_hz`` of another line, of the slow terms (0 and -f_1, the operating
+    point and the stator's offset) or of a second-order product of the group's lines
+    (+-f_i +- f_j, the mirrors of the non-linearity)."""
+    groups: list[list[float]] = []
+    for fk in sorted(float(x) for x in f_hz):
+        for g in groups:
+            if len(g) < tones_per_run and _compatible(g + [fk], f1_hz, resolution_hz):
+                g.append(fk)
+                break
+        else:
+            groups.append([fk])
+    return [tuple(g) for g in groups]
+
+
+def _compatible(group, f1: float, res: float) -> bool:
+    """No line of ``group`` within ``res`` of another, of 0 or -f_1, or of a second-order
+    product +-f_i +- f_j."""
+    lines = _lines(group)
+    products = [a + b for i, a in enumerate(lines) for b in lines[i:]]
+    forbidden = [0.0, -f1] + [q for q in products if abs(q) > 1e-9]
+    for i, a in enumerate(lines):
+        if any(abs(a - b) < res for b in lines[i + 1:]) or any(abs(a - q) < res
+                                                                for q in forbidden):
+            return False
+    return True
 
 
 def _scan_run(nsys, options, source_index: int, amplitude_pu: float, settle_s: float,
               periods: int, task: tuple) -> tuple:
-    """One injection run of a scan: ``task`` = (point k, dq f [Hz], which 0/1: the tone at
-    f_1 + f or f_1 - f) -> (k, which, [A_v, conj B_v], [A_i, conj B_i]). A module-level
-    function of picklable arguments, so that any executor can run it."""
+    """One injection run of a scan: ``task`` = (group g, its dq frequencies [Hz], which
+    0/1: the tones at f_1 + f or at f_1 - f) -> (g, which, (n, 2) [A_v, conj B_v],
+    (n, 2) [A_i, conj B_i]). A module-level function of picklable arguments, so that any
+    executor can run it."""
     from dfiglab.emt.network.simulate import Channels, simulate_network
-    k, fk, which = task
+    g, group, which = task
     pu = nsys.pu
     j = pu.source_emf[source_index][0]
     br = pu.branches[j]
     bus = pu.bus_names[br.a]
     f1 = pu.f1_hz
     t0 = 0.01
-    dur = t0 + settle_s + max(0.1, periods / fk)
-    f_stat = f1 + fk if which == 0 else f1 - fk
+    dur = t0 + settle_s + _window_s(group, periods)
+    tones = tuple((source_index, f1 + fk if which == 0 else f1 - fk, amplitude_pu, t0)
+                  for fk in group)
     r = simulate_network(nsys, dur, options=options,
                          channels=Channels((), (bus,), (f"source.{br.name}",)),
-                         injection=((source_index, f_stat, amplitude_pu, t0),))
+                         injection=tones)
     if r.diverged:
-        raise ParameterError(f"scan at {fk:g} Hz: the run diverged ({r.message}); the scan "
+        raise ParameterError(f"scan at {group} Hz: the run diverged ({r.message}); the scan "
                              "needs a stable network")
     m = r.t_s >= t0 + settle_s
     t = r.t_s[m]
     v = r.buses.column(f"{bus}.v_d")[m] + 1j * r.buses.column(f"{bus}.v_q")[m]
     i = -(r.branches.column(f"source.{br.name}.i_d")[m]
           + 1j * r.branches.column(f"source.{br.name}.i_q")[m])
-    av, bv = _fit(t, v, fk, f1)
-    ai, bi = _fit(t, i, fk, f1)
-    return k, which, [av, np.conj(bv)], [ai, np.conj(bi)]
+    cv, ci = _fit(t, v, group, f1), _fit(t, i, group, f1)
+    cv[:, 1] = np.conj(cv[:, 1])
+    ci[:, 1] = np.conj(ci[:, 1])
+    return g, which, cv, ci
 
 
 def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
                    settle_s: float = 0.3, periods: int = 10, options=None,
-                   executor=None) -> NetworkScan:
+                   executor=None, tones_per_run: int = 1) -> NetworkScan:
     """Scan the network at the bus of ``source`` (a source of the network file).
 
     Parameters
@@ -92,12 +141,15 @@ def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
     nsys : NetworkSystem (R_s kept).
     source : name of the source whose EMF carries the tones; the scan is at its bus.
     f_hz : dq frequencies [Hz], each > 0 and != f_1 (n <= :data:`MAX_SCAN_FREQUENCIES`).
-    amplitude_pu : tone amplitude [p.u.] (small signal).
-    settle_s : time from the tone's start to the window [s].
-    periods : whole periods of f in the fit window (at least 0.1 s).
+    amplitude_pu : tone amplitude [p.u.] (small signal), per tone.
+    settle_s : time from the tones' start to the window [s].
+    periods : whole periods of the lowest frequency of a run in its fit window (and at
+        least 0.1 s and 4 / the closest spacing of its lines).
     executor : an executor of :mod:`dfiglab.executors`, not yet entered (default: serial,
-        in this process); the 2 n runs are independent tasks (the same results on any
+        in this process); the runs are independent tasks (the same results on any
         executor). The scan enters and closes it.
+    tones_per_run : frequencies per pair of runs (multi-tone), grouped by
+        :func:`plan_tone_groups` so that no line meets another, a mirror or a product.
     """
     from dfiglab.executors import SerialExecutor
     pu = nsys.pu
@@ -109,10 +161,15 @@ def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
     f = np.atleast_1d(np.asarray(f_hz, float))
     f1 = pu.f1_hz
     if f.size > MAX_SCAN_FREQUENCIES or not np.all(np.isfinite(f)) or np.any(f <= 0) \
-            or np.any(np.isclose(f, f1)):
-        raise ParameterError(f"f_hz: 1 to {MAX_SCAN_FREQUENCIES} finite dq frequencies > 0 "
-                             f"and != f_1 = {f1:g} Hz")
-    tasks = [(k, float(fk), which) for k, fk in enumerate(f) for which in (0, 1)]
+            or np.any(np.isclose(f, f1)) or np.unique(f).size != f.size:
+        raise ParameterError(f"f_hz: 1 to {MAX_SCAN_FREQUENCIES} distinct finite dq "
+                             f"frequencies > 0 and != f_1 = {f1:g} Hz")
+    if isinstance(tones_per_run, bool) or not isinstance(tones_per_run, int) \
+            or not 1 <= tones_per_run <= 32:
+        raise ParameterError(f"--tones-per-run: expected an integer in [1, 32], got "
+                             f"{tones_per_run!r}")
+    groups = plan_tone_groups(f, f1, tones_per_run)
+    tasks = [(g, grp, which) for g, grp in enumerate(groups) for which in (0, 1)]
     cols: dict[tuple[int, int], tuple] = {}
     ex = SerialExecutor() if executor is None else executor
     with ex:                           # as dfiglab.scan.frequency_scan: the scan owns it
@@ -120,13 +177,15 @@ def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
                                     float(amplitude_pu), float(settle_s), int(periods)):
             if out.error is not None:
                 raise ParameterError(f"scan run {out.task}: {out.error}")
-            k, which, vc, ic = out.result
-            cols[(k, which)] = (vc, ic)
-    y = np.empty((f.size, 2, 2), complex)
-    for k in range(f.size):
-        v = np.array([cols[(k, 0)][0], cols[(k, 1)][0]]).T
-        i = np.array([cols[(k, 0)][1], cols[(k, 1)][1]]).T
-        y[k] = i @ np.linalg.inv(v)
+            g, which, cv, ci = out.result
+            cols[(g, which)] = (cv, ci)
+    y_of: dict[float, np.ndarray] = {}
+    for g, grp in enumerate(groups):
+        for n, fk in enumerate(grp):
+            v = np.array([cols[(g, 0)][0][n], cols[(g, 1)][0][n]]).T
+            i = np.array([cols[(g, 0)][1][n], cols[(g, 1)][1][n]]).T
+            y_of[fk] = i @ np.linalg.inv(v)
+    y = np.array([y_of[float(fk)] for fk in f])
     j = pu.source_emf[s_idx][0]
     return NetworkScan(f, y, pu.bus_names[pu.branches[j].a], source)
 
