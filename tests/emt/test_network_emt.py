@@ -330,3 +330,26 @@ def test_multi_tone_scan_agrees_with_single_tone_in_fewer_runs():
     ym = rest_admittance(nsys, "grid", f)
     rel = lambda a, b: np.linalg.norm(a - b, axis=(1, 2)) / np.linalg.norm(b, axis=(1, 2))  # noqa: E731
     assert np.all(rel(multi.y, single.y) < 0.01) and np.all(rel(multi.y, ym) < 0.01)
+
+
+def test_any_event_text_parses_or_is_refused_by_name():
+    """Property: whatever the text, parse_event returns a well-formed event or raises a
+    ParameterError naming --event (never another exception)."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    words = st.sampled_from(["t=0.5", "t=-1", "t=nan", "t=1e400", "line.L2.open",
+                             "turbine.T1.trip", "source.grid.phase=5", "=", ".", "t=",
+                             "turbine.*.operating.p_ref_pu=-0.5", "x.y.z=[1,2]", "\x00"])
+
+    @settings(max_examples=200, deadline=None)
+    @given(st.one_of(st.text(max_size=80), st.lists(words, max_size=4).map(" ".join)))
+    def check(text):
+        try:
+            t, kind, name, what, _ = parse_event(text)
+        except ParameterError as exc:
+            assert str(exc).startswith("--event")
+        else:
+            assert t >= 0 and kind and name and what
+
+    check()
