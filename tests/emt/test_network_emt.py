@@ -303,6 +303,7 @@ def test_cli_scan_network_at_a_bus(tmp_path, capsys):
     assert "'mv' has no source" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_scan_on_two_processes_is_the_serial_scan():
     """The scan's runs are independent tasks: on a 2-process executor the admittance is
     bit for bit the serial one."""
@@ -315,6 +316,7 @@ def test_scan_on_two_processes_is_the_serial_scan():
     np.testing.assert_array_equal(par.y, serial.y)
 
 
+@pytest.mark.slow
 def test_multi_tone_scan_agrees_with_single_tone_in_fewer_runs():
     """Four frequencies in two pairs of runs (plan_tone_groups keeps lines, mirrors and
     second-order products apart): within 1 % of the single-tone scan and of the nodal model
