@@ -190,9 +190,13 @@ def test_one_turbine_network_with_the_gsc_is_the_single_turbine_simulator(sets):
         assert np.max(np.abs(ts.column(name) - ref.timeseries.column(name))) <= 1e-11 * scale, name
 
 
-def test_outer_loops_are_refused_by_name():
-    case, nsys = _one_turbine({"outer.enabled": True, "grid.scr": 3.0})
-    with pytest.raises(ParameterError, match="turbine.T1: outer.enabled"):
+@pytest.mark.parametrize("sets, named", [
+    ({"outer.enabled": True}, "outer.enabled"),
+    ({"drive_train.enabled": True}, "drive_train.enabled"),
+    ({"current_control.decoupling": "feed_forward"}, "current_control.decoupling")])
+def test_turbine_options_without_a_network_kernel_are_refused_by_name(sets, named):
+    case, nsys = _one_turbine({**sets, "grid.scr": 3.0})
+    with pytest.raises(ParameterError, match=f"turbine.T1: {named}"):
         simulate_network(nsys, 0.1)
 
 

@@ -4,8 +4,8 @@ turbines' parameter rows (:func:`dfiglab.emt.model.pack_params` with the network
 grid) and the initial state at the load-flow operating point (docs/networks.md).
 
 What the network EMT cannot simulate is refused by name before anything runs: the outer
-loops of a turbine (their kernel is single-turbine only so far), a branch without
-inductance (its current would be algebraic).
+loops, the drive train and the RSC decoupling of a turbine, a branch without inductance (its
+current would be algebraic).
 """
 
 from __future__ import annotations
@@ -70,6 +70,18 @@ class NetworkArrays:
 
 
 def _check_turbine(name: str, case) -> None:
+    """Refuse, by name, the turbine options the network kernel has no model of (the
+    single-turbine simulator refuses them too, or simulates them with its own kernel)."""
+    drive = getattr(case, "drive_train", None)
+    if drive is not None and drive.enabled:
+        raise UnsupportedElementError(
+            f"simulate --network: turbine.{name}: drive_train.enabled has no network "
+            "time-domain model; allowed false")
+    control = getattr(case, "current_control", None)
+    if control is not None and getattr(control, "decoupling", "none") != "none":
+        raise UnsupportedElementError(
+            f"simulate --network: turbine.{name}: current_control.decoupling has no network "
+            "time-domain model; allowed 'none'")
     if case.outer.enabled:
         raise UnsupportedElementError(
             f"simulate --network: turbine.{name}: outer.enabled has no network time-domain "
