@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dfiglab.emt.gsc_steps import gsc_control, gsc_frame, hold_through_delay, machine_currents
-from dfiglab.emt.jit import jit
+from dfiglab.emt.jit import JIT_FLAGS, jit
 from dfiglab.emt.kernels import pll_frame_gains
 from dfiglab.emt.layout import (
     C_EA_D,
@@ -326,6 +326,14 @@ def _fingerprint(fns) -> str:
     return h.hexdigest()[:12]
 
 
+def _inline(fn):
+    """A copy of the numba function (or plain function) ``fn`` that numba inlines into its
+    callers (``inline="always"``, at the IR level); not cached on its own (its callers are)."""
+    from numba import njit
+    py = getattr(fn, "py_func", fn)
+    return njit(**dict(JIT_FLAGS, cache=False), inline="always")(py)
+
+
 def network_kernels_for(steps: tuple) -> NetworkKernels:
     """The network kernels with the PLL steps ``steps`` = ((rhs, sample), ...) in the slots
     0, 1, 2 (at most :data:`~dfiglab.emt.network.layout.N_PLL_SLOTS`; unused slots repeat
@@ -344,14 +352,27 @@ def network_kernels_for(steps: tuple) -> NetworkKernels:
             gsc_control, gsc_frame]
         tag = _fingerprint(callees + templates)
         ns = {**gp, **g}
+        # the steps of other modules as inlined copies: a call between separately compiled
+        # (and disk-cached) functions with array arguments costs ~70 ns and the plant
+        # makes dozens per right-hand side
         for k, (rhs, sample) in enumerate(steps):
-            ns[f"PLL_RHS_{k}"], ns[f"PLL_SAMPLE_{k}"] = rhs, sample
+            ns[f"PLL_RHS_{k}"], ns[f"PLL_SAMPLE_{k}"] = _inline(rhs), _inline(sample)
+        for fn in (machine_currents, hold_through_delay, pll_frame_gains, wrap_angle,
+                   solve_factored, gsc_control, gsc_frame):
+            ns[fn.__name__] = _inline(fn)
         for tmpl in templates:
             name = tmpl.__name__
             fn = _pytypes.FunctionType(tmpl.__code__, ns, tmpl.__name__, tmpl.__defaults__)
-            fn.__qualname__ = f"network{name}__{tag}"
+            fn.__qualname__ = f"network{name}__{tag}i"
             fn.__doc__ = tmpl.__doc__
             fn.__module__ = __name__
-            ns[name] = jit()(fn)
-        _KERNELS[steps] = NetworkKernels(ns["_network_rhs"], ns["_run_samples"])
+            # the sample loop is compiled (and cached) with every other template inlined;
+            # the right-hand side is also compiled alone (for tests and benchmarks)
+            ns[name] = jit()(fn) if name == "_run_samples" else _inline(fn)
+            if name == "_network_rhs":
+                alone = _pytypes.FunctionType(tmpl.__code__, ns, name, tmpl.__defaults__)
+                alone.__qualname__ = f"network_rhs_alone__{tag}i"
+                alone.__module__ = __name__
+                rhs_alone = jit()(alone)
+        _KERNELS[steps] = NetworkKernels(rhs_alone, ns["_run_samples"])
     return _KERNELS[steps]
