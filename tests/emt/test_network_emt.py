@@ -166,7 +166,7 @@ def test_event_grammar():
 
 def test_output_size_is_refused_before_the_run():
     nsys = build_network_system(_farm(1, 2, 0.0), RS)
-    with pytest.raises(ParameterError, match="MiB"):
+    with pytest.raises(ParameterError, match="MB"):
         simulate_network(nsys, 1.0, max_record_bytes=1e5)
 
 
@@ -261,7 +261,7 @@ def test_cli_simulate_network_with_scenario_file_and_events(tmp_path, capsys):
     # refusals: one line, exit 2, before anything runs
     for argv, named in ([["--event", "t=0.1 line.zz.open"], "line 'zz'"],
                         [["--channels", "bus.nope"], "bus 'nope'"],
-                        [["--duration", "50", "--channels", "all"], "MiB"]):
+                        [["--duration", "50", "--channels", "all"], "--max-output-mb"]):
         assert main(["simulate", "--network", str(farm), "--out", str(tmp_path / "o2"),
                      *argv]) == 2
         assert named in capsys.readouterr().err

@@ -21,7 +21,6 @@ SUMMARY = "summary.json"
 SCENARIO_KEYS = ("duration_s", "decimation", "channels", "substeps", "event")
 """Keys of a network scenario file (docs/networks.md)."""
 DEFAULT_DURATION_S = 1.0
-MAX_RECORD_MIB = 512.0
 
 
 def add_network_arguments(p) -> None:
@@ -32,16 +31,12 @@ def add_network_arguments(p) -> None:
                    help="a timed event, repeatable: 't=0.5 line.L2.open' (close, bypass, "
                         "insert), 't=1 turbine.T1.trip', 't=1 turbine.T1.operating.p_ref_pu"
                         "=-0.5', 't=1 source.grid.phase=10', 't=1 source.grid.voltage=0.9'")
-    g.add_argument("--channels", default=None, metavar="LIST",
-                   help="what to record, comma separated: turbine.NAME, bus.NAME, "
-                        "<kind>.NAME (a branch), or all (default: the buses without "
-                        "turbines, each string's head turbine, the branches between them)")
     g.add_argument("--duration", type=float, default=None, metavar="S",
                    help=f"simulated time [s] (default: the scenario's, else "
                         f"{DEFAULT_DURATION_S:g})")
-    g.add_argument("--max-record-mib", type=float, default=MAX_RECORD_MIB, metavar="MIB",
-                   help=f"refuse a run whose records exceed this [MiB] (default "
-                        f"{MAX_RECORD_MIB:g})")
+    # --channels and --max-output-mb are the simulate command's: with --network, --channels
+    # takes turbine.NAME, bus.NAME, <kind>.NAME or all (default: a small set, see
+    # docs/networks.md) and --max-output-mb bounds the records' memory
 
 
 def _scenario(path: str | None) -> dict:
@@ -127,14 +122,17 @@ def run_network(args: argparse.Namespace) -> int:
             raise ParameterError(f"--decimation: expected an integer >= 1, got {dec!r}")
         options = SimOptions(substeps=scen.get("substeps", 2),
                              pll=args.pll if args.pll is not None else None)
-        channels = _channels(args.channels if args.channels is not None
+        from dfiglab.cli.simulate import DEFAULT_CHANNELS
+        from dfiglab.io.output_size import DEFAULT_MAX_OUTPUT_MB
+        given = getattr(args, "channels", None)
+        channels = _channels(given if given not in (None, DEFAULT_CHANNELS)
                              else scen.get("channels"), nsys)
         formats = parse_formats(args.format, "waveforms", "csv,npz")
-        mib = _number(args.max_record_mib, "--max-record-mib", 0, 1e6)
+        max_mb = getattr(args, "max_output_mb", None) or DEFAULT_MAX_OUTPUT_MB
         out = prepare_out_dir(args.out, args.force, expected=(SUMMARY, "waveforms.csv"))
         result = simulate_network(nsys, duration, actions=actions, options=options,
                                   decimation=dec, channels=channels,
-                                  max_record_bytes=mib * 1024**2)
+                                  max_record_bytes=max_mb * 1e6)
     except (ParameterError, NoOperatingPointError) as exc:
         return fail(str(exc), args.json)
     ts = _combined(result)

@@ -312,6 +312,10 @@ def assemble(nsys, options: SimOptions | None = None) -> NetworkArrays:
     v_lf = np.asarray(nsys.loadflow.voltages, complex)
     for tm in nsys.turbines:
         name = tm.turbine.name
+        if getattr(tm, "measured", False) or tm.case is None:
+            raise UnsupportedElementError(
+                f"simulate --network: device.{name}: a measured device (a tabulated "
+                "admittance) has no time-domain model; allowed: turbines with a case")
         _check_turbine(name, tm.case)
         try:
             case = simulation_case(tm.case, options)

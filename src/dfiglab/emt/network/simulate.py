@@ -112,9 +112,8 @@ def estimate_network_run(n_samples: int, decimation: int, channels_sizes: tuple[
     if nbytes > max_bytes:
         raise ParameterError(
             f"--channels/--decimation: {nt} turbines, {nbus} buses, {nbr} branches over "
-            f"{rows:.3g} rows is about {nbytes / 1024**2:.0f} MiB (limit "
-            f"{max_bytes / 1024**2:.0f} MiB): record fewer channels, raise --decimation or "
-            "shorten the run")
+            f"{rows:.3g} rows is about {nbytes / 1e6:.0f} MB (limit {max_bytes / 1e6:.0f} MB, "
+            "--max-output-mb): record fewer channels, raise --decimation or shorten the run")
     return int(nbytes)
 
 
