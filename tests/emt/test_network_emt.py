@@ -359,3 +359,25 @@ def test_any_event_text_parses_or_is_refused_by_name():
             assert t >= 0 and kind and name and what
 
     check()
+
+
+def test_a_measured_device_is_refused_by_name(tmp_path):
+    """A tabulated admittance (``[[device]]``, network/measured.py) has no time-domain
+    model: refused before anything runs, naming it."""
+    import math
+
+    from dfiglab.frames import sequence_to_dq
+    from dfiglab.io.table_csv import write_response_table
+    f = np.linspace(-2000.0, 2000.0, 8001)
+    w1, r, lpu = 2 * math.pi * 50, 0.05, 0.1 / (2 * math.pi * 50)
+    seq = np.zeros((f.size, 2, 2), complex)
+    seq[:, 0, 0] = 1 / (r + 1j * (2 * math.pi * f + w1) * lpu)
+    seq[:, 1, 1] = 1 / (r + 1j * (2 * math.pi * f - w1) * lpu)
+    path = write_response_table(tmp_path / "rl.csv", f, sequence_to_dq(seq), "dq",
+                                quantity="admittance")
+    data = tomllib.loads(farm_template(1, 2, 0.0))
+    data["device"] = [{"name": "RL", "bus": "b1_2", "file": str(path), "base_power_mva": 1.0,
+                       "open_loop_rhp_poles": 0}]
+    nsys = build_network_system(network_from_dict(data), RS)
+    with pytest.raises(ParameterError, match="device.RL: a measured device"):
+        simulate_network(nsys, 0.1)
