@@ -115,6 +115,9 @@ class NetworkModel:
     owners: tuple[str, ...]
     buses: tuple[str, ...]
     f1_hz: float
+    max_alike: int = 1
+    """The largest number of turbines sharing a case and an operating point (their
+    symmetric positions can give eigenvalues of that multiplicity minus one)."""
 
 
 def network_model(nsys) -> NetworkModel:
@@ -180,7 +183,9 @@ def network_model(nsys) -> NetworkModel:
         owners += [f"turbine.{tm.turbine.name}"] * ns
         buses += [tm.turbine.bus] * ns
         row += ns
-    return NetworkModel(e, a, tuple(names), tuple(owners), tuple(buses), pu.f1_hz)
+    groups = list(nsys.groups) or list(range(len(nsys.turbines)))
+    alike = max((groups.count(g) for g in set(groups)), default=1)
+    return NetworkModel(e, a, tuple(names), tuple(owners), tuple(buses), pu.f1_hz, alike)
 
 
 @dataclass(frozen=True)
