@@ -60,13 +60,15 @@ MAX_SHIFTS = 200
 MAX_DIM = 2400
 """Bound on the Krylov space of one shift (memory n x MAX_DIM complex, a dense eig of it)."""
 STALL_BLOCKS = 16
-MAX_CLUSTERS = 8
+MAX_CLUSTERS = 16
 """A shift whose disk stops growing short of the strip after STALL_BLOCKS blocks shifts
 into the cluster that stalls it (at most MAX_CLUSTERS times)."""
 SPLIT_DEPTH = 4
 """A strip too wide for the Krylov spaces is halved at most this many times (16 strips)."""
 DENSE_MAX_STATES = 400
 """Up to this many states ``method="auto"`` uses the dense QZ (faster there)."""
+REACH = 4
+"""A shift's Krylov space grows until its disk reaches REACH x the strip's half-width (or stops growing)."""
 TOL = 1e-10
 """Relative residual |S x - theta x| / |theta| at which a Ritz pair is accepted."""
 
@@ -111,7 +113,8 @@ def _krylov(lu, e_diag, sigma, p, d_max, h, rng, solved=(), stall=0):
     shift is cheaper than resolving it from here). Ritz values inside a ``solved`` disk
     (centre, radius: every eigenvalue there found by another shift) do not limit r. With
     ``stall`` (blocks): stop there when r stops growing below 1.05 h and return the
-    nearest unresolved Ritz value as ``centre`` (a cluster to shift into), else None."""
+    unresolved Ritz values within 1.2 h, nearest first, as ``centre`` (clusters to shift
+    into), else None."""
     from scipy.linalg import eig
     n = e_diag.size
 
@@ -183,9 +186,9 @@ def _krylov(lu, e_diag, sigma, p, d_max, h, rng, solved=(), stall=0):
             r = 0.0
         keep = good[dist < r]
         lam, x = ritz[keep], (q[:, :k] @ y[:, keep])
-        centre = complex(ritz[bad[0]]) if bad.size else None
+        centre = ritz[bad[1.0 / np.abs(theta[bad]) < 1.2 * h]] if bad.size else None
         growing = r_raw >= 1.25 * r_prev
-        if not np.isfinite(r) or (r > 1.05 * h and (r > 4 * h or not growing)):
+        if not np.isfinite(r) or (r > 1.05 * h and (r > REACH * h or not growing)):
             centre = None
             break
         if stall and j + 1 >= stall and not growing and r <= 1.05 * h:
@@ -316,6 +319,16 @@ def _search(model, n_modes, re_min, re_max, f_max_hz, block, dim, seed) -> Least
     return LeastDamped(modes, strip, (re_min, re_max, f_max_hz), tuple(shifts), p)
 
 
+def _uncovered(spans) -> float:
+    """The lowest Im s >= 0 outside every interval of ``spans``."""
+    u = 0.0
+    for lo, hi in sorted(spans):
+        if lo > u:
+            break
+        u = max(u, hi)
+    return u
+
+
 class _Short(Exception):
     """A shift's disk does not reach across the strip: the strip is split."""
 
@@ -344,40 +357,42 @@ def _cover_line(a, e_diag, lo, hi, w_max, p, dim, rng):
     """Shifts on the line Re s = (lo + hi) / 2 from Im s = 0 up (module docstring)."""
     c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
     found, shifts, solved = [], [], []
-    covered_to = 0.0                          # Im s covered so far (all of the strip below)
-    w = 0.0
-    attempts = 0
-    while covered_to < w_max:
-        attempts += 1
-        if len(shifts) >= MAX_SHIFTS or attempts > 2 * MAX_SHIFTS:
+    spans: list[tuple[float, float]] = []     # Im s intervals of the strip covered
+    w, guess = 0.0, 0.0
+    while True:
+        u = _uncovered(spans)                 # the lowest Im s not covered yet
+        if u > w_max:
+            break
+        if len(shifts) >= MAX_SHIFTS:
             raise AnalysisError(f"least-damped modes: more than {MAX_SHIFTS} shifts needed "
                                 f"to cover Im s <= {w_max:g} 1/s; narrow the band")
         lu, sigma = _lu(a, e_diag, complex(c, w))
         lam, x, r, centre = _krylov(lu, e_diag, sigma, p, dim, h, rng, solved, STALL_BLOCKS)
-        for _ in range(MAX_CLUSTERS):
-            if centre is None or r > 1.05 * h:
-                break
-            # a cluster (alike turbines' local modes) stalls this shift: a shift inside it
+        if centre is not None and r <= 1.05 * h:
+            # clusters (alike turbines' local modes) stall this shift: a shift inside each
             # resolves it in a few blocks (its eigenvalues are far apart in 1/(lambda -
-            # sigma)); then this shift is certified around the cluster's disk
-            lu_c, sc = _lu(a, e_diag, centre * (1 + 1e-9) + 1e-9)
-            lam_c, x_c, r_c, _ = _krylov(lu_c, e_diag, sc, p, dim, 1e-3 * h, rng, solved)
-            found.append((lam_c, x_c))
-            solved.append((sc, r_c))
-            lam, x, r, centre = _krylov(lu, e_diag, sigma, p, dim, h, rng, solved,
-                                        STALL_BLOCKS)
+            # sigma)); then this shift is certified around the clusters' disks
+            for _ in range(MAX_CLUSTERS):
+                left = [z for z in centre if all(abs(z - c0) >= r0 for c0, r0 in solved)]
+                if not left:
+                    break
+                lu_c, sc = _lu(a, e_diag, left[0] * (1 + 1e-9) + 1e-9)
+                lam_c, x_c, r_c, _ = _krylov(lu_c, e_diag, sc, p, dim, 1e-3 * h, rng, solved)
+                found.append((lam_c, x_c))
+                solved.append((sc, max(r_c, 0.0)))
+            lam, x, r, centre = _krylov(lu, e_diag, sigma, p, dim, h, rng, solved)
         reach = np.sqrt(max(r * r - h * h, 0.0)) if np.isfinite(r) else np.inf
         if reach == 0.0:
             raise _Short
-        if w - reach > covered_to + 1e-9 * (1 + w):
-            w = 0.5 * (covered_to + w)        # a gap below: a shift in between (bounded)
-            continue
         shifts.append(sigma)
         found.append((lam, x))
-        covered_to = max(covered_to, w + reach)
-        w = covered_to + 0.8 * reach if np.isfinite(reach) else covered_to
-        if not np.isfinite(reach):
-            break
+        spans.append((w - reach, w + reach))
+        u_next = _uncovered(spans)
+        if u_next < w - reach:                # a gap below this disk: a shift in it
+            w = 0.5 * (u_next + w - reach)
+        else:
+            guess = reach if np.isfinite(reach) else guess
+            w = u_next + 0.8 * guess
     lam, vecs = _merge(found)
     return lam, vecs, shifts
 
