@@ -69,6 +69,11 @@ DENSE_MAX_STATES = 400
 """Up to this many states ``method="auto"`` uses the dense QZ (faster there)."""
 REACH = 4
 """A shift's Krylov space grows until its disk reaches REACH x the strip's half-width (or stops growing)."""
+CLUSTER_DISK = 0.25
+"""A cluster's shift certifies at most CLUSTER_DISK x the strip's half-width around it."""
+REAL_TOL = 1e-6
+"""A real eigenvalue found at a complex shift carries a small imaginary part of either sign:
+|Im s| <= REAL_TOL |s| counts as Im s >= 0 (and is made real)."""
 TOL = 1e-10
 """Relative residual |S x - theta x| / |theta| at which a Ritz pair is accepted."""
 
@@ -172,7 +177,7 @@ def _krylov(lu, e_diag, sigma, p, d_max, h, rng, solved=(), stall=0):
             other |= np.abs(ritz - c) < rc
         order = np.argsort(-np.abs(theta))
         bad = order[~ok[order] & ~other[order]]
-        good = order[ok[order] & ~other[order]]
+        good = order[ok[order]]                   # converged: true eigenpairs, kept
         dist = 1.0 / np.abs(theta[good])
         # 0.9: the nearest unresolved Ritz value may sit a little outside its eigenvalue
         r_raw = 0.9 / abs(theta[bad[0]]) if bad.size else np.inf
@@ -288,7 +293,7 @@ def _dense(model, n_modes, re_min, re_max, f_max_hz) -> LeastDamped:
         raise AnalysisError(f"least-damped modes: f_max_hz {f_max_hz} must be > 0")
     md = network_modes(model)
     lam = md.eigenvalues
-    band = (lam.imag >= -1e-9 * np.abs(lam)) & (lam.imag <= 2 * np.pi * f_max_hz)
+    band = (lam.imag >= -REAL_TOL * np.abs(lam)) & (lam.imag <= 2 * np.pi * f_max_hz)
     order = [k for k in np.argsort(-lam.real, kind="stable") if band[k]]
     strip = lam[[k for k in order if re_min <= lam[k].real <= re_max]]
     pick = order[:max(1, n_modes)]
@@ -309,8 +314,9 @@ def _search(model, n_modes, re_min, re_max, f_max_hz, block, dim, seed) -> Least
     rng = np.random.default_rng(seed)
     w_max = 2 * np.pi * f_max_hz
     lam, vecs, shifts = _cover(a, e_diag, re_min, re_max, w_max, p, dim, rng, 0)
-    inside = (lam.real >= re_min) & (lam.real <= re_max) & (lam.imag >= -1e-9 * np.abs(lam)) \
+    inside = (lam.real >= re_min) & (lam.real <= re_max) & (lam.imag >= -REAL_TOL * np.abs(lam)) \
         & (lam.imag <= w_max) & (np.abs(lam) < FINITE_LIMIT_PER_S)
+    lam = np.where(np.abs(lam.imag) <= REAL_TOL * np.abs(lam), lam.real + 0j, lam)
     order = [k for k in np.argsort(-lam.real, kind="stable") if inside[k]]
     strip = lam[order]
     pick = order[:max(1, n_modes)]
@@ -379,7 +385,9 @@ def _cover_line(a, e_diag, lo, hi, w_max, p, dim, rng):
                 lu_c, sc = _lu(a, e_diag, left[0] * (1 + 1e-9) + 1e-9)
                 lam_c, x_c, r_c, _ = _krylov(lu_c, e_diag, sc, p, dim, 1e-3 * h, rng, solved)
                 found.append((lam_c, x_c))
-                solved.append((sc, max(r_c, 0.0)))
+                # its disk only for the cluster (a shift inside a cluster sees the rest of
+                # the spectrum through a start block dominated by the cluster)
+                solved.append((sc, min(max(r_c, 0.0), CLUSTER_DISK * h)))
             lam, x, r, centre = _krylov(lu, e_diag, sigma, p, dim, h, rng, solved)
         reach = np.sqrt(max(r * r - h * h, 0.0)) if np.isfinite(r) else np.inf
         if reach == 0.0:
