@@ -118,3 +118,145 @@ def test_bad_strip_is_refused_by_name(kw, named):
     model = network_model(build_network_system(_farm(1, 1)))
     with pytest.raises(AnalysisError, match=named):
         least_damped_modes(model, method="sparse", **kw)
+
+
+# --- the headline of analyze --network, modes --network, the seeded pole search -----------
+
+def _single_keys():
+    return {"verdict", "verdict_basis", "verdict_disagreement", "oscillations", "margin_deg",
+        "margin_not_applicable_reason", "rhp_pole_mismatch", "model_scope_note"}
+
+
+def test_analyze_network_opens_with_the_single_turbine_headline(tmp_path, capsys):
+    import json
+
+    from dfiglab.cli import main
+    from dfiglab.cli.analyze import analysis_dict
+    from dfiglab.params import PAPER_CASE
+    path = tmp_path / "farm.toml"
+    path.write_text(farm_template(1, 2, 0.3))
+    pade = ["--set", "turbine.*.converter.delay_model=pade"]
+    assert main(["analyze", "--network", str(path), *pade]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("UNSTABLE  (RHP poles: GNC 2 = root search 2 located of 2 by the "
+                             "argument principle = state-space eigenvalues 2)")
+    assert any(line.startswith("least-damped modes (state space, Pade order 3") for line in out)
+    assert main(["analyze", "--network", str(path), "--json", *pade]) == 0
+    d = json.loads(capsys.readouterr().out)
+    from dfiglab.params import with_overrides
+    single = analysis_dict(with_overrides(PAPER_CASE, {"pll.kp_pu": 2.57}), None)
+    assert _single_keys() <= set(d)
+    assert set(d["verdict_basis"]) == set(single["verdict_basis"])
+    assert set(d["least_damped_modes"]) >= set(single["least_damped_modes"])
+    assert set(d["oscillations"][0]) == set(single["oscillations"][0])
+    b = d["verdict_basis"]
+    assert d["verdict"] == "UNSTABLE" and d["verdict_disagreement"] is None
+    assert (b["gnc_closed_loop_rhp_poles"] == b["root_search_rhp_poles_located"]
+            == b["state_space_rhp_eigenvalues"] == 2)
+    # Pade in both: the same model, two solvers (zeros of F, eigenvalues)
+    assert d["rhp_pole_mismatch"] < 1e-8
+    assert d["model_options"]["state_space_delay"] == "Pade order 3 of the delay"
+
+
+def test_network_of_a_case_names_the_oscillation_as_the_single_turbine_headline():
+    from dfiglab.network.headline import network_headline
+    from dfiglab.network.stability import assess_network
+    from dfiglab.params import PAPER_CASE, with_overrides
+    from dfiglab.verdict import headline
+    from tests.network.test_network_stability import _case_net
+    sets = {"pll.kp_pu": 2.57}
+    case = with_overrides(PAPER_CASE, sets)
+    na = assess_network(_case_net(case, sets), state_space=True)
+    h = network_headline(na.system, na.gnc, na.poles, na.state_space, na.state_space_reason)
+    one = headline(case)
+    assert h.verdict == one.verdict == "UNSTABLE"
+    (o,), (o1,) = h.oscillations, one.oscillations
+    assert o.kind == o1.kind == "super-synchronous"
+    # the same mode named by the same channel; the network file rounds the case's grid to
+    # its printed digits, which moves the pole by 1e-3 relative
+    assert abs(o.f_hz - o1.f_hz) < 0.05 and abs(o.mirror_hz - o1.mirror_hz) < 0.05
+    assert abs(o.growth_per_s / o1.growth_per_s - 1) < 2e-3
+
+
+def test_methods_that_disagree_make_the_network_headline_inconclusive():
+    from dataclasses import replace
+
+    from dfiglab.network.headline import network_headline
+    from dfiglab.network.stability import assess_network
+    from dfiglab.verdict import headline_lines
+    na = assess_network(_farm(1, 2, 0.3), state_space=True)
+    ld = na.state_space
+    lost = replace(ld, strip=ld.strip[ld.strip.real <= 0])      # a state space missing a mode
+    h = network_headline(na.system, na.gnc, na.poles, lost)
+    assert h.verdict == "INCONCLUSIVE" and h.stable is None
+    lines = headline_lines(h.as_dict())
+    assert lines[0].startswith("INCONCLUSIVE")
+    assert "!! the methods disagree: GNC 2, root search (located) 2, argument principle 2, " \
+           "state space 0 RHP pole(s)" in lines[1]
+
+
+def test_network_without_a_state_space_says_why():
+    from dfiglab.network.headline import network_headline
+    from dfiglab.network.stability import assess_network
+    net = network_from_dict(apply_sets(tomllib.loads(farm_template(1, 1)),
+                                       [parse_set("turbine.*.gsc.enabled=true")]))
+    na = assess_network(net, poles=False, state_space=True)
+    assert na.state_space is None and "gsc.enabled" in na.state_space_reason
+    d = network_headline(na.system, na.gnc, None, None, na.state_space_reason).as_dict()
+    assert d["verdict_basis"]["state_space_rhp_eigenvalues"] is None
+    assert "gsc.enabled" in d["verdict_basis"]["state_space_not_available_reason"]
+
+
+def test_modes_network_is_labelled_as_the_single_turbine_modes(tmp_path, capsys):
+    import json
+
+    from dfiglab.cli import main
+    path = tmp_path / "farm.toml"
+    path.write_text(farm_template(1, 2, 0.3))
+    assert main(["modes", "--network", str(path), "--json", "--modes", "4"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["source"] == "state space" and d["delay"] == "Pade order 3 of the delay"
+    row = d["modes"][0]
+    assert {"real_per_s", "f_dq_hz", "f_alphabeta_hz", "damping_ratio", "top_states"} <= set(row)
+    assert len(d["modes"]) == 4 and row["real_per_s"] > 0 and d["rhp_modes"] == 2
+    assert abs(sum(t["participation"] for t in row["top_states"])) <= 1.0 + 1e-12
+    assert main(["modes", "--network", str(path), "--modes", "2"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[1] == "verdict: UNSTABLE (2 RHP eigenvalue(s))"
+    assert out[2].startswith("least-damped modes (state space, Pade order 3 of the delay")
+
+
+@pytest.mark.parametrize("seed", [11, 20])
+def test_seeded_pole_search_finds_the_poles_of_the_unseeded_one(seed):
+    from dfiglab.network.stability import _state_space, network_poles
+    nsys = build_network_system(random_network(seed))
+    g = network_gnc(nsys).closed_loop_rhp_poles
+    ld, why = _state_space(nsys)
+    seeded = network_poles(nsys, g, seeds=ld)
+    plain = network_poles(nsys, g)
+    assert seeded.complete and plain.complete and seeded.rhp_count == plain.rhp_count == g
+    rhp = [p.s for p in plain.poles if p.real_per_s > 0]
+    got = np.array([p.s for p in seeded.poles])
+    for z in rhp:                      # the same zeros of the exact F, to Newton's precision
+        assert np.min(np.abs(got - z)) <= 1e-9 * abs(z)
+    assert np.max(np.abs(nsys.characteristic(got))) < 1e-8
+
+
+def test_seeded_pole_search_on_a_strongly_unstable_network():
+    # 12 RHP poles up to 3 kHz (the unseeded search takes minutes here): every one located
+    # from the eigenvalues, each a zero of F and an eigenvalue of the same (Pade) model
+    from dfiglab.network.stability import _state_space, network_poles
+    nsys = build_network_system(random_network(9))
+    g = network_gnc(nsys).closed_loop_rhp_poles
+    ld, why = _state_space(nsys)
+    ps = network_poles(nsys, g, seeds=ld)
+    assert g == 12 and ps.complete and ps.rhp_count == 12
+    eig = np.concatenate([ld.strip, np.conj(ld.strip)])
+    for p in ps.poles:
+        if p.real_per_s > 0:
+            assert np.min(np.abs(eig - p.s)) <= 1e-6 * abs(p.s)
+    z = np.array([p.s for p in ps.poles])
+    h = 1e-7 * (1 + np.abs(z))
+    newton = nsys.characteristic(z) / ((nsys.characteristic(z + h)
+                                        - nsys.characteristic(z - h)) / (2 * h))
+    assert np.max(np.abs(newton) / np.abs(z)) < 1e-10          # zeros of F (|F| scales)

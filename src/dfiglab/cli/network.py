@@ -151,16 +151,24 @@ def network_analysis_dict(net, bus: str | None = None, poles: bool = True,
     """Everything ``network analyze --json`` prints (GNC, poles, participation, load flow;
     ``single``: the one-turbine analysis when the network is the network of a case;
     ``data`` (default: when the network has measured devices): band, margins, passivity)."""
+    from dfiglab.network.headline import network_headline
     from dfiglab.network.stability import assess_network, bus_view
-    na = assess_network(net, poles=poles)
-    d = {"network": net.name, "model_options": na.system.describe(), "stable": na.stable,
-         "gnc": na.gnc.as_dict(), "load_flow": na.system.loadflow.as_dict()}
+    na = assess_network(net, poles=poles, state_space=True)
+    h = network_headline(na.system, na.gnc, na.poles, na.state_space, na.state_space_reason)
+    d = {**h.as_dict(), "network": net.name, "model_options": na.system.describe(),
+         "stable": na.stable, "gnc": na.gnc.as_dict(),
+         "least_damped_modes": h.least_damped_dict(8),
+         "load_flow": na.system.loadflow.as_dict()}
+    d["model_options"]["state_space_delay"] = h.delay
     if bool(net.devices) if data is None else data:     # cli/analyze_data.py
         from dfiglab.cli.analyze_data import network_data_fields
         d.update(network_data_fields(na))
     if na.poles is not None:
         ps = na.poles
-        d.update(closed_loop_poles=[p.as_dict() for p in ps.least_damped(8)],
+        located = [p.as_dict() for p in ps.least_damped(8)]
+        d.update(poles_located_by_root_search=located, closed_loop_poles=located,
+                 pole_search_region={"real_per_s": list(ps.sigma_range),
+                                     "f_max_hz": ps.f_max_hz},
                  closed_loop_rhp_poles_found=ps.rhp_count,
                  closed_loop_rhp_poles_expected=ps.rhp_expected,
                  pole_search_complete=ps.complete,
@@ -184,16 +192,33 @@ def _print_analysis(d: dict) -> None:
 
 
 def _print_verdict(d: dict) -> None:
+    from dfiglab.verdict import headline_lines
+    for line in headline_lines(d):
+        print(line)
     o = d["model_options"]
     g = d["gnc"]
     print(f"network {d['network']}: {o['buses']} buses, {o['turbines']} turbines "
           f"({o['machines']} machines) at {len(o['device_buses'])} buses")
+    print("model options: " + ", ".join(f"{k} {v}" for k, v in o.items()
+                                         if k not in ("device_buses", "network")))
     verdict = "STABLE" if d["stable"] else "UNSTABLE"
     print(f"GNC (det(I + Y_dev Z_net), {g['axis_points']} points): {verdict}: "
           f"{g['encirclements']} encirclement(s), {g['open_loop_rhp_poles']} open-loop RHP "
           f"pole(s), {g['closed_loop_rhp_poles']} closed-loop RHP pole(s)")
+    lm = d["least_damped_modes"]
+    if lm["source"] is None:
+        print(f"least-damped modes not available ({lm['not_available_reason']})")
+    else:
+        sr = lm["search"]
+        print(f"least-damped modes (state space, {lm['delay']}; dq frame; every eigenvalue "
+              f"with Re s in [{sr['covered_real_per_s'][0]:g}, {sr['covered_real_per_s'][1]:g}]"
+              f" 1/s, f <= {sr['covered_f_max_hz']:g} Hz searched):")
+        for p in lm["modes"]:
+            print(f"  {p['real_per_s']:+9.3f} 1/s  {p['f_hz']:+8.2f} Hz (alpha-beta "
+                  f"{p['alphabeta_hz']:+8.2f} Hz)  zeta {p['damping_ratio']:+.4f}")
     if "closed_loop_poles" in d:
-        print(f"closed-loop poles (dq frame): {d['closed_loop_rhp_poles_found']} in the RHP of "
+        print(f"poles located by the root search (dq frame, exact delay): "
+              f"{d['closed_loop_rhp_poles_found']} in the RHP of "
               f"{d['closed_loop_rhp_poles_expected']} expected")
         for p in d["closed_loop_poles"]:
             print(f"  {p['real_per_s']:+10.3f} 1/s  {p['f_hz']:+9.2f} Hz (alpha-beta "
@@ -237,51 +262,74 @@ def analyze_network(args) -> int:
 
 
 def network_modes_dict(net, n_modes: int = 8) -> dict:
-    """State-space modes of a network with per-turbine and per-bus participation."""
+    """State-space modes of a network (the least damped, from
+    :func:`dfiglab.network.sparse_modes.least_damped_modes`) with per-turbine, per-element,
+    per-bus and per-state participation, labelled as ``dfiglab modes`` labels them."""
     import numpy as np
 
     from dfiglab.network.nodal import build_network_system
-    from dfiglab.network.statespace import network_model, network_modes
+    from dfiglab.network.sparse_modes import least_damped_modes
+    from dfiglab.network.statespace import network_model
     nsys = build_network_system(net)
-    md = network_modes(network_model(nsys))
+    model = network_model(nsys)
+    ld = least_damped_modes(model, n_modes=n_modes)
+    md = ld.modes
     lam = md.eigenvalues
-    rows = []
     f1 = nsys.f1_hz
-    # rightmost first, one of each conjugate pair (dq Im s >= 0)
-    order = [k for k in np.argsort(-lam.real, kind="stable") if lam[k].imag >= 0][:n_modes]
-    for k in order:
+    orders = sorted({t.case.converter.pade_order for t in nsys.turbines})
+    delay = "Pade order" + ("s " if len(orders) > 1 else " ") \
+        + ", ".join(map(str, orders)) + " of the delay"
+    rows = []
+    for k in range(lam.size):
         own = md.shares(k, "owners")
-        rows.append({"real_per_s": float(lam[k].real), "f_dq_hz": float(lam[k].imag / 6.283185307179586),
-                     "f_alphabeta_hz": float(lam[k].imag / 6.283185307179586 + f1),
+        p = np.abs(md.participation[k])
+        top = np.argsort(-p)[:3]
+        tot = float(p.sum()) or 1.0
+        rows.append({"real_per_s": float(lam[k].real),
+                     "f_dq_hz": float(lam[k].imag / (2 * np.pi)),
+                     "f_alphabeta_hz": float(lam[k].imag / (2 * np.pi) + f1),
                      "damping_ratio": float(-lam[k].real / abs(lam[k])) if abs(lam[k]) else 1.0,
+                     "top_states": [{"state": model.names[i], "participation": float(p[i] / tot)}
+                                    for i in top],
                      "turbine_participation": {k2: v for k2, v in own.items()
                                                if k2.startswith("turbine.")},
                      "element_participation": dict(list(own.items())[:6]),
                      "bus_participation": dict(list(md.shares(k, "buses").items())[:6])})
-    return {"network": net.name, "n_states": len(md.model.names),
-            "stable": bool(md.rhp.size == 0), "rhp_modes": int(md.rhp.size), "modes": rows}
+    return {"network": net.name, "source": "state space", "delay": delay,
+            "model_options": {**nsys.describe(), "state_space_delay": delay},
+            "n_states": len(model.names), "stable": bool(ld.rhp_count == 0),
+            "rhp_modes": ld.rhp_count, "search": ld.as_dict(), "modes": rows}
 
 
 def modes_network(args) -> int:
     """``modes --network FILE`` / ``network modes FILE``."""
+    from dfiglab.errors import AnalysisError
     try:
         n = getattr(args, "modes", 8)
         if not 1 <= n <= 1000:
             raise ParameterError(f"--modes: {n} is out of range, allowed [1, 1000]")
         d = network_modes_dict(_load(args), n)
-    except (ParameterError, NoOperatingPointError) as exc:
+    except (ParameterError, NoOperatingPointError, AnalysisError) as exc:
         return fail(str(exc), args.json)
     if args.json:
         print_json(d)
         return 0
-    print(f"network {d['network']}: {d['n_states']} states; "
-          + ("STABLE" if d["stable"] else f"UNSTABLE ({d['rhp_modes']} RHP eigenvalue(s))"))
+    o = d["model_options"]
+    print(f"network {d['network']}: {o['buses']} buses, {o['turbines']} turbines; "
+          f"state space, {d['delay']}, {d['n_states']} states")
+    verdict = "STABLE" if d["stable"] else f"UNSTABLE ({d['rhp_modes']} RHP eigenvalue(s))"
+    print(f"verdict: {verdict}")
+    sr = d["search"]
+    print(f"least-damped modes (state space, {d['delay']}; dq frame; every eigenvalue with "
+          f"Re s in [{sr['covered_real_per_s'][0]:g}, {sr['covered_real_per_s'][1]:g}] 1/s, "
+          f"f <= {sr['covered_f_max_hz']:g} Hz searched):")
+    print("   real [1/s]   f_dq [Hz]   f_ab [Hz]     zeta   dominant elements; turbines")
     for m in d["modes"]:
         tb = ", ".join(f"{k.split('.', 1)[1]} {v:.2f}"
                        for k, v in list(m["turbine_participation"].items())[:3])
         el = ", ".join(f"{k} {v:.2f}" for k, v in list(m["element_participation"].items())[:3])
-        print(f"  {m['real_per_s']:+10.3f} 1/s  ab {m['f_alphabeta_hz']:+9.2f} Hz  zeta "
-              f"{m['damping_ratio']:+.4f}  {el}" + (f"; turbines {tb}" if tb else ""))
+        print(f"  {m['real_per_s']:+11.3f} {m['f_dq_hz']:+11.2f} {m['f_alphabeta_hz']:+11.2f} "
+              f"{m['damping_ratio']:+8.4f}   {el}" + (f"; turbines {tb}" if tb else ""))
     return 0
 
 

@@ -219,18 +219,33 @@ class _IdentityGrid:
 
 
 def network_poles(nsys: NetworkSystem, expected: int | None = None, max_rounds: int = 4,
-                  sigma_range: tuple[float, float] = (-300.0, 400.0)):
+                  sigma_range: tuple[float, float] = (-300.0, 400.0), seeds=None):
     """Closed-loop poles of the network: zeros of F located by
     :func:`dfiglab.poles.closed_loop_poles`, in a region (|f| <= 2 kHz first) that grows
     x2.5 in frequency (bounded: ``max_rounds``, up to F_MAX_HZ) until the RHP zeros
     located are as many as ``expected`` (default: the network GNC's count, which samples the
     resonances densely). ``rhp_expected`` is that count, ``complete`` whether it was met;
-    ``sigma_range``: the initial region of Re s [1/s], as for one turbine."""
+    ``sigma_range``: the initial region of Re s [1/s], as for one turbine.
+
+    ``seeds``: the state space's eigenvalues (a
+    :class:`~dfiglab.network.sparse_modes.LeastDamped`: every eigenvalue of its strip),
+    as the single-turbine path uses them: each (and its conjugate) is polished by Newton
+    steps on the exact-delay F (:func:`_seeded`, bounded); when the RHP zeros so found are
+    as many as ``expected`` they are the result (region: the strip searched), else the
+    search above runs as without seeds."""
     from dataclasses import replace
 
     from dfiglab.poles import closed_loop_poles
     if expected is None:
         expected = network_gnc(nsys).closed_loop_rhp_poles
+    if seeds is not None:
+        from dfiglab.admittance import SingularFrequencyError
+        try:
+            ps = _seeded(nsys, seeds)
+        except SingularFrequencyError:            # a seed on a model singularity
+            ps = None
+        if ps is not None and ps.rhp_count == expected:
+            return replace(ps, rhp_expected=expected, complete=True)
     f_max = 2000.0
     ps = None
     for _ in range(max_rounds):
@@ -242,6 +257,47 @@ def network_poles(nsys: NetworkSystem, expected: int | None = None, max_rounds: 
         f_max = min(2.5 * f_max, F_MAX_HZ)
     ps = replace(ps, poles=_polished(nsys, ps.poles))
     return replace(ps, rhp_expected=expected, complete=ps.rhp_count == expected)
+
+
+SEED_ITERATIONS = 40
+"""Bound on the Newton steps from a state-space eigenvalue (linear convergence at a
+multiple zero: alike turbines in symmetric positions)."""
+
+
+def _seeded(nsys: NetworkSystem, ld):
+    """Zeros of the exact-delay F reached by Newton from every eigenvalue of the strip of
+    ``ld`` and its conjugate (vectorised over the seeds still moving; a step larger than
+    1e-3 |s| or not finite drops the seed, which then belongs to no zero of F: a mode F
+    cannot show, or a Pade pole). A zero reached from k seeds is k poles (a multiple zero)."""
+    from dfiglab.poles import Pole, PoleSearch
+    z = np.asarray(ld.strip, complex)
+    z = np.concatenate([z, np.conj(z[np.abs(z.imag) > 0])])
+    f1 = nsys.f1_hz
+    for f_ab in nsys.axis_poles_ab_hz():          # F has a pole there, not a zero
+        p = 2j * np.pi * (f_ab - f1)
+        z = z[np.abs(z - p) > 1e-6 * (1 + abs(p))]
+    alive = np.ones(z.size, bool)
+    done = np.zeros(z.size, bool)
+    for _ in range(SEED_ITERATIONS):
+        act = np.nonzero(alive & ~done)[0]
+        if act.size == 0:
+            break
+        x = z[act]
+        h = 1e-7 * (1.0 + np.abs(x))
+        with np.errstate(all="ignore"):
+            f0 = nsys.characteristic(x)
+            df = (nsys.characteristic(x + h) - nsys.characteristic(x - h)) / (2 * h)
+            step = f0 / df
+        bad = ~np.isfinite(step) | (np.abs(step) > 1e-3 * (1 + np.abs(x)))
+        alive[act[bad]] = False
+        step = np.where(bad, 0, step)
+        z[act] = x - step
+        done[act[~bad & (np.abs(step) <= 1e-12 * (1 + np.abs(x)))]] = True
+    z = z[done]
+    poles = [Pole(float(x.real), float(x.imag / (2 * np.pi)), f1) for x in z]
+    poles.sort(key=lambda p: (p.damping_ratio, -p.real_per_s, -p.f_hz))
+    lo, hi, f_max = ld.covered
+    return PoleSearch(tuple(poles), (float(lo), float(hi)), float(f_max))
 
 
 def _polished(nsys: NetworkSystem, poles, iterations: int = 12) -> tuple:
@@ -425,6 +481,8 @@ class NetworkAssessment:
     poles: object | None
     modes: tuple[ModeParticipation, ...]
     single: object | None = None
+    state_space: object | None = None
+    state_space_reason: str | None = None
 
     @property
     def stable(self) -> bool:
@@ -432,12 +490,16 @@ class NetworkAssessment:
 
 
 def assess_network(net: Network, poles: bool = True, n_modes: int = 4,
-                   updates: dict | None = None) -> NetworkAssessment:
+                   updates: dict | None = None, state_space: bool = False) -> NetworkAssessment:
     """Load flow + GNC (+ closed-loop poles and participation of the RHP and ``n_modes``
-    least-damped poles) of a network."""
+    least-damped poles) of a network; with ``state_space`` also the least-damped modes of
+    its state space (:func:`dfiglab.network.sparse_modes.least_damped_modes`, or the reason
+    it has none), which seed the pole search (:func:`network_poles`)."""
     nsys = build_network_system(net, updates)
     gnc = network_gnc(nsys)
-    ps = network_poles(nsys) if poles and nsys.analytic else None
+    ld, reason = (_state_space(nsys) if state_space else (None, None))
+    ps = network_poles(nsys, gnc.closed_loop_rhp_poles, seeds=ld) \
+        if poles and nsys.analytic else None
     modes = ()
     if ps is not None:
         chosen = [p for p in ps.poles if p.real_per_s > 0 and p.f_hz >= 0]
@@ -453,4 +515,19 @@ def assess_network(net: Network, poles: bool = True, n_modes: int = 4,
     if case is not None and updates is None:
         from dfiglab.stability import assess
         single = assess(case, poles=poles)
-    return NetworkAssessment(nsys, gnc, ps, modes, single)
+    return NetworkAssessment(nsys, gnc, ps, modes, single, ld, reason)
+
+
+def _state_space(nsys: NetworkSystem):
+    """(least-damped modes, None), or (None, why the network has no state space)."""
+    from dfiglab.network.sparse_modes import least_damped_modes
+    from dfiglab.network.statespace import network_model
+    from dfiglab.params import ParameterError
+    try:
+        model = network_model(nsys)
+    except ParameterError as exc:
+        return None, str(exc)
+    try:
+        return least_damped_modes(model), None
+    except AnalysisError as exc:
+        return None, str(exc)
