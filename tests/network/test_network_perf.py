@@ -260,3 +260,46 @@ def test_seeded_pole_search_on_a_strongly_unstable_network():
     newton = nsys.characteristic(z) / ((nsys.characteristic(z + h)
                                         - nsys.characteristic(z - h)) / (2 * h))
     assert np.max(np.abs(newton) / np.abs(z)) < 1e-10          # zeros of F (|F| scales)
+
+
+# --- the standard state space and its python-control export --------------------------------
+
+@pytest.mark.parametrize("which", ["farm", "random11"])
+def test_python_control_export_has_the_network_eigenvalues_and_the_nodal_response(which):
+    from dfiglab.io.pycontrol import to_statespace
+    from dfiglab.network.statespace import standard_model
+    net = _farm(2, 2, 0.4) if which == "farm" else random_network(11)
+    nsys = build_network_system(net)
+    model = network_model(nsys)
+    std = standard_model(model)
+    assert np.any(np.diag(model.e) == 0)               # algebraic node rows were eliminated
+    sys_ = to_statespace(std, "network")
+    lam = network_modes(model).eigenvalues             # dense QZ of the descriptor
+    poles = sys_.poles()
+    assert poles.size == lam.size == std.n_states
+    got, want = _clusters(poles, 1e-6), _clusters(lam, 1e-6)
+    assert sorted(n for _, n in got) == sorted(n for _, n in want)
+    for z, _ in want:
+        assert min(abs(g - z) for g, _ in got) <= 1e-8 * abs(z)
+    assert sys_.input_labels[:2] == [f"i_inj:{std.inputs[0].split(':')[1]}:d",
+                                     f"i_inj:{std.inputs[0].split(':')[1]}:q"]
+    assert all(st.replace(":", ".") in model.names for st in sys_.state_labels)
+    # its frequency response at a bus is the nodal model's impedance there (dq, Y^-1 block)
+    s = 2j * np.pi * np.array([3.0, 47.0, 120.0, 800.0]) + 1.0
+    z_nodal = np.linalg.inv(nsys.nodal_admittance_dq(s))
+    for bus in {std.inputs[0].split(":")[1], std.inputs[-1].split(":")[1]}:
+        k = nsys.pu.bus_names.index(bus)
+        i = std.inputs.index(f"i_inj:{bus}:d")
+        resp = np.moveaxis(sys_(s)[i:i + 2, i:i + 2], -1, 0)
+        ref = z_nodal[:, 2 * k:2 * k + 2, 2 * k:2 * k + 2]
+        np.testing.assert_allclose(resp, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+
+
+def test_export_refuses_a_bus_without_shunt_capacitance_by_name():
+    from dfiglab.network.statespace import standard_model
+    from dfiglab.params import ParameterError
+    model = network_model(build_network_system(_farm(1, 1)))
+    with pytest.raises(ParameterError, match="bus.grid: no shunt capacitance"):
+        standard_model(model, ["grid"])
+    with pytest.raises(ParameterError, match="'nowhere' is not a bus"):
+        standard_model(model, ["nowhere"])

@@ -6,7 +6,9 @@ dfiglab's and are converted here: python-control's frequency is omega [rad/s] an
 frequency-response arrays are (n_out, n_in, n_freq); dfiglab's are f [Hz] and
 (n_freq, 2, 2). The linear models are duck-typed (``a, b, c, d`` for a continuous model,
 ``f`` and ``sample_time_s`` for a discrete one) so that this I/O module imports no analysis
-module.
+module; a network's state space in standard form is
+:func:`dfiglab.network.statespace.standard_model` (inputs: bus current injections, outputs:
+bus voltages).
 
 References
 ----------

@@ -34,7 +34,8 @@ from dfiglab.network.elements import PerUnitNetwork
 from dfiglab.params import ParameterError
 
 __all__ = ["passive_descriptor", "passive_poles", "NetworkModel", "network_model",
-           "NetworkModes", "network_modes", "sparse_modes", "FINITE_LIMIT_PER_S"]
+           "NetworkModes", "network_modes", "sparse_modes", "FINITE_LIMIT_PER_S",
+           "StandardModel", "standard_model"]
 
 J = np.array([[0.0, -1.0], [1.0, 0.0]])
 FINITE_LIMIT_PER_S = 1e8
@@ -285,3 +286,101 @@ def sparse_modes(model: NetworkModel, shifts_per_s, k: int = 6) -> NetworkModes:
     zeta = -lam.real / np.maximum(np.abs(lam), 1e-300)
     order = np.lexsort((-lam.imag, -lam.real, zeta))
     return NetworkModes(lam[order], parts[order], model)
+
+
+@dataclass(frozen=True)
+class StandardModel:
+    """The network's state space in standard form ``x' = A x + B u``, ``y = C x + D u``
+    [p.u. system base, s] (dq, common frame): ``u`` the currents injected into the chosen
+    buses (d, q; named ``i_inj:BUS:d``), ``y`` their voltages (``v:BUS:d``); ``states``: the
+    descriptor's differential states that remain (named as in :class:`NetworkModel`, ':'
+    for '.', which python-control does not allow in a name). Duck-typed for
+    :func:`dfiglab.io.pycontrol.to_statespace`."""
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+    states: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    f1_hz: float
+
+    @property
+    def n_states(self) -> int:
+        return len(self.states)
+
+
+def standard_model(model: NetworkModel, buses=None) -> StandardModel:
+    """Eliminate the algebraic node rows of ``E x' = A x`` (E diagonal): the rows where
+    A_GG (algebraic rows and columns) is regular give the node voltages directly (index 1:
+    a Kron reduction); the rest are cut-set constraints ``K x_D = 0`` on the differential
+    states (a node joined by inductive branches only, index 2), differentiated once to give
+    those voltages, and one state per constraint is eliminated (column-pivoted QR of K, the
+    states kept are named states). The finite eigenvalues of (A, E) are the eigenvalues of
+    the result. Inputs: current injections at ``buses`` (default: every bus with shunt
+    capacitance); outputs: their voltages.
+
+    Raises
+    ------
+    ParameterError : a bus that is not in the network or has no shunt capacitance (its
+        impedance is improper, no state-space input there), or an index above 2.
+    """
+    from scipy.linalg import qr, svd
+    e = np.diag(model.e)
+    a = model.a
+    n = e.size
+    dif = np.nonzero(e != 0)[0]
+    alg = np.nonzero(e == 0)[0]
+    row = {nm: k for k, nm in enumerate(model.names)}
+    all_buses = [o.split(".", 1)[1] for o in dict.fromkeys(model.owners) if o.startswith("bus.")]
+    if buses is None:
+        buses = [b for b in all_buses if e[row[f"bus.{b}.v_d"]] != 0]
+    cols = []
+    for b in buses:
+        if f"bus.{b}.v_d" not in row:
+            raise ParameterError(f"--bus: {b!r} is not a bus of the network")
+        if e[row[f"bus.{b}.v_d"]] == 0:
+            raise ParameterError(f"bus.{b}: no shunt capacitance, its impedance is improper "
+                                 "(no state-space input there); allowed: a bus with C > 0")
+        cols += [row[f"bus.{b}.v_d"], row[f"bus.{b}.v_q"]]
+    bfull = np.zeros((n, len(cols)))
+    bfull[cols, np.arange(len(cols))] = 1.0
+    f = a[np.ix_(dif, dif)] / e[dif, None]
+    gm = a[np.ix_(dif, alg)] / e[dif, None]
+    bd = bfull[dif] / e[dif, None]
+    keep = np.arange(dif.size)
+    if alg.size:
+        a_gd, a_gg = a[np.ix_(alg, dif)], a[np.ix_(alg, alg)]
+        u, sv, vt = svd(a_gg)
+        r = int(np.sum(sv > 1e-10 * max(1.0, sv.max(initial=0.0))))
+        u1, u2, v1, v2 = u[:, :r], u[:, r:], vt[:r].T, vt[r:].T
+        f = f - gm @ v1 @ ((u1.T @ a_gd) / sv[:r, None])       # index 1: v = -A_GG^+ ...
+        k = u2.T @ a_gd                                          # cut-set constraints
+        if k.size and np.linalg.norm(k) > 0:
+            g2 = gm @ v2
+            kg2 = k @ g2
+            if np.linalg.matrix_rank(kg2) < kg2.shape[0]:
+                raise ParameterError("network state space: algebraic node equations of "
+                                     "index above 2 (no standard form); allowed index <= 2")
+            proj = np.eye(dif.size) - g2 @ np.linalg.solve(kg2, k)
+            f, bd = proj @ f, proj @ bd
+            _, _, piv = qr(k, pivoting=True, mode="economic")
+            out = np.sort(piv[:k.shape[0]])                      # eliminated states
+            keep = np.setdiff1d(np.arange(dif.size), out)
+            basis = np.zeros((dif.size, keep.size))
+            basis[keep, np.arange(keep.size)] = 1.0
+            basis[out] = -np.linalg.solve(k[:, out], k[:, keep])
+            f = f[keep] @ basis
+            bd = bd[keep]
+    a_red = f
+    c_red = np.zeros((len(cols), keep.size))
+    pos = {int(dif[j]): i for i, j in enumerate(keep)}
+    for i, cidx in enumerate(cols):
+        c_red[i, pos[cidx]] = 1.0
+    # python-control signal names take no '.': bus.b1.v_d -> bus:b1:v_d
+    names = tuple(model.names[int(dif[j])].replace(".", ":") for j in keep)
+    inputs = tuple(f"i_inj:{b}:{ax}" for b in buses for ax in "dq")
+    outputs = tuple(f"v:{b}:{ax}" for b in buses for ax in "dq")
+    return StandardModel(a_red, bd, c_red, np.zeros((len(cols), len(cols))), names, inputs,
+                         outputs, model.f1_hz)
