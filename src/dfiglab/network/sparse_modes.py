@@ -135,7 +135,7 @@ def _krylov(lu, e_diag, sigma, p, d_max, h, rng, solved=(), stall=0):
     q[:, :p], _ = np.linalg.qr(v)
     qc[:p] = q[:, :p].conj().T
     scale = 0.0
-    checks = {int(round(4 * 2 ** (i / 2))) for i in range(30)}
+    checks = {2, 3} | {int(round(4 * 2 ** (i / 2))) for i in range(30)}
     lam = x = None
     r = r_prev = 0.0
     n_prev = None
