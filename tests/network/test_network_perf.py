@@ -159,7 +159,7 @@ def test_analyze_network_opens_with_the_single_turbine_headline(tmp_path, capsys
 
 
 def test_network_of_a_case_names_the_oscillation_as_the_single_turbine_headline():
-    from dfiglab.network.headline import network_headline
+    from dfiglab.network_verdict import network_headline
     from dfiglab.network.stability import assess_network
     from dfiglab.params import PAPER_CASE, with_overrides
     from dfiglab.verdict import headline
@@ -181,7 +181,7 @@ def test_network_of_a_case_names_the_oscillation_as_the_single_turbine_headline(
 def test_methods_that_disagree_make_the_network_headline_inconclusive():
     from dataclasses import replace
 
-    from dfiglab.network.headline import network_headline
+    from dfiglab.network_verdict import network_headline
     from dfiglab.network.stability import assess_network
     from dfiglab.verdict import headline_lines
     na = assess_network(_farm(1, 2, 0.3), state_space=True)
@@ -196,7 +196,7 @@ def test_methods_that_disagree_make_the_network_headline_inconclusive():
 
 
 def test_network_without_a_state_space_says_why():
-    from dfiglab.network.headline import network_headline
+    from dfiglab.network_verdict import network_headline
     from dfiglab.network.stability import assess_network
     net = network_from_dict(apply_sets(tomllib.loads(farm_template(1, 1)),
                                        [parse_set("turbine.*.gsc.enabled=true")]))
