@@ -303,3 +303,22 @@ def test_export_refuses_a_bus_without_shunt_capacitance_by_name():
         standard_model(model, ["grid"])
     with pytest.raises(ParameterError, match="'nowhere' is not a bus"):
         standard_model(model, ["nowhere"])
+
+
+@pytest.mark.slow
+def test_strip_is_complete_on_many_random_networks_and_farms():
+    # the certification on hard cases: seeded random networks from stable to strongly
+    # unstable, farms of alike strings (multiple eigenvalues) at several compensations
+    from dfiglab.network.loadflow import NoLoadFlowError
+    checked = 0
+    for seed in range(12):
+        try:
+            nsys = build_network_system(random_network(seed))
+        except NoLoadFlowError:
+            continue
+        _check_against_dense(network_model(nsys))
+        checked += 1
+    for strings, per, k in [(1, 4, 0.0), (3, 2, 0.5), (4, 3, 0.3), (2, 5, 0.6)]:
+        _check_against_dense(network_model(build_network_system(_farm(strings, per, k))))
+        checked += 1
+    assert checked >= 12

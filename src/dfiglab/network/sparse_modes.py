@@ -83,13 +83,14 @@ class LeastDamped:
     """Result of :func:`least_damped_modes`: ``modes`` (the n least damped, largest Re
     first, with participation), ``strip`` (every eigenvalue found in it, Im >= 0, sorted by
     Re descending), ``covered`` = (re_min, re_max, f_max_hz) of the strip covered, the
-    ``shifts`` used and the block size."""
+    ``shifts`` used, the block size and the ``method`` (the dense QZ for a small model)."""
 
     modes: NetworkModes
     strip: np.ndarray
     covered: tuple[float, float, float]
     shifts: tuple[complex, ...]
     block: int
+    method: str = "block shift-and-invert Krylov (sparse)"
 
     @property
     def rhp_count(self) -> int:
@@ -101,7 +102,7 @@ class LeastDamped:
         return int(np.sum(np.where(np.abs(rhp.imag) > 1e-9 * np.abs(rhp), 2, 1)))
 
     def as_dict(self) -> dict:
-        return {"method": "block shift-and-invert Krylov (sparse)", "block_size": self.block,
+        return {"method": self.method, "block_size": self.block,
                 "shifts": len(self.shifts), "covered_real_per_s": list(self.covered[:2]),
                 "covered_f_max_hz": self.covered[2], "found_in_strip": int(self.strip.size)}
 
@@ -135,7 +136,7 @@ def _krylov(lu, e_diag, sigma, p, d_max, h, rng, solved=(), stall=0):
     q[:, :p], _ = np.linalg.qr(v)
     qc[:p] = q[:, :p].conj().T
     scale = 0.0
-    checks = {2, 3} | {int(round(4 * 2 ** (i / 2))) for i in range(30)}
+    checks = {int(round(4 * 2 ** (i / 2))) for i in range(30)}
     lam = x = None
     r = r_prev = 0.0
     n_prev = None
@@ -182,11 +183,13 @@ def _krylov(lu, e_diag, sigma, p, d_max, h, rng, solved=(), stall=0):
         # 0.9: the nearest unresolved Ritz value may sit a little outside its eigenvalue
         r_raw = 0.9 / abs(theta[bad[0]]) if bad.size else np.inf
         # a disk counts once a larger space finds nothing new in it (a Ritz value that no
-        # eigenvalue has attracted yet cannot fake it twice)
+        # eigenvalue has attracted yet cannot fake it twice) and the space is at least
+        # twice the eigenvalues it holds
         if not bad.size:
             r = np.inf                            # an invariant subspace: all found
-        elif n_prev is not None and np.count_nonzero(dist < r_prev) == n_prev:
-            r = r_prev
+        elif (n_prev is not None and np.count_nonzero(dist < r_prev) == n_prev
+              and 2 * n_prev <= k):
+            r = r_prev                            # (and a space twice what it holds)
         else:
             r = 0.0
         keep = good[dist < r]
@@ -299,7 +302,7 @@ def _dense(model, n_modes, re_min, re_max, f_max_hz) -> LeastDamped:
     pick = order[:max(1, n_modes)]
     lo = min(re_min, float(lam[pick].real.min())) if pick else re_min
     return LeastDamped(NetworkModes(lam[pick], md.participation[pick], model),
-                       strip, (lo, re_max, f_max_hz), (), 0)
+                       strip, (lo, re_max, f_max_hz), (), 0, "dense QZ")
 
 
 def _search(model, n_modes, re_min, re_max, f_max_hz, block, dim, seed) -> LeastDamped:
