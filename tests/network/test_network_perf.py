@@ -159,8 +159,8 @@ def test_analyze_network_opens_with_the_single_turbine_headline(tmp_path, capsys
 
 
 def test_network_of_a_case_names_the_oscillation_as_the_single_turbine_headline():
-    from dfiglab.network_verdict import network_headline
     from dfiglab.network.stability import assess_network
+    from dfiglab.network_verdict import network_headline
     from dfiglab.params import PAPER_CASE, with_overrides
     from dfiglab.verdict import headline
     from tests.network.test_network_stability import _case_net
@@ -181,8 +181,8 @@ def test_network_of_a_case_names_the_oscillation_as_the_single_turbine_headline(
 def test_methods_that_disagree_make_the_network_headline_inconclusive():
     from dataclasses import replace
 
-    from dfiglab.network_verdict import network_headline
     from dfiglab.network.stability import assess_network
+    from dfiglab.network_verdict import network_headline
     from dfiglab.verdict import headline_lines
     na = assess_network(_farm(1, 2, 0.3), state_space=True)
     ld = na.state_space
@@ -196,8 +196,8 @@ def test_methods_that_disagree_make_the_network_headline_inconclusive():
 
 
 def test_network_without_a_state_space_says_why():
-    from dfiglab.network_verdict import network_headline
     from dfiglab.network.stability import assess_network
+    from dfiglab.network_verdict import network_headline
     net = network_from_dict(apply_sets(tomllib.loads(farm_template(1, 1)),
                                        [parse_set("turbine.*.gsc.enabled=true")]))
     na = assess_network(net, poles=False, state_space=True)

@@ -151,8 +151,8 @@ def network_analysis_dict(net, bus: str | None = None, poles: bool = True,
     """Everything ``network analyze --json`` prints (GNC, poles, participation, load flow;
     ``single``: the one-turbine analysis when the network is the network of a case;
     ``data`` (default: when the network has measured devices): band, margins, passivity)."""
-    from dfiglab.network_verdict import network_headline
     from dfiglab.network.stability import assess_network, bus_view
+    from dfiglab.network_verdict import network_headline
     na = assess_network(net, poles=poles, state_space=True)
     h = network_headline(na.system, na.gnc, na.poles, na.state_space, na.state_space_reason)
     d = {**h.as_dict(), "network": net.name, "model_options": na.system.describe(),
