@@ -110,7 +110,7 @@ class LeastDamped:
 _LAST_DIM = [0]          # the Krylov dimension of the last shift (benchmarks read it)
 
 
-def _krylov(lu, e_diag, sigma, p, d_max, h, rng, solved=(), stall=0):
+def _krylov(lu, e_diag, sigma, p, d_max, h, rng, solved=(), stall=0, deflate=None):
     """Accepted Ritz values lambda, their right vectors and the certified radius r (module
     docstring), growing the block Krylov space (checkpoints at 4, 6, 8, 11, 16, ... blocks (x
     sqrt 2), at most
@@ -120,12 +120,25 @@ def _krylov(lu, e_diag, sigma, p, d_max, h, rng, solved=(), stall=0):
     (centre, radius: every eigenvalue there found by another shift) do not limit r. With
     ``stall`` (blocks): stop there when r stops growing below 1.05 h and return the
     unresolved Ritz values within 1.2 h, nearest first, as ``centre`` (clusters to shift
-    into), else None."""
+    into), else None. ``deflate``: an orthonormal basis Q_c of eigenvectors already found
+    (an invariant subspace of S): the space is built on P S P (P = I - Q_c Q_c^H), whose
+    other eigenvalues are those of S (Schur deflation), and each vector x of P S P is
+    completed to x + Q_c z, (theta - T11) z = Q_c^H S x, T11 = Q_c^H S Q_c."""
     from scipy.linalg import eig
     n = e_diag.size
 
-    def op(x):
+    def s_op(x):
         return lu.solve(e_diag[:, None] * x)
+
+    if deflate is None:
+        op = s_op
+    else:
+        qd, qdh = deflate, deflate.conj().T
+
+        def op(x):
+            x = x - qd @ (qdh @ x)
+            y = s_op(x)
+            return y - qd @ (qdh @ y)
 
     v = op(op(rng.standard_normal((n, p)) + 1j * rng.standard_normal((n, p))))
     blocks_max = max(1, min(d_max, n - p) // p)
@@ -202,6 +215,13 @@ def _krylov(lu, e_diag, sigma, p, d_max, h, rng, solved=(), stall=0):
         if stall and j + 1 >= stall and not growing and r <= 1.05 * h:
             break                                 # a cluster: the caller shifts into it
         r_prev, n_prev = r_raw, int(np.count_nonzero(dist < r_raw))
+    if deflate is not None and x.shape[1]:
+        t11 = qdh @ s_op(qd)
+        sx = qdh @ s_op(x)
+        th = 1.0 / (lam - sigma)
+        for j in range(x.shape[1]):
+            z = np.linalg.solve(th[j] * np.eye(t11.shape[0]) - t11, sx[:, j])
+            x[:, j] = x[:, j] + qd @ z
     x = x / np.linalg.norm(x, axis=0)
     _LAST_DIM[0] = k
     return lam, x, r, centre
@@ -381,6 +401,7 @@ def _cover_line(a, e_diag, lo, hi, w_max, p, dim, rng):
             # clusters (alike turbines' local modes) stall this shift: a shift inside each
             # resolves it in a few blocks (its eigenvalues are far apart in 1/(lambda -
             # sigma)); then this shift is certified around the clusters' disks
+            vecs_c = []
             for _ in range(MAX_CLUSTERS):
                 left = [z for z in centre if all(abs(z - c0) >= r0 for c0, r0 in solved)]
                 if not left:
@@ -388,10 +409,17 @@ def _cover_line(a, e_diag, lo, hi, w_max, p, dim, rng):
                 lu_c, sc = _lu(a, e_diag, left[0] * (1 + 1e-9) + 1e-9)
                 lam_c, x_c, r_c, _ = _krylov(lu_c, e_diag, sc, p, dim, 1e-3 * h, rng, solved)
                 found.append((lam_c, x_c))
+                vecs_c.append(x_c)
                 # its disk only for the cluster (a shift inside a cluster sees the rest of
                 # the spectrum through a start block dominated by the cluster)
                 solved.append((sc, min(max(r_c, 0.0), CLUSTER_DISK * h)))
-            lam, x, r, centre = _krylov(lu, e_diag, sigma, p, dim, h, rng, solved)
+            from scipy.linalg import orth
+            basis = np.hstack(vecs_c) if vecs_c else np.zeros((a.shape[0], 0))
+            # the clusters' eigenvectors deflated: this shift no longer spends its space on
+            # them (Schur deflation, :func:`_krylov`)
+            qd = orth(basis, rcond=1e-8) if basis.shape[1] else None
+            lam, x, r, centre = _krylov(lu, e_diag, sigma, p, dim, h, rng, solved,
+                                        deflate=qd)
         reach = np.sqrt(max(r * r - h * h, 0.0)) if np.isfinite(r) else np.inf
         if reach == 0.0:
             raise _Short
