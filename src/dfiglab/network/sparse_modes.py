@@ -10,15 +10,24 @@ random start block passed twice through S so that it holds no infinite-eigenvalu
 built with two passes of classical Gram-Schmidt, the Rayleigh-Ritz values theta of
 ``Q^H S Q`` give lambda = sigma + 1/theta, and a Ritz pair is accepted when its true residual
 ``|S x - theta x| <= tol |theta| |x|``. The eigenvalues nearest sigma converge first: the
-accepted pairs whose distance to sigma is below that of every rejected one form a disk of
-radius r around sigma in which every eigenvalue (up to multiplicity p) is found.
+accepted pairs closer to sigma than 0.9 x the nearest rejected one form a disk of radius r
+around sigma in which every eigenvalue (up to multiplicity p) is found; a disk counts once
+a space sqrt 2 larger finds nothing new in it and the space holds at least twice the
+eigenvalues in it.
+
+Alike turbines make tight clusters of nearly equal eigenvalues (one stator-flux mode per
+turbine), which a shift some distance away resolves only with a large space: a shift whose
+disk stalls short of the strip shifts into each cluster (there its eigenvalues are far apart
+in theta), certifies a small disk there, and the stalled shift is built again on S with the
+clusters' eigenvectors deflated (Schur deflation), certified around their disks.
 
 The shifts sit on the line Re s = c (the middle of the strip ``re_min <= Re s <= re_max``),
 from Im s = 0 upwards: each next shift is placed where the previous disk stops covering
 the strip (its half-width h = (re_max - re_min) / 2 is covered while |Im s - w_j| <=
-sqrt(r_j^2 - h^2)), until Im s = 2 pi f_max; a disk smaller than h gets a larger Krylov
-space (bounded) and, if still short, a second shift between them. The eigenvalues with
-Im s < 0 are the conjugates of those found (the model is real).
+sqrt(r_j^2 - h^2)), until Im s = 2 pi f_max; a gap left below a disk gets a shift of its
+own, and a strip too wide for the Krylov spaces is halved (:data:`SPLIT_DEPTH`). The
+eigenvalues with Im s < 0 are the conjugates of those found (the model is real). Bounded:
+:data:`MAX_SHIFTS` shifts, :data:`MAX_DIM` columns per space.
 
 Guarantee (what it can miss, and the bound). Every eigenvalue lambda with
 ``re_min <= Re lambda <= re_max`` and ``0 <= Im lambda <= 2 pi f_max`` is found, with its
