@@ -10,7 +10,8 @@ different wind speeds, and where does it go wrong?
   power-weighted mean rotor frequency and set-point.
 * :func:`critical_compensation`: the smallest series compensation of a line at which the
   network GNC turns unstable, by bisection (bounded), and the mode there (state space,
-  rightmost eigenvalue, the same Pade model) with the turbines' participation.
+  rightmost eigenvalue by :func:`~dfiglab.network.sparse_modes.least_damped_modes`, the
+  same Pade model) with the turbines' participation.
 """
 
 from __future__ import annotations
@@ -23,8 +24,9 @@ import numpy as np
 from dfiglab.network.elements import Bus, Line, Network, Turbine, per_unit_branches
 from dfiglab.network.loadflow import load_flow
 from dfiglab.network.nodal import build_network_system, radial_order
+from dfiglab.network.sparse_modes import least_damped_modes
 from dfiglab.network.stability import network_gnc
-from dfiglab.network.statespace import network_model, network_modes
+from dfiglab.network.statespace import network_model
 from dfiglab.params import ParameterError, with_overrides
 
 __all__ = ["aggregate_network", "critical_compensation", "CriticalCompensation",
@@ -151,10 +153,11 @@ def critical_compensation(net: Network, line: str = "export", k_max: float = 0.9
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if _stable(net, line, mid) else (lo, mid)
     nsys = build_network_system(with_compensation(net, line, hi), STUDY_UPDATES)
-    md = network_modes(network_model(nsys))
+    # the rightmost mode (least_damped_modes: every eigenvalue of its strip, the dense QZ
+    # for a small model); just above the boundary it is near the axis, inside the strip
+    md = least_damped_modes(network_model(nsys), n_modes=1).modes
     lam = md.eigenvalues
-    upper = np.nonzero(lam.imag >= 0)[0]
-    k = int(upper[np.argmax(lam[upper].real)])
+    k = 0
     own = md.shares(k, "owners")
     tb = {name.split(".", 1)[1]: v for name, v in own.items() if name.startswith("turbine.")}
     tot = sum(tb.values()) or 1.0
