@@ -7,6 +7,8 @@ import tomllib
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
 from dfiglab.errors import AnalysisError
 from dfiglab.network.netfile import apply_sets, network_from_dict, parse_set
@@ -57,9 +59,19 @@ def _check_against_dense(model, **kw):
     assert len(got) == len(want)
     for z, n in want:
         k = int(np.argmin([abs(g - z) for g, _ in got]))
-        assert abs(got[k][0] - z) <= 1e-8 * abs(z), (z, got[k])
+        if abs(got[k][0] - z) > 1e-8 * abs(z):
+            # an ill-conditioned eigenvalue (kappa ~ 100): QZ's own error can exceed 1e-8;
+            # the arbiter is the pencil itself: the sparse value must make A - z E at least
+            # as nearly singular as the dense one (smallest singular value, relative)
+            assert n == 1 and abs(got[k][0] - z) <= 1e-6 * abs(z), (z, got[k])
+            assert _singularity(model, got[k][0]) <= _singularity(model, z), (z, got[k])
         assert got[k][1] == n, (z, n, got[k][1])
     return ld, dense
+
+
+def _singularity(model, z):
+    sv = np.linalg.svd(model.a - z * model.e, compute_uv=False)
+    return sv[-1] / sv[0]
 
 
 def test_farm_strip_is_the_dense_spectrum_with_multiplicities():
@@ -322,3 +334,23 @@ def test_strip_is_complete_on_many_random_networks_and_farms():
         _check_against_dense(network_model(build_network_system(_farm(strings, per, k))))
         checked += 1
     assert checked >= 12
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(min_value=100, max_value=10**6))
+def test_strip_and_seeded_poles_on_any_random_network(seed):
+    # property: on any seeded random network the sparse strip is the dense one (counts and
+    # values) and the poles from the eigenvalues have the GNC's RHP count
+    from dfiglab.network.loadflow import NoLoadFlowError
+    from dfiglab.network.stability import _seeded
+    try:
+        nsys = build_network_system(random_network(seed))
+    except NoLoadFlowError:
+        assume(False)
+    ld, dense = _check_against_dense(network_model(nsys))
+    lam = dense.eigenvalues
+    rhp = lam[lam.real > 1e-6 * np.maximum(1.0, np.abs(lam))]
+    assume(np.all(rhp.real < ld.covered[1]))           # every RHP mode inside the strip
+    g = network_gnc(nsys).closed_loop_rhp_poles
+    assert ld.rhp_count == rhp.size == g
+    assert _seeded(nsys, ld).rhp_count == g            # bounded: Newton from each eigenvalue
