@@ -120,10 +120,11 @@ def _oscillations(nsys: NetworkSystem, modes) -> tuple[Oscillation, ...]:
 
 
 def _scope(nsys: NetworkSystem, osc) -> str | None:
-    if not any(o.kind == "sub-synchronous" for o in osc) or not nsys.turbines:
+    if not any(o.kind == "sub-synchronous" for o in osc):
         return None
     from dfiglab.verdict import _subsynchronous_scope
-    return _subsynchronous_scope(nsys.turbines[0].device)
+    notes = {_subsynchronous_scope(t.device) for t in nsys.turbines} - {None}
+    return "; ".join(sorted(notes)) or None
 
 
 def network_headline(nsys: NetworkSystem, gnc, poles, state_space, reason: str | None = None,
@@ -131,7 +132,8 @@ def network_headline(nsys: NetworkSystem, gnc, poles, state_space, reason: str |
     """The headline of a network from its GNC, its pole search (or None) and its
     state-space modes (a :class:`~dfiglab.network.sparse_modes.LeastDamped`, or None with
     the ``reason`` it has none)."""
-    orders = sorted({t.case.converter.pade_order for t in nsys.turbines})
+    orders = sorted({t.case.converter.pade_order for t in nsys.turbines
+                     if getattr(t, "case", None) is not None})
     delay = None if state_space is None else (
         f"Pade order {orders[0]} of the delay" if len(orders) == 1
         else "Pade orders " + ", ".join(map(str, orders)) + " of the delay")

@@ -276,7 +276,8 @@ def network_modes_dict(net, n_modes: int = 8) -> dict:
     md = ld.modes
     lam = md.eigenvalues
     f1 = nsys.f1_hz
-    orders = sorted({t.case.converter.pade_order for t in nsys.turbines})
+    orders = sorted({t.case.converter.pade_order for t in nsys.turbines
+                     if getattr(t, "case", None) is not None})
     delay = "Pade order" + ("s " if len(orders) > 1 else " ") \
         + ", ".join(map(str, orders)) + " of the delay"
     rows = []
