@@ -11,8 +11,8 @@ Peak memory (max RSS of the child) is printed too.
 cached trivial function, the floor of any numba kernel) and against the bare kernel run in a
 process of its own (``BARE``: the imports, the scenario, the kernel and nothing written): the
 ratio is what the outputs (CSV, NPZ, spectrum.json with its mode fit, summary.json, the
-manifest) cost on top of the simulation; ``--stages`` prints where one process spends its time (imports, scenario,
-kernel, each file).
+manifest) cost on top of the simulation; ``--stages`` prints where one process spends its
+time (imports, scenario, kernel, each file).
 
 Run: python benchmarks/bench_startup.py [N] [--stages]   (exit status 1 when a ratio goal is
 missed with --strict)
