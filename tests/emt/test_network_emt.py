@@ -41,8 +41,10 @@ def _farm(strings, per, k, rotor_hz=None):
     {"pll.kp_pu": 2.57, "grid.scr": 2.3},                               # unstable, growing
     {"grid.series_compensation": 0.3, "grid.x_over_r": 10.0, "grid.scr": 3.0,
      "reshaping.mode": "gz1"},
-    {"pll.discretization": "sampled", "grid.scr": 2.5},
-    {"pll.discretization": "symmetrical", "grid.scr": 2.5, "converter.delay_samples": 2.5},
+    # each other PLL type compiles a network kernel of its own (~1 min on a cold cache)
+    pytest.param({"pll.discretization": "sampled", "grid.scr": 2.5}, marks=pytest.mark.slow),
+    pytest.param({"pll.discretization": "symmetrical", "grid.scr": 2.5,
+                  "converter.delay_samples": 2.5}, marks=pytest.mark.slow),
 ])
 def test_one_turbine_network_is_the_single_turbine_simulator(sets):
     """Same case on both sides; the network kernel integrates a linear change of variables
