@@ -34,6 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "(Dask, resumable)", description=__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("spec", metavar="SPEC", help="sweep spec TOML (see docs/sweeps.md)")
+    p.add_argument("--network", default=None, metavar="FILE",
+                   help="network file (TOML): the spec's axes are its --set addresses, e.g. "
+                        "line.export.series_compensation or turbine.*.pll.kp_pu")
     p.add_argument("--out", required=True, metavar="FILE",
                    help="results Parquet file (resumed if it or FILE.parts/ exists)")
     p.add_argument("--scheduler", default=None, metavar="ADDR",
@@ -103,7 +106,7 @@ def _executor(args: argparse.Namespace, spec):
     serial = args.serial
     if not serial and args.scheduler is None and args.workers is None \
             and args.processes is None:
-        method = "per_point" if args.method == "per-point" else "batched"
+        method = "per_point" if args.method == "per-point" or args.network else "batched"
         if prefer_serial(spec.n_points, method):
             serial = True
             print(f"dfiglab: {serial_reason(spec.n_points, method)}", file=sys.stderr)
@@ -146,7 +149,11 @@ def run(args: argparse.Namespace) -> int:
         return fail(why or evaluate, args.json)
     try:
         formats = parse_formats(args.format, "sweep", "parquet")
-        spec = load_spec(args.spec)
+        if args.network is not None:
+            from dfiglab.sweeps.network_spec import load_network_spec
+            spec = load_network_spec(args.spec, args.network)
+        else:
+            spec = load_spec(args.spec)
         executor = _executor(args, spec)
     except (ParameterError, SweepSpecError) as exc:
         return fail(str(exc), args.json)
@@ -188,6 +195,9 @@ def _evaluation(args: argparse.Namespace):
     if args.method == "per-point":
         if args.confirm_sample is not None or args.confirm_band is not None:
             return "--confirm-sample/--confirm-band: only with --method batched"
+        if args.network is not None:
+            from dfiglab.sweeps.network_eval import NetworkEvaluation
+            return NetworkEvaluation(gnc_only=True)
         return None
     from dfiglab.sweeps.batched_eval import BAND_PER_S, SAMPLE, BatchedEvaluation
 
@@ -197,4 +207,7 @@ def _evaluation(args: argparse.Namespace):
         return f"--confirm-sample: must be in [0, 1], got {sample:g}"
     if not 0.0 <= band <= 1e6:
         return f"--confirm-band: must be in [0, 1e6] 1/s, got {band:g}"
+    if args.network is not None:
+        from dfiglab.sweeps.network_eval import NetworkEvaluation
+        return NetworkEvaluation(sample=sample, band_per_s=band)
     return BatchedEvaluation(sample=sample, band_per_s=band)

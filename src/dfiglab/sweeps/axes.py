@@ -51,7 +51,14 @@ class SweepSpecError(ValueError):
 # --- helpers ---------------------------------------------------------------------------------
 def _template(base: Case, key: str, where: str) -> Any:
     """Current value of dotted ``key`` in ``base``; an unknown key raises with the
-    message of :func:`dfiglab.params.with_overrides` (which lists the known keys)."""
+    message of :func:`dfiglab.params.with_overrides` (which lists the known keys). ``base``
+    may also be a network (:class:`dfiglab.network.points.NetworkBase`: ``value(key)`` and
+    ``network(sets)``), whose addresses are checked by the network file's reader."""
+    if not isinstance(base, Case):              # a network: its address's current value
+        try:
+            return base.value(key)
+        except ParameterError as exc:
+            raise SweepSpecError(f"{where}: {exc}") from None
     section, _, fname = key.partition(".")
     sec = getattr(base, section, None)
     names = {f.name for f in dataclasses.fields(sec)} if dataclasses.is_dataclass(sec) else ()
@@ -65,9 +72,13 @@ def _template(base: Case, key: str, where: str) -> Any:
 
 
 def _check_value(base: Case, key: str, value: Any, where: str) -> None:
-    """Raise naming ``where`` if ``key = value`` is rejected by :mod:`dfiglab.params`."""
+    """Raise naming ``where`` if ``key = value`` is rejected by :mod:`dfiglab.params` (or,
+    for a network, by the network file's reader)."""
     try:
-        with_overrides(base, {key: value})
+        if isinstance(base, Case):
+            with_overrides(base, {key: value})
+        else:
+            base.network([(key, value)])
     except (ParameterError, OverflowError, TypeError, ValueError) as exc:
         raise SweepSpecError(f"{where}: {exc}") from None
 

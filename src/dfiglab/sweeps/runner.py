@@ -48,7 +48,7 @@ from dfiglab.sweeps.spec import SweepSpec, parameter_types, spec_hash, spec_to_d
 
 __all__ = ["SweepInterrupted", "SweepRunSummary", "run_sweep", "run_batch", "sweep_schema",
            "open_store", "LEGACY_INFRASTRUCTURE_PREFIX", "DASK_BREAK_EVEN_POINTS",
-           "prefer_serial", "serial_reason"]
+           "prefer_serial", "serial_reason", "result_columns"]
 
 LEGACY_INFRASTRUCTURE_PREFIX = "batch "
 """Error rows whose message starts with this and contains ``failed after`` were written by
@@ -68,7 +68,13 @@ def sweep_schema(spec: SweepSpec) -> pa.Schema:
             "dfiglab.n_points": str(spec.n_points)}
     if spec.source_text is not None:
         meta["dfiglab.sweep_spec_source"] = spec.source_text
-    return result_schema(parameter_types(spec), RESULT_COLUMNS, meta)
+    return result_schema(parameter_types(spec), result_columns(spec), meta)
+
+
+def result_columns(spec) -> tuple[tuple[str, str, str], ...]:
+    """The result columns of ``spec``: :data:`~dfiglab.sweeps.evaluate.RESULT_COLUMNS` for
+    a case sweep, the spec's own for a network sweep."""
+    return getattr(spec, "result_columns", RESULT_COLUMNS)
 
 
 def _legacy_infrastructure_rows(table: pa.Table) -> np.ndarray:
@@ -83,11 +89,13 @@ def _legacy_infrastructure_rows(table: pa.Table) -> np.ndarray:
 def open_store(spec: SweepSpec, out: str | Path) -> SweepStore:
     """The store of ``spec`` at ``out`` (raises SweepResumeError for another spec's file)."""
     names = [c[0] for c in RESULT_COLUMNS]
+    appended = getattr(spec, "appended_columns",
+                       len(names) - names.index(FIRST_APPENDED_COLUMN))
     return SweepStore(out, sweep_schema(spec), spec_hash(spec), spec.n_points,
                       manifest={"version": __version__, "spec": spec_to_dict(spec),
                                 "spec_source": spec.source_text},
                       redo=_legacy_infrastructure_rows,
-                      appended_columns=len(names) - names.index(FIRST_APPENDED_COLUMN))
+                      appended_columns=appended)
 
 
 _SCHEMAS: dict = {}

@@ -45,8 +45,8 @@ from dfiglab.sweeps.axes import (
     axis_from_dict,
 )
 
-__all__ = ["EmtCheck", "SweepSpec", "PointChunk", "iter_chunks", "point_case", "make_spec",
-           "spec_from_dict", "load_spec", "spec_to_dict", "spec_hash", "parameter_types",
+__all__ = ["EmtCheck", "PointGrid", "SweepSpec", "PointChunk", "iter_chunks", "point_case", "make_spec",
+           "spec_from_dict", "load_spec", "read_spec_file", "spec_to_dict", "spec_hash", "parameter_types",
            "effective_value", "COMBINES", "MAX_POINTS"]
 
 Combine = Literal["product", "zip"]
@@ -96,22 +96,14 @@ class EmtCheck:
         return dataclasses.asdict(self)
 
 
-@dataclass(frozen=True)
-class SweepSpec:
-    """A validated sweep: ``case`` (the base case with ``overrides`` applied), the axes,
-    and how they combine. Build with :func:`make_spec`, :func:`spec_from_dict` or
-    :func:`load_spec`, which validate; ``base`` is a label (``"paper"`` or the case file
-    as written in the spec) kept for display only."""
+class PointGrid:
+    """Points of a grid of axes (``axes`` and ``combine`` of the spec that inherits this):
+    groups, shape, point count and any range of points on its own. Shared by the case
+    sweep (:class:`SweepSpec`) and the network sweep
+    (:class:`dfiglab.sweeps.network_spec.NetworkSweepSpec`)."""
 
-    case: Case
     axes: tuple[Axis, ...]
-    combine: Combine = "product"
-    base: str = "paper"
-    overrides: tuple[tuple[str, Any], ...] = ()
-    name: str = "sweep"
-    description: str = ""
-    emt: EmtCheck = field(default_factory=EmtCheck)
-    source_text: str | None = field(default=None, compare=False, repr=False)
+    combine: Combine
 
     @property
     def groups(self) -> tuple[tuple[int, ...], ...]:
@@ -154,6 +146,23 @@ class SweepSpec:
 
 
 @dataclass(frozen=True)
+class SweepSpec(PointGrid):
+    """A validated sweep: ``case`` (the base case with ``overrides`` applied), the axes,
+    and how they combine. Build with :func:`make_spec`, :func:`spec_from_dict` or
+    :func:`load_spec`, which validate; ``base`` is a label (``"paper"`` or the case file
+    as written in the spec) kept for display only."""
+
+    case: Case
+    axes: tuple[Axis, ...]
+    combine: Combine = "product"
+    base: str = "paper"
+    overrides: tuple[tuple[str, Any], ...] = ()
+    name: str = "sweep"
+    description: str = ""
+    emt: EmtCheck = field(default_factory=EmtCheck)
+    source_text: str | None = field(default=None, compare=False, repr=False)
+
+@dataclass(frozen=True)
 class PointChunk:
     """A chunk of points: their indices and one array of values per parameter key."""
 
@@ -194,7 +203,10 @@ def effective_value(case: Case, key: str, raw: Any = None) -> Any:
 
 
 def parameter_types(spec: SweepSpec) -> dict[str, type]:
-    """Python type of every parameter column (from the base case's field)."""
+    """Python type of every parameter column (from the base case's field; a network sweep
+    gives its own)."""
+    if not isinstance(spec, SweepSpec):
+        return spec.parameter_types()
     out = {key: type(effective_value(spec.case, key)) for key in spec.keys}
     out["reshaping.mode"] = str
     return out
@@ -383,6 +395,13 @@ def spec_from_dict(data: Mapping[str, Any], base_dir: str | Path | None = None,
 
 def load_spec(path: str | Path) -> SweepSpec:
     """Read a sweep spec from TOML (or ``.json``); case paths resolve against its folder."""
+    data, text = read_spec_file(path)
+    return spec_from_dict(data, base_dir=Path(path).parent, source_text=text)
+
+
+def read_spec_file(path: str | Path) -> tuple[Any, str]:
+    """(parsed data, text) of a spec file (TOML or ``.json``), bounded in size; every
+    failure is a one-line SweepSpecError naming the file."""
     p = Path(path)
     if not p.is_file():
         raise SweepSpecError(f"spec file {str(p)!r} does not exist (or is not a file)")
@@ -408,12 +427,15 @@ def load_spec(path: str | Path) -> SweepSpec:
     except ValueError as exc:             # e.g. an integer of more than 4300 digits
         raise SweepSpecError(f"spec file {str(p)!r}: a value cannot be read "
                              f"({str(exc).splitlines()[0][:100]})") from None
-    return spec_from_dict(data, base_dir=p.parent, source_text=text)
+    return data, text
 
 
 def spec_to_dict(spec: SweepSpec) -> dict[str, Any]:
     """Plain-data form of the spec, with the resolved base case (for metadata and hashing):
-    ``spec_from_dict(spec_to_dict(s))`` rebuilds an equal spec."""
+    ``spec_from_dict(spec_to_dict(s))`` rebuilds an equal spec (a network sweep gives its
+    own form)."""
+    if not isinstance(spec, SweepSpec):
+        return spec.to_dict()
     return {
         "name": spec.name, "description": spec.description,
         "base": case_to_dict(spec.case), "combine": spec.combine,
@@ -424,7 +446,10 @@ def spec_to_dict(spec: SweepSpec) -> dict[str, Any]:
 
 def spec_hash(spec: SweepSpec) -> str:
     """SHA-256 of what defines the points: the resolved case, axes and combination
-    (name, description and the base's label do not count)."""
+    (name, description and the base's label do not count; a network sweep hashes its
+    network instead of a case)."""
+    if not isinstance(spec, SweepSpec):
+        return spec.hash()
     d = spec_to_dict(spec)
     core = {"case": d["base"], "combine": d["combine"], "axes": d["axes"]}
     if spec.emt.sample:
