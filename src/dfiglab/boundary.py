@@ -17,7 +17,7 @@ monotone in the range and the first crossing from ``low`` is returned).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -29,8 +29,8 @@ from dfiglab.params import Case, ParameterError, with_overrides
 from dfiglab.stability import generalized_nyquist
 from dfiglab.system import build_system
 
-__all__ = ["CriticalValue", "gnc_verdict", "critical_value", "stability_boundary",
-           "batched_stability_boundary",
+__all__ = ["CriticalValue", "gnc_verdict", "critical_value", "critical_by",
+           "stability_boundary", "batched_stability_boundary", "network_stability_boundary",
            "BOUNDARY_STATUSES", "MAX_SCAN", "MAX_VALUES", "MAX_BISECTIONS", "MIN_RELATIVE_TOL"]
 
 MAX_SCAN = 1000
@@ -157,6 +157,16 @@ def critical_value(case: Case, critical_key: str, low: float, high: float,
     fixed_key, fixed_value
         Labels copied to the result.
     """
+    return critical_by(lambda x: _verdict(case, critical_key, x), critical_key, low, high, tol,
+                       n_scan, scale, fixed_key, fixed_value)
+
+
+def critical_by(verdict: Callable[[float], bool | None | str], critical_key: str, low: float,
+                high: float, tol: float = 1e-2, n_scan: int = 9, scale: str = "linear",
+                fixed_key: str = "", fixed_value: Any = None) -> CriticalValue:
+    """:func:`critical_value` for any verdict: ``verdict(x)`` is True (stable), False,
+    None (no steady state) or an error message at ``critical_key = x`` (the network
+    boundary passes the network GNC)."""
     _check_search(low, high, tol, n_scan, scale)
     if scale == "log":
         xs = np.geomspace(low, high, n_scan)
@@ -168,7 +178,7 @@ def critical_value(case: Case, critical_key: str, low: float, high: float,
         return CriticalValue(fixed_key, fixed_value, critical_key, status, crit, lo, hi, tol,
                              side, n, nc, msg)
 
-    verdicts = [_verdict(case, critical_key, x) for x in xs]
+    verdicts = [verdict(float(x)) for x in xs]
     n_eval = len(xs)
     errors = [v for v in verdicts if isinstance(v, str)]
     if errors:
@@ -193,7 +203,7 @@ def critical_value(case: Case, critical_key: str, low: float, high: float,
         if b - a <= 2 * tol:
             break
         m = 0.5 * (a + b)
-        vm = _verdict(case, critical_key, m)
+        vm = verdict(m)
         n_eval += 1
         if vm is None or isinstance(vm, str):
             what = "no steady state" if vm is None else vm
@@ -338,12 +348,34 @@ def batched_stability_boundary(case: Case, fixed_key: str, values: Iterable[Any]
         rows = stability_boundary(case, fixed_key, values, critical_key, low, high, tol,
                                   n_scan, scale)
         return [_note(r, f"per row by the GNC ({why})") for r in rows]
+
+    def ss(fixed: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return _ss_verdicts(case, {fixed_key: np.asarray(fixed, dtype=float), critical_key: x})
+
+    def confirm(value, a, b, va, n_eval, n_changes) -> CriticalValue:
+        c = with_overrides(case, {fixed_key: value})
+        return _confirmed(lambda x: _verdict(c, critical_key, x), fixed_key, value,
+                          critical_key, a, b, va, tol, n_eval, n_changes, low, high, n_scan,
+                          scale)
+
+    return _batched_bisection(ss, confirm, fixed_key, values, critical_key, low, high, tol,
+                              n_scan, scale)
+
+
+def _batched_bisection(ss: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                       confirm: Callable[..., CriticalValue], fixed_key: str, values: list,
+                       critical_key: str, low: float, high: float, tol: float, n_scan: int,
+                       scale: str) -> list[CriticalValue]:
+    """The batched bisection of every row: ``ss(fixed values, critical values)`` gives the
+    state-space verdicts of a batch (1 stable, 0 unstable, NaN no steady state) and
+    ``confirm(value, a, b, va, n_eval, n_changes)`` the row's result from its final
+    bracket (checked by the GNC)."""
     nan = float("nan")
     n_rows = len(values)
-    fixed = np.array([float(v) for v in values])
+    fixed = np.empty(n_rows, dtype=object)
+    fixed[:] = values
     xs = np.geomspace(low, high, n_scan) if scale == "log" else np.linspace(low, high, n_scan)
-    scan = _ss_verdicts(case, {fixed_key: np.repeat(fixed, n_scan),
-                               critical_key: np.tile(xs, n_rows)}).reshape(n_rows, n_scan)
+    scan = ss(np.repeat(fixed, n_scan), np.tile(xs, n_rows)).reshape(n_rows, n_scan)
     n_eval = np.full(n_rows, n_scan)
     out: list[CriticalValue | None] = [None] * n_rows
     a, b, va = np.full(n_rows, nan), np.full(n_rows, nan), np.zeros(n_rows, bool)
@@ -373,7 +405,7 @@ def batched_stability_boundary(case: Case, fixed_key: str, values: Iterable[Any]
         if not act.size:
             break
         m = 0.5 * (a[act] + b[act])
-        vm = _ss_verdicts(case, {fixed_key: fixed[act], critical_key: m})
+        vm = ss(fixed[act], m)
         n_eval[act] += 1
         lost = ~np.isfinite(vm)
         for r, x in zip(act[lost], m[lost], strict=True):
@@ -387,18 +419,16 @@ def batched_stability_boundary(case: Case, fixed_key: str, values: Iterable[Any]
         a[act[ok][same]] = m[ok][same]
         b[act[ok][~same]] = m[ok][~same]
     for r in np.nonzero(open_)[0]:
-        out[r] = _confirmed(case, fixed_key, values[r], critical_key, float(a[r]), float(b[r]),
-                            bool(va[r]), tol, int(n_eval[r]), int(n_changes[r]), low, high,
-                            n_scan, scale)
+        out[r] = confirm(values[r], float(a[r]), float(b[r]), bool(va[r]), int(n_eval[r]),
+                         int(n_changes[r]))
     return [o for o in out if o is not None]
 
 
-def _confirmed(case, fixed_key, value, critical_key, a, b, va, tol, n_eval, n_changes, low,
+def _confirmed(verdict, fixed_key, value, critical_key, a, b, va, tol, n_eval, n_changes, low,
                high, n_scan, scale) -> CriticalValue:
-    """The state-space bracket [a, b] checked by the GNC at both ends; if the GNC does not
-    confirm it, the row is bisected by the GNC alone."""
-    c = with_overrides(case, {fixed_key: value})
-    ga, gb = _verdict(c, critical_key, a), _verdict(c, critical_key, b)
+    """The state-space bracket [a, b] checked by the GNC (``verdict(x)``) at both ends; if
+    the GNC does not confirm it, the row is bisected by the GNC alone."""
+    ga, gb = verdict(a), verdict(b)
     if ga == va and gb == (not va):
         msg = "state-space bisection, bracket confirmed by the GNC"
         if n_changes > 1:
@@ -406,7 +436,7 @@ def _confirmed(case, fixed_key, value, critical_key, a, b, va, tol, n_eval, n_ch
                    f"{low:g} is returned. " + msg)
         return CriticalValue(fixed_key, value, critical_key, "found", 0.5 * (a + b), a, b, tol,
                              "below" if va else "above", n_eval + 2, n_changes, msg)
-    r = critical_value(c, critical_key, low, high, tol, n_scan, scale, fixed_key, value)
+    r = critical_by(verdict, critical_key, low, high, tol, n_scan, scale, fixed_key, value)
     return _note(r, f"the GNC did not confirm the state-space bracket {a:.6g}..{b:.6g} "
                     f"(GNC {ga} / {gb}); bisected by the GNC")
 
@@ -415,3 +445,96 @@ def _note(r: CriticalValue, note: str) -> CriticalValue:
     from dataclasses import replace
 
     return replace(r, message=(f"{r.message}; {note}" if r.message else note))
+
+
+# --- networks (``dfiglab boundary --network``) ---------------------------------------------
+def _network_verdict(base, sets: list) -> bool | None | str:
+    """Network GNC verdict of ``base`` with ``sets`` (None: no load flow; str: rejected)."""
+    from dfiglab.network.points import build_point, point_gnc
+
+    try:
+        return bool(point_gnc(build_point(base.network(sets), state_space=False)).stable)
+    except NoOperatingPointError:
+        return None
+    except ParameterError as exc:
+        return str(exc)
+
+
+def _validate_network(base, fixed_key: str, values: list, critical_key: str, low: float,
+                      high: float, tol: float, n_scan: int, scale: str) -> None:
+    """Every argument of a network boundary checked before any work (named)."""
+    if not values:
+        raise ValueError("values: give at least one value of the fixed parameter")
+    if len(values) > MAX_VALUES:
+        raise ValueError(f"values: {len(values)} values; at most {MAX_VALUES} per run")
+    if fixed_key == critical_key:
+        raise ValueError(f"the fixed and the critical parameter must differ (both {fixed_key})")
+    _check_search(low, high, tol, n_scan, scale)
+    current = base.value(critical_key)
+    if isinstance(current, bool) or not isinstance(current, float):
+        raise ValueError(f"{critical_key}: the critical parameter must be real-valued "
+                         f"(it holds {current!r})")
+    for name, x in (("low", low), ("high", high)):
+        try:
+            base.network([(critical_key, float(x))])
+        except ParameterError as exc:
+            raise ParameterError(f"search range {name}: {exc}") from None
+    base.value(fixed_key)
+    for v in values:
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError(f"values: {fixed_key} = {v!r} is not finite")
+        try:
+            base.network([(fixed_key, v)])
+        except ParameterError as exc:
+            raise ParameterError(f"values: {exc}") from None
+
+
+def network_stability_boundary(base, fixed_key: str, values: Iterable[Any], critical_key: str,
+                               low: float, high: float, tol: float = 1e-2, n_scan: int = 9,
+                               scale: str = "linear", method: str = "batched"
+                               ) -> list[CriticalValue]:
+    """Critical value of the network address ``critical_key`` (e.g.
+    ``line.export.series_compensation``) for each value of the address ``fixed_key`` (e.g.
+    ``turbine.*.machine.rotor_frequency_hz`` or ``turbine.T1_2.in_service``) of the network
+    ``base`` (:class:`dfiglab.network.points.NetworkBase`).
+
+    ``method = "batched"``: :func:`batched_stability_boundary`'s bisection with the network
+    state space (:func:`dfiglab.network.points.ss_verdicts`: every scan point and every
+    round of midpoints of all rows in stacks, one batched eigen-solve each), the network GNC
+    (:func:`dfiglab.network.stability.network_gnc`) at both ends of each final bracket, and
+    the GNC's own bisection of a row it does not confirm; a network without a state space
+    runs per row by the GNC, said in each message. ``"per-point"``: the network GNC
+    bisection per row (:func:`critical_by`). Every argument is checked before any work.
+    """
+    from dfiglab.network.points import build_point, ss_verdicts
+
+    values = list(values)
+    _validate_network(base, fixed_key, values, critical_key, low, high, tol, n_scan, scale)
+    if method not in ("batched", "per-point"):
+        raise ValueError(f"method: {method!r} is not one of batched, per-point")
+
+    def gnc_row(value):
+        return lambda x: _network_verdict(base, [(fixed_key, value), (critical_key, x)])
+
+    why = None
+    if method == "batched":
+        try:
+            why = build_point(base.network([(fixed_key, values[0])])).note
+        except NoOperatingPointError:
+            why = None
+    if method == "per-point" or why:
+        rows = [critical_by(gnc_row(v), critical_key, low, high, tol, n_scan, scale,
+                            fixed_key, v) for v in values]
+        return rows if not why else [_note(r, f"per row by the network GNC ({why})")
+                                     for r in rows]
+
+    def ss(fixed: np.ndarray, x: np.ndarray) -> np.ndarray:
+        return ss_verdicts(base, [[(fixed_key, f), (critical_key, float(c))]
+                                  for f, c in zip(fixed, x, strict=True)])
+
+    def confirm(value, a, b, va, n_eval, n_changes) -> CriticalValue:
+        return _confirmed(gnc_row(value), fixed_key, value, critical_key, a, b, va, tol,
+                          n_eval, n_changes, low, high, n_scan, scale)
+
+    return _batched_bisection(ss, confirm, fixed_key, values, critical_key, low, high, tol,
+                              n_scan, scale)

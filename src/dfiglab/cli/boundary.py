@@ -22,6 +22,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("boundary", help="stability boundary by bisection on the GNC verdict",
                        description=__doc__)
     add_case_arguments(p)
+    p.add_argument("--network", default=None, metavar="FILE",
+                   help="a network file (docs/networks.md): --param, --critical and --set "
+                        "are its addresses, e.g. --param 'turbine.*.machine.rotor_frequency_hz' "
+                        "--critical line.export.series_compensation")
     p.add_argument("--param", required=True, metavar="KEY",
                    help="parameter held at each of --values (e.g. grid.scr)")
     p.add_argument("--values", required=True, nargs="+", metavar="V",
@@ -66,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
             return fail(f"--out: {args.out!r} exists; pass --force to replace it", args.json)
     if not 1 <= args.workers <= 256:
         return fail(f"--workers: must be in [1, 256], got {args.workers}", args.json)
+    if args.network is not None:
+        return _run_network(args)
     try:
         case = case_from_args(args)
         if args.reshaping:
@@ -94,17 +100,59 @@ def run(args: argparse.Namespace) -> int:
     except ParameterError as exc:
         return fail(str(exc), args.json)
     except ValueError as exc:
-        msg = str(exc)
-        for lib, flag in (("search range", "--range"), ("tol:", "--tol:"), ("scan:", "--scan:"),
-                          ("values:", "--values:")):
-            if msg.startswith(lib):
-                msg = flag + msg[len(lib):]
-                break
-        return fail(msg, args.json)
+        return fail(_flagged(str(exc)), args.json)
     except ExecutorError as exc:
         return fail(str(exc), args.json, status=1)
     except (OSError, TimeoutError) as exc:
         return fail(f"{type(exc).__name__}: {exc}".replace("\n", " "), args.json, status=1)
+    return _report(args, points, case.reshaping.mode,
+                   "state-space bisection, GNC-confirmed brackets" if args.method == "batched"
+                   and not (args.dask or args.scheduler) else "GNC verdict")
+
+
+def _run_network(args: argparse.Namespace) -> int:
+    """``boundary --network FILE``: the network boundary (dfiglab.boundary)."""
+    from dfiglab.boundary import network_stability_boundary
+    from dfiglab.network.netfile import parse_set
+    from dfiglab.params import parse_value
+    from dfiglab.sweeps.network_spec import load_network_base
+
+    clash = next((flag for flag, bad in (("--case", args.case is not None),
+                                         ("--reshaping", args.reshaping is not None),
+                                         ("--dask", args.dask),
+                                         ("--scheduler", args.scheduler is not None)) if bad),
+                 None)
+    if clash:
+        hint = (" (set every turbine's with --set 'turbine.*.reshaping.mode=gz1')"
+                if clash == "--reshaping" else " (the network boundary runs in this process)"
+                if clash in ("--dask", "--scheduler") else " (each turbine names its case "
+                                                            "in the network file)")
+        return fail(f"{clash}: not with --network{hint}", args.json)
+    scale = "log" if args.log else "linear"
+    try:
+        base = load_network_base(args.network, [parse_set(t) for t in args.overrides])
+        values = [parse_value(v) for v in args.values]
+        points = network_stability_boundary(base, args.param, values, args.critical,
+                                            args.range[0], args.range[1], args.tol,
+                                            args.scan, scale, args.method)
+    except ValueError as exc:               # ParameterError is one
+        return fail(_flagged(str(exc)), args.json)
+    how = ("network state-space bisection, brackets confirmed by the network GNC"
+           if args.method == "batched" else "network GNC verdict")
+    return _report(args, points, None, how)
+
+
+def _flagged(msg: str) -> str:
+    """A library message with the command-line flag it is about in front."""
+    for lib, flag in (("search range", "--range"), ("tol:", "--tol:"), ("scan:", "--scan:"),
+                      ("values:", "--values:")):
+        if msg.startswith(lib):
+            return flag + msg[len(lib):]
+    return msg
+
+
+def _report(args: argparse.Namespace, points, reshaping: str | None, how: str) -> int:
+    """Write --out, print the points (text or --json); exit 1 if a row is an error."""
     rows = [p.as_dict() for p in points]
     if args.out:
         try:
@@ -117,12 +165,11 @@ def run(args: argparse.Namespace) -> int:
         except OSError as exc:
             return fail(f"--out: {args.out}: {exc.strerror or exc}", args.json)
     if args.json:
-        print_json({"reshaping": case.reshaping.mode, "points": rows})
+        head = {"network": args.network} if args.network else {"reshaping": reshaping}
+        print_json({**head, "points": rows})
     else:
-        how = "state-space bisection, GNC-confirmed brackets" if args.method == "batched" \
-            and not (args.dask or args.scheduler) else "GNC verdict"
-        print(f"critical {args.critical} vs {args.param} (reshaping {case.reshaping.mode}, "
-              f"tol {args.tol:g}, {how}):")
+        what = f"network {args.network}" if args.network else f"reshaping {reshaping}"
+        print(f"critical {args.critical} vs {args.param} ({what}, tol {args.tol:g}, {how}):")
         for p in points:
             if p.status == "found":
                 side = "stable below" if p.stable_side == "below" else "stable above"

@@ -45,7 +45,7 @@ from dfiglab.network.netfile import FIELDS, apply_sets, network_from_dict
 from dfiglab.params import ParameterError, with_overrides
 
 __all__ = ["NetworkBase", "PointSystem", "build_point", "StackModes", "stack_modes",
-           "point_gnc", "SIGMA_PER_S", "HIDDEN_TOL", "n_finite"]
+           "point_gnc", "ss_verdicts", "SIGMA_PER_S", "HIDDEN_TOL", "n_finite"]
 
 SIGMA_PER_S = -271.828182845904
 """Real shift sigma of the reduction [1/s] (any value that is not an eigenvalue: a
@@ -127,8 +127,10 @@ class PointSystem:
     lossless: bool
 
 
-def build_point(net: Network, updates: Mapping[str, Any] | None = None) -> PointSystem:
-    """Load flow, devices and (where it exists) the descriptor state space of ``net``.
+def build_point(net: Network, updates: Mapping[str, Any] | None = None,
+                state_space: bool = True) -> PointSystem:
+    """Load flow, devices and (where it exists, and ``state_space``) the descriptor state
+    space of ``net``.
 
     Raises
     ------
@@ -138,11 +140,12 @@ def build_point(net: Network, updates: Mapping[str, Any] | None = None) -> Point
     from dfiglab.network.statespace import network_model
 
     nsys = build_network_system(net, dict(updates) if updates else None)
-    try:
-        model = network_model(nsys)
-        note = None
-    except ParameterError as exc:
-        model, note = None, f"no state space: {exc}"
+    model, note = None, "state space not asked for"
+    if state_space:
+        try:
+            model, note = network_model(nsys), None
+        except ParameterError as exc:
+            note = f"no state space: {exc}"
     lossless = all(br.r == 0 for br in nsys.pu.branches) and not any(
         t.case.model.include_stator_resistance for t in nsys.turbines)
     return PointSystem(net, nsys, model, note, lossless)
@@ -283,3 +286,30 @@ def point_gnc(point: PointSystem):
     from dfiglab.network.stability import network_gnc
 
     return network_gnc(point.system)
+
+
+def ss_verdicts(base: NetworkBase, sets_list: Sequence[Sequence[tuple[str, Any]]]
+                ) -> np.ndarray:
+    """Verdict of each point (``base`` with each entry of ``sets_list`` applied): 1.0
+    stable, 0.0 unstable, NaN without a load flow; by the state space in stacks of equal
+    structure (:func:`stack_modes`), by the network GNC for a point without a state space.
+    ParameterError names a rejected address or value."""
+    from dfiglab.operating import NoOperatingPointError
+
+    out = np.full(len(sets_list), np.nan)
+    stacks: dict[tuple, list[int]] = {}
+    points: dict[int, PointSystem] = {}
+    for j, sets in enumerate(sets_list):
+        try:
+            pt = build_point(base.network(list(sets)))
+        except NoOperatingPointError:
+            continue
+        if pt.model is None:
+            out[j] = float(point_gnc(pt).stable)
+            continue
+        points[j] = pt
+        stacks.setdefault(_structure_key(pt.model.e), []).append(j)
+    for members in stacks.values():
+        sm = stack_modes([points[j] for j in members])
+        out[np.asarray(members)] = (sm.rhp_count == 0).astype(float)
+    return out
