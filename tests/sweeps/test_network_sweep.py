@@ -229,3 +229,30 @@ def test_network_sweep_resumes_and_is_refused_for_another_network(farm, tmp_path
     code = main(["sweep", str(spec_file), "--network", str(other), "--out", str(out),
                  "--no-progress"])
     assert code == 2 and "spec" in capsys.readouterr().err
+
+
+def test_map_of_a_network_sweep_draws_the_boundary_on_network_keys(farm, tmp_path, capsys):
+    """``dfiglab map`` of a network sweep: the axes are the network addresses, one panel (no
+    reshaping.mode column), the boundary drawn and the unstable side marked."""
+    spec_file = tmp_path / "m.toml"
+    spec_file.write_text('name = "map"\n[[axes]]\nkey = "turbine.*.machine.rotor_frequency_hz"\n'
+                         'values = [40.0, 50.0, 60.0]\n[[axes]]\n'
+                         'key = "line.export.series_compensation"\nvalues = [0.0, 0.03, 0.06]\n')
+    out = tmp_path / "m.parquet"
+    assert main(["sweep", str(spec_file), "--network", str(farm), "--out", str(out),
+                 "--no-progress"]) == 0
+    capsys.readouterr()
+    png = tmp_path / "m.png"
+    assert main(["map", str(out), "--out", str(png), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert png.stat().st_size > 0
+    assert res["x"] == "turbine.*.machine.rotor_frequency_hz"
+    assert res["y"] == "line.export.series_compensation"
+    from dfiglab.plots.maps import stability_map_figure
+    table = read_sweep(out)[0]
+    n_unstable = sum(not s for s in table.column("stable").to_pylist())
+    assert 0 < n_unstable < 9
+    fig = stability_map_figure(table, x=res["x"], y=res["y"])
+    assert fig.axes[0].get_title() == f"{n_unstable} of 9 unstable"
+    labels = [t.get_text() for lg in fig.legends for t in lg.get_texts()]
+    assert "stability boundary (verdicts)" in labels and "unstable side" in labels

@@ -31,8 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "mode_real_per_s, else the verdict; e.g. stable, margin_deg)")
     p.add_argument("--logx", action="store_true", help="logarithmic x axis (default: as swept)")
     p.add_argument("--logy", action="store_true", help="logarithmic y axis (default: as swept)")
-    p.add_argument("--by", default="reshaping.mode", metavar="COLUMN",
-                   help="one panel per value of this column (default reshaping.mode)")
+    p.add_argument("--by", default=None, metavar="COLUMN",
+                   help="one panel per value of this column (default reshaping.mode; one "
+                        "panel for a file without it, e.g. a network sweep)")
     p.add_argument("--table", default=None, metavar="PATH",
                    help="write the Table II comparison (.md or .csv)")
     p.add_argument("--force", action="store_true", help="replace existing output files")
@@ -181,7 +182,9 @@ def run(args: argparse.Namespace) -> int:
         return fail(f"{args.file}: {exc}", args.json)
     result: dict = {"file": args.file, "rows": table.num_rows, "n_points": meta.n_points}
     axes = _numeric_axes(meta.spec)
-    if args.by not in table.column_names:
+    if args.by is None:                  # a network sweep has no reshaping.mode: one panel
+        args.by = "reshaping.mode"
+    elif args.by not in table.column_names:
         return fail(f"--by: {args.by!r} is not a column of {args.file} (e.g. reshaping.mode, "
                     f"status, or a swept key: {', '.join(map(str, axes)) or 'none'})", args.json)
     for wanted, write in ((args.out, lambda: _write_map(args, table, meta, axes)),
