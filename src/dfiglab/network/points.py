@@ -45,7 +45,7 @@ from dfiglab.network.netfile import FIELDS, apply_sets, network_from_dict
 from dfiglab.params import ParameterError, with_overrides
 
 __all__ = ["NetworkBase", "PointSystem", "build_point", "StackModes", "stack_modes",
-           "point_gnc", "ss_verdicts", "SIGMA_PER_S", "HIDDEN_TOL", "n_finite"]
+           "point_gnc", "ss_verdicts", "structure_key", "SIGMA_PER_S", "HIDDEN_TOL", "n_finite"]
 
 SIGMA_PER_S = -271.828182845904
 """Real shift sigma of the reduction [1/s] (any value that is not an eigenvalue: a
@@ -163,12 +163,13 @@ def n_finite(a: np.ndarray, e: np.ndarray) -> int:
     return int(np.sum(np.isfinite(lam) & (np.abs(lam) < FINITE_LIMIT_PER_S)))
 
 
-def _structure_key(e: np.ndarray) -> tuple:
+def structure_key(e: np.ndarray) -> tuple:
+    """What points must share to be stacked: the shape and the zero pattern of E."""
     return (e.shape, np.packbits(e != 0).tobytes())
 
 
 def _finite_count(a: np.ndarray, e: np.ndarray) -> int:
-    key = _structure_key(e)
+    key = structure_key(e)
     if key not in _FINITE:
         if len(_FINITE) > 256:
             _FINITE.clear()
@@ -216,8 +217,8 @@ def stack_modes(points: Sequence[PointSystem]) -> StackModes:
     models = [p.model for p in points]
     if any(m is None for m in models):
         raise ValueError("stack_modes: a point without a state space")
-    key = _structure_key(models[0].e)
-    if any(_structure_key(m.e) != key for m in models):
+    key = structure_key(models[0].e)
+    if any(structure_key(m.e) != key for m in models):
         raise ValueError("stack_modes: the points' models differ in shape or structure")
     a = np.stack([m.a for m in models])
     e = np.stack([m.e for m in models])
@@ -308,7 +309,7 @@ def ss_verdicts(base: NetworkBase, sets_list: Sequence[Sequence[tuple[str, Any]]
             out[j] = float(point_gnc(pt).stable)
             continue
         points[j] = pt
-        stacks.setdefault(_structure_key(pt.model.e), []).append(j)
+        stacks.setdefault(structure_key(pt.model.e), []).append(j)
     for members in stacks.values():
         sm = stack_modes([points[j] for j in members])
         out[np.asarray(members)] = (sm.rhp_count == 0).astype(float)

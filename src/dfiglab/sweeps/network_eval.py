@@ -23,7 +23,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from dfiglab.network.points import PointSystem, build_point, point_gnc, stack_modes
+from dfiglab.network.points import (
+    PointSystem,
+    build_point,
+    point_gnc,
+    stack_modes,
+    structure_key,
+)
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import ParameterError
 from dfiglab.sweeps.batched_eval import BAND_PER_S, SAMPLE, SMALL_SWEEP, confirm_band, in_sample
@@ -109,8 +115,7 @@ class NetworkEvaluation:
             if self.gnc_only or pt.model is None:
                 todo.append((j, pt.note))
                 continue
-            stacks.setdefault((pt.model.e.shape, np.packbits(pt.model.e != 0).tobytes()),
-                              []).append(j)
+            stacks.setdefault(structure_key(pt.model.e), []).append(j)
         for members in stacks.values():
             self._stack(spec, chunk, members, points, rows, todo)
         for j, note in todo:
