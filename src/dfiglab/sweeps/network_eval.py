@@ -100,7 +100,7 @@ class NetworkEvaluation:
                 rows[j] = empty_network_row("invalid", str(exc))
                 continue
             try:
-                points[j] = build_point(net)
+                points[j] = build_point(net, state_space=not self.gnc_only)
             except NoOperatingPointError as exc:
                 rows[j] = empty_network_row("no_operating_point", str(exc))
             except INFRASTRUCTURE_ERRORS:
@@ -113,7 +113,7 @@ class NetworkEvaluation:
             rows[j] = empty_network_row("ok", None)
             rows[j]["n_turbines"] = len(pt.system.turbines)
             if self.gnc_only or pt.model is None:
-                todo.append((j, pt.note))
+                todo.append((j, None if self.gnc_only else pt.note))
                 continue
             stacks.setdefault(structure_key(pt.model.e), []).append(j)
         for members in stacks.values():
