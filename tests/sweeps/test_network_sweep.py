@@ -256,3 +256,17 @@ def test_map_of_a_network_sweep_draws_the_boundary_on_network_keys(farm, tmp_pat
     assert fig.axes[0].get_title() == f"{n_unstable} of 9 unstable"
     labels = [t.get_text() for lg in fig.legends for t in lg.get_texts()]
     assert "stability boundary (verdicts)" in labels and "unstable side" in labels
+
+
+def test_per_point_method_is_the_network_gnc_alone(farm, tmp_path, capsys):
+    spec_file = tmp_path / "p.toml"
+    spec_file.write_text('[[axes]]\nkey = "line.export.series_compensation"\n'
+                         'values = [0.0, 0.6]\n')
+    out = tmp_path / "p.parquet"
+    assert main(["sweep", str(spec_file), "--network", str(farm), "--out", str(out),
+                 "--no-progress", "--method", "per-point", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["evaluation"] == "network GNC at every point"
+    rows = _rows(out)
+    assert [r["verdict_method"] for r in rows] == ["gnc", "gnc"]
+    assert all(r["ss_stable"] is None and r["verdict_note"] is None for r in rows)
+    assert [r["stable"] for r in rows] == [True, False]
