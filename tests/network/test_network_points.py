@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from dfiglab.network.points import (
     NetworkBase,
+    _set_fast,
     build_point,
     n_finite,
     ss_verdicts,
@@ -137,3 +138,29 @@ def test_ss_verdicts_mix_stacks_and_no_load_flow():
             [("line.c1_1.c_uf_per_km", 0.0)]]                   # another structure of E
     v = ss_verdicts(BASE, sets)
     assert v[0] == 1.0 and v[1] == 0.0 and np.isnan(v[2]) and v[3] == 1.0
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+          derandomize=True)
+@given(point_sets, st.sampled_from([(), (("turbine.T1_1.in_service", False),),
+                                    (("line.c1_1.length_km", -1.0),),
+                                    (("turbine.*.pll.ki_pu", 1e6),),
+                                    (("turbine.T2_1.converter.delay_model", "pade"),)]))
+def test_points_set_on_the_parsed_network_are_the_files_networks(sets, extra):
+    """NetworkBase.network (addresses set on the network read once) gives the network the
+    file's reader gives with the same addresses applied, or the same error."""
+    items = [*sets.items(), *extra]
+    try:
+        slow = BASE.read(items)
+    except ParameterError as exc:
+        with pytest.raises(ParameterError) as got:
+            BASE.network(items)
+        assert str(got.value) == str(exc)
+        return
+    fast = BASE.network(items)
+    assert fast == slow
+    if not extra:                        # numbers in range and case keys: set directly
+        assert _set_fast(BASE.parsed, items) is not None
+    # identical turbines still share one case object (the admittance is evaluated once)
+    same = [(a, b) for a in fast.turbines for b in fast.turbines if a.case == b.case]
+    assert all(a.case is b.case for a, b in same)

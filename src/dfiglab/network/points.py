@@ -32,6 +32,8 @@ a point is assessed by the network GNC alone, and the refusal is its ``note``.
 from __future__ import annotations
 
 import copy
+import dataclasses
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -85,9 +87,31 @@ class NetworkBase:
 
     def network(self, sets: Sequence[tuple[str, Any]] = ()) -> Network:
         """The network with ``sets`` (address, value) applied; ParameterError names the
-        address or the element field that is wrong."""
+        address or the element field that is wrong.
+
+        The file is read once (:attr:`parsed`); a point's addresses are then set on that
+        network directly (:func:`_set_fast`) when each is a number within its field's range
+        or a turbine's case key: the same network as reading the file with the sets
+        applied, without reading every turbine's case again. Anything else (a string or
+        boolean field, a turbine's own field, a value out of range, a case key the case
+        rejects) goes through the network file's reader, whose message is then the
+        error."""
+        sets = list(sets)
+        if not sets:
+            return self.parsed
+        fast = _set_fast(self.parsed, sets)
+        return fast if fast is not None else self.read(sets)
+
+    def read(self, sets: Sequence[tuple[str, Any]] = ()) -> Network:
+        """The network with ``sets`` applied, read from the file's data by the network
+        file's reader (:func:`dfiglab.network.netfile.network_from_dict`)."""
         data = apply_sets(self.data, list(sets))
         return network_from_dict(data, None if self.base_dir is None else Path(self.base_dir))
+
+    @functools.cached_property
+    def parsed(self) -> Network:
+        """The network of the file, read once."""
+        return self.read()
 
     def value(self, key: str) -> Any:
         """The value the address ``key`` has in the file (for a wildcard, its first
@@ -113,6 +137,80 @@ class NetworkBase:
         except ParameterError as exc:
             raise ParameterError(f"{key}: {exc}") from None
         return getattr(getattr(elem.case, section), field_name)
+
+
+_CASE_KINDS = ("line", "transformer", "shunt", "filter", "source", "bus")
+
+
+def _number_ok(spec, value: Any) -> bool:
+    """True if the network file's reader accepts ``value`` for the float field ``spec``
+    unchanged (a number in its range; anything else is left to the reader)."""
+    if spec.type != "float" or isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    x = float(value)
+    if math.isnan(x) or (math.isinf(x) and not (spec.allow_inf and x > 0)):
+        return False
+    if spec.low is not None and (x < spec.low or (spec.low_open and x == spec.low)):
+        return False
+    return spec.high is None or x <= spec.high
+
+
+def _set_fast(net: Network, sets: list[tuple[str, Any]]) -> Network | None:
+    """``net`` with ``sets`` applied element by element, or None where the network file's
+    reader must decide (see :meth:`NetworkBase.network`)."""
+    fields = {kind: {f.name: f for f in FIELDS[kind]} for kind in FIELDS}
+    elems = {kind: list(net.elements(kind)) for kind in (*_CASE_KINDS, "turbine")}
+    new_cases: dict[tuple[int, str, str], Any] = {}
+    for key, value in sets:
+        parts = key.split(".")
+        if len(parts) < 3 or parts[0] not in elems:
+            return None
+        kind, name, fld = parts[0], parts[1], ".".join(parts[2:])
+        hit = [k for k, e in enumerate(elems[kind]) if name == "*" or e.name == name]
+        if not hit:
+            return None
+        if kind != "turbine":
+            spec = fields[kind].get(fld)
+            if spec is None or not _number_ok(spec, value):
+                return None
+            for k in hit:
+                elems[kind][k] = dataclasses.replace(elems[kind][k], **{fld: float(value)})
+            continue
+        if fld in fields["turbine"] or "." not in fld or fld.startswith("grid."):
+            return None
+        for k in hit:
+            t = elems[kind][k]
+            ck = (id(t.case), fld, repr(value))
+            if ck not in new_cases:
+                try:
+                    new_cases[ck] = with_overrides(t.case, {fld: value})
+                except ParameterError:
+                    return None
+            elems[kind][k] = dataclasses.replace(t, case=new_cases[ck],
+                                                 overrides={**t.overrides, fld: value})
+    turbines = _shared_cases(elems["turbine"])
+    try:
+        return dataclasses.replace(net, buses=tuple(elems["bus"]), lines=tuple(elems["line"]),
+                                   transformers=tuple(elems["transformer"]),
+                                   shunts=tuple(elems["shunt"]), filters=tuple(elems["filter"]),
+                                   sources=tuple(elems["source"]), turbines=tuple(turbines))
+    except ParameterError:
+        return None
+
+
+def _shared_cases(turbines: list) -> list:
+    """Turbines with equal cases hold one case object, as the network file's reader gives
+    identical turbines (the network's admittance evaluates a shared case once)."""
+    unique: list = []
+    out = []
+    for t in turbines:
+        same = next((c for c in unique if c is t.case or c == t.case), None)
+        if same is None:
+            unique.append(t.case)
+            out.append(t)
+        else:
+            out.append(t if same is t.case else dataclasses.replace(t, case=same))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
