@@ -164,3 +164,19 @@ def test_points_set_on_the_parsed_network_are_the_files_networks(sets, extra):
     # identical turbines still share one case object (the admittance is evaluated once)
     same = [(a, b) for a in fast.turbines for b in fast.turbines if a.case == b.case]
     assert all(a.case is b.case for a, b in same)
+
+
+def test_unseparated_points_fall_back_to_the_qz(monkeypatch):
+    """The kept |nu| are ~1e12 times the discarded ones on the template farms (the
+    nilpotent part of the index-2 pencil gives |nu| ~ 1e-18); if they were not, the point's
+    eigenvalues come from the dense QZ: the same verdict and mode."""
+    import dfiglab.network.points as points
+
+    pts = [build_point(BASE.network([("line.export.series_compensation", k)]))
+           for k in (0.2, 0.6)]
+    fast = stack_modes(pts)
+    monkeypatch.setattr(points, "SEPARATION", 1e300)
+    slow = stack_modes(pts)
+    assert list(fast.rhp_count) == list(slow.rhp_count) == [2, 2]
+    np.testing.assert_allclose(fast.mode, slow.mode, rtol=1e-8)
+    assert fast.top_bus == slow.top_bus

@@ -13,7 +13,9 @@ constraint on the branch currents). For a real shift sigma that is not an eigenv
 |nu| ~ sqrt(eps ||M||), i.e. |lambda| ~ 1e9 1/s). The number of finite eigenvalues is a
 property of the pencil's structure, counted once per structure by the dense QZ
 (:func:`scipy.linalg.eig`, the method of :func:`~dfiglab.network.statespace.network_modes`);
-the eigenvalues kept are the ``n_finite`` of largest |nu|. Points whose matrices have the
+the eigenvalues kept are the ``n_finite`` of largest |nu|, which must clear the discarded
+ones by :data:`SEPARATION` (measured: by 4e12 or more on the template farms), else the
+point is solved by the QZ. Points whose matrices have the
 same shape and the same zero pattern of E are stacked: one ``numpy.linalg.solve`` and one
 ``numpy.linalg.eigvals`` for the stack. The mode's right and left vectors come from two
 steps of batched inverse iteration on the pencil, and its participation factors are those
@@ -249,8 +251,8 @@ def build_point(net: Network, updates: Mapping[str, Any] | None = None,
     return PointSystem(net, nsys, model, note, lossless)
 
 
-def n_finite(a: np.ndarray, e: np.ndarray) -> int:
-    """Number of finite generalized eigenvalues of (A, E) (dense QZ, |lambda| < 1e8 1/s)."""
+def _qz_finite(a: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Finite generalized eigenvalues of (A, E) by the dense QZ (|lambda| < 1e8 1/s)."""
     from scipy.linalg import eig
 
     from dfiglab.network.statespace import FINITE_LIMIT_PER_S
@@ -258,7 +260,28 @@ def n_finite(a: np.ndarray, e: np.ndarray) -> int:
     alpha, beta = eig(a, e, right=False, homogeneous_eigvals=True)
     with np.errstate(all="ignore"):
         lam = np.where(np.abs(beta) > 0, alpha / np.where(beta == 0, 1, beta), np.inf)
-    return int(np.sum(np.isfinite(lam) & (np.abs(lam) < FINITE_LIMIT_PER_S)))
+    return lam[np.isfinite(lam) & (np.abs(lam) < FINITE_LIMIT_PER_S)]
+
+
+def n_finite(a: np.ndarray, e: np.ndarray) -> int:
+    """Number of finite generalized eigenvalues of (A, E) (dense QZ, |lambda| < 1e8 1/s)."""
+    return int(_qz_finite(a, e).size)
+
+
+SEPARATION = 1e3
+"""The kept |nu| must exceed the first discarded one by this factor; a point where they do
+not is solved by the dense QZ instead (tests/network/test_network_points.py measures the
+margin on seeded farms)."""
+
+
+def _separated(nu_sorted: np.ndarray, k_pt: np.ndarray) -> np.ndarray:
+    """Per point: the ``k_pt`` largest |nu| are clear of the rest (module docstring)."""
+    n = nu_sorted.shape[1]
+    mags = np.abs(nu_sorted)
+    rows = np.arange(mags.shape[0])
+    last = mags[rows, np.maximum(k_pt - 1, 0)]
+    nxt = np.where(k_pt < n, mags[rows, np.minimum(k_pt, n - 1)], 0.0)
+    return last > SEPARATION * nxt
 
 
 def structure_key(e: np.ndarray) -> tuple:
@@ -267,7 +290,9 @@ def structure_key(e: np.ndarray) -> tuple:
 
 
 def _finite_count(a: np.ndarray, e: np.ndarray) -> int:
-    key = structure_key(e)
+    """:func:`n_finite`, counted once per zero pattern of (A, E) (the degree of
+    det(A - s E) is a property of the structure)."""
+    key = (structure_key(e), np.packbits(a != 0).tobytes())
     if key not in _FINITE:
         if len(_FINITE) > 256:
             _FINITE.clear()
@@ -321,17 +346,23 @@ def stack_modes(points: Sequence[PointSystem]) -> StackModes:
     a = np.stack([m.a for m in models])
     e = np.stack([m.e for m in models])
     n_pts, n, _ = a.shape
-    k_fin = _finite_count(models[0].a, models[0].e)
+    k_pt = np.array([_finite_count(m.a, m.e) for m in models])
     shifted = a - SIGMA_PER_S * e
     m_red = np.linalg.solve(shifted, e)                      # (A - sigma E)^-1 E
     nu = np.linalg.eigvals(m_red)
-    order = np.argsort(-np.abs(nu), axis=1)[:, :k_fin]
-    nu_f = np.take_along_axis(nu, order, axis=1)
-    lam = SIGMA_PER_S + 1.0 / nu_f                           # (n_pts, k_fin)
+    nu = np.take_along_axis(nu, np.argsort(-np.abs(nu), axis=1), axis=1)
+    k_max = int(k_pt.max())
+    valid = np.arange(k_max)[None, :] < k_pt[:, None]
+    with np.errstate(all="ignore"):
+        lam = np.where(valid, SIGMA_PER_S + 1.0 / nu[:, :k_max], np.nan)   # (n_pts, k_max)
+    for j in np.nonzero(~_separated(nu, k_pt))[0]:           # the QZ decides
+        lam[j] = np.nan
+        exact = _qz_finite(models[j].a, models[j].e)[:k_max]
+        lam[j, :exact.size] = exact
     w1 = np.array([2 * np.pi * m.f1_hz for m in models])[:, None]
     lossless = np.array([p.lossless for p in points])[:, None]
-    hidden = lossless & ((np.abs(lam - 1j * w1) < HIDDEN_TOL * w1)
-                         | (np.abs(lam + 1j * w1) < HIDDEN_TOL * w1))
+    hidden = ~np.isfinite(lam) | (lossless & ((np.abs(lam - 1j * w1) < HIDDEN_TOL * w1)
+                                             | (np.abs(lam + 1j * w1) < HIDDEN_TOL * w1)))
     re = np.where(hidden, -np.inf, lam.real)
     rhp = (re > 0).sum(axis=1)
     # of a pair, the member with Im >= 0 (ties in the real part broken by Im)
