@@ -270,3 +270,21 @@ def test_per_point_method_is_the_network_gnc_alone(farm, tmp_path, capsys):
     assert [r["verdict_method"] for r in rows] == ["gnc", "gnc"]
     assert all(r["ss_stable"] is None and r["verdict_note"] is None for r in rows)
     assert [r["stable"] for r in rows] == [True, False]
+
+
+@pytest.mark.slow
+def test_network_sweep_on_local_processes_gives_the_serial_rows(farm, tmp_path):
+    """The spec (with its network read once) and the evaluator travel to worker processes."""
+    from dfiglab.executors import ProcessExecutor
+
+    spec = make_network_spec(load_network_base(farm), [
+        {"key": "line.export.series_compensation", "values": [0.0, 0.3]},
+        {"key": "turbine.*.pll.kp_pu", "values": [1.0, 2.0]}])
+    run_sweep(spec, tmp_path / "s.parquet", SerialExecutor(), progress=False,
+              evaluate=NetworkEvaluation())
+    run_sweep(spec, tmp_path / "p.parquet", ProcessExecutor(2), batch_size=1, progress=False,
+              evaluate=NetworkEvaluation())
+    strip = [{k: v for k, v in r.items() if k != "eval_time_s"}
+             for r in _rows(tmp_path / "s.parquet")]
+    assert strip == [{k: v for k, v in r.items() if k != "eval_time_s"}
+                     for r in _rows(tmp_path / "p.parquet")]
