@@ -288,3 +288,32 @@ def test_network_sweep_on_local_processes_gives_the_serial_rows(farm, tmp_path):
              for r in _rows(tmp_path / "s.parquet")]
     assert strip == [{k: v for k, v in r.items() if k != "eval_time_s"}
                      for r in _rows(tmp_path / "p.parquet")]
+
+
+def test_a_measured_device_is_gnc_only_said_in_verdict_note(tmp_path):
+    """A turbine replaced by its tabulated admittance (tests/network/measured_support.py):
+    the state space refuses the device by name, each point is the network GNC's alone
+    (verdict_note says so), and the verdicts are those of the model network's sweep."""
+    import tomllib
+
+    from tests.network.measured_support import model_and_device_networks, network_text
+
+    _, _, data = model_and_device_networks(tmp_path, "table", ("T2",), s_sc_mva=6.0)
+    from dfiglab.network.points import NetworkBase
+    dev_base = NetworkBase.from_data(data, tmp_path, "device network")
+    model_base = NetworkBase.from_data(tomllib.loads(network_text(s_sc_mva=6.0)), tmp_path)
+    axes = [{"key": "line.l1.series_compensation", "values": [0.0, 0.6]}]
+    rows = {}
+    for name, base in (("dev", dev_base), ("model", model_base)):
+        out = tmp_path / f"{name}.parquet"
+        run_sweep(make_network_spec(base, axes), out, SerialExecutor(), progress=False,
+                  evaluate=NetworkEvaluation())
+        rows[name] = _rows(out)
+    for d, m in zip(rows["dev"], rows["model"], strict=True):
+        assert d["status"] == m["status"] == "ok"
+        assert d["verdict_method"] == "gnc" and d["ss_stable"] is None
+        assert d["verdict_note"].startswith("no state space: ") and "device.T2" in \
+            d["verdict_note"]
+        assert m["verdict_method"] == "state_space+gnc"
+        assert d["gnc_stable"] == m["gnc_stable"] == d["stable"]
+    assert [r["stable"] for r in rows["dev"]] == [True, False]

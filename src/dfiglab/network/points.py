@@ -246,8 +246,9 @@ def build_point(net: Network, updates: Mapping[str, Any] | None = None,
             model, note = network_model(nsys), None
         except ParameterError as exc:
             note = f"no state space: {exc}"
+    # measured devices (network/measured.py: no case) are never taken as lossless
     lossless = all(br.r == 0 for br in nsys.pu.branches) and not any(
-        t.case.model.include_stator_resistance for t in nsys.turbines)
+        t.case is None or t.case.model.include_stator_resistance for t in nsys.turbines)
     return PointSystem(net, nsys, model, note, lossless)
 
 

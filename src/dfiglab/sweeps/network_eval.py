@@ -50,8 +50,9 @@ def empty_network_row(status: str, error: str | None) -> dict[str, Any]:
 
 
 def _delay(point: PointSystem) -> tuple[float, int]:
-    """(largest turbine delay [s], largest Pade order) of a point."""
-    cs = [t.case.converter for t in point.system.turbines]
+    """(largest turbine delay [s], largest Pade order) of a point (a measured device, fitted
+    into the state space, has no delay of its own)."""
+    cs = [t.case.converter for t in point.system.turbines if t.case is not None]
     if not cs:
         return 0.0, 1
     return (max(c.delay_samples * c.sample_time_s for c in cs), max(c.pade_order for c in cs))
