@@ -342,7 +342,7 @@ class GscDevice(CaseModel):
     grid_inductance_pu_s: float | None = None
 
     name = "grid-side converter"
-    methods = frozenset({"simulate"})     # no state-space or discrete model (docs/gsc.md)
+    methods = frozenset({"simulate", "state space"})   # no discrete model (docs/gsc.md)
 
     def __post_init__(self) -> None:
         check_gsc_case(self.case)

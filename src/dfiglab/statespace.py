@@ -49,6 +49,7 @@ from dfiglab.device import device_methods, device_name, device_parts
 from dfiglab.display import ResultDisplay
 from dfiglab.elements import SeriesBranch, UnsupportedElementError
 from dfiglab.grid import Grid
+from dfiglab.gsc import GscDevice
 from dfiglab.operating import OperatingPoint, operating_point
 from dfiglab.pade import pade_statespace
 from dfiglab.params import Case, ParameterError
@@ -59,7 +60,7 @@ __all__ = ["STATE_GROUPS", "Block", "LinearModel", "connect", "device_model",
            "closed_loop_model", "plant_block", "model_options"]
 
 STATE_GROUPS: tuple[str, ...] = ("machine", "current_loop", "pll", "delay", "reshaping", "grid",
-                                 "outer_loop", "drive_train")
+                                 "outer_loop", "drive_train", "gsc")
 """Groups of states for participation sums. A series R-L grid has no state of its own (its
 flux is part of ``psi_t = psi_s + l_g i_s``); a series capacitor adds v_c to "grid"."""
 
@@ -346,18 +347,38 @@ def _drive_train_block(case: Case, op: OperatingPoint) -> Block | None:
     return Block(a, b, c, d, states, inputs, outputs, DRIVE_TRAIN_STATE_GROUP)
 
 
-def _check_representable(case: Case, grid: Grid | None, with_grid: bool) -> None:
-    """Refuse by name what has no state-space model: a device of the system without one
-    (the grid-side converter: it is in the admittance, the simulator and the scan), a grid
-    element without a series branch, a sampled hold or PLL."""
+def _gsc_blocks(case: Case, op: OperatingPoint, gsc: GscDevice | None, with_grid: bool,
+                branch: SeriesBranch | None) -> list[Block]:
+    """The grid-side converter of the system (:mod:`dfiglab.gsc_statespace`): the turbine
+    plant (machine + filter + grid, replacing :func:`plant_block`) first, then the GSC's
+    control blocks; [] without one."""
+    if gsc is None:
+        return []
+    from dfiglab import gsc_statespace as gs
+    why = gs.state_space_refusal(case)
+    if why is not None:
+        raise ParameterError(why)
+    r_s = case.machine.r_s_pu if case.model.include_stator_resistance else 0.0
+    line = (branch.r_pu, branch.l_pu_s, branch.c_inv_pu_per_s) if with_grid else ()
+    p = gs.gsc_linear_params(case, op, r_s, *line)
+    raws = [gs.turbine_plant(p, with_grid)] + gs.gsc_control_blocks(
+        p, case.converter.pade_order, case.gsc.pll == "own")
+    return [Block(r.a[0], r.b[0], r.c[0], r.d[0], r.states, r.inputs, r.outputs, gs.GSC_GROUP,
+                  r.groups) for r in raws]
+
+
+def _check_representable(case: Case, grid: Grid | None, with_grid: bool) -> tuple:
+    """Refuse by name what has no state-space model: a device of the system without one,
+    a grid element without a series branch, a sampled hold or PLL. Returns the system's
+    device parts."""
     sy = build_system(case, grid=grid)
-    for d in device_parts(sy.device):
+    parts = device_parts(sy.device)
+    for d in parts:
         if "state space" not in device_methods(d):
             raise UnsupportedElementError(
                 f"state space: device {device_name(d)!r} has no state-space model (the "
-                "state-space model covers the stator path; the grid-side converter is in "
-                "the analytical admittance, the simulator and the scan; gsc.enabled = false "
-                "here)")
+                "state-space model covers the stator path, its outer loops and the "
+                "grid-side converter)")
     if with_grid:
         sy.grid.series_branch("state space")
     if case.converter.hold_model == "sampled":
@@ -369,6 +390,7 @@ def _check_representable(case: Case, grid: Grid | None, with_grid: bool) -> None
                              "continuous state-space model here; allowed: "
                              f"{', '.join(types_with('state_space'))} (the sampled PLL: the "
                              "discrete model, dfiglab modes --discrete)")
+    return parts
 
 
 def grid_text(case: Case, grid: Grid | None) -> str:
@@ -402,7 +424,7 @@ def model_options(case: Case, with_grid: bool = True, grid: Grid | None = None) 
 
 def _assemble(case: Case, op: OperatingPoint | None, with_grid: bool,
               grid: Grid | None = None) -> LinearModel:
-    _check_representable(case, grid, with_grid)
+    parts = _check_representable(case, grid, with_grid)
     branch = None
     if with_grid:
         grid = grid_of(case) if grid is None else grid
@@ -418,12 +440,15 @@ def _assemble(case: Case, op: OperatingPoint | None, with_grid: bool,
     v_r = "v_rc" if drive else "v_r"            # the drive train adds the slip EMF (eq. (D1))
     if delay and drive:
         delay = replace(delay, outputs=_dq(v_r))
-    blocks = [plant_block(case, with_grid, grid=branch), _pll_block(case, op),
+    gsc = _gsc_blocks(case, op, next((d for d in parts if isinstance(d, GscDevice)), None),
+                      with_grid, branch)
+    blocks = [gsc[0] if gsc else plant_block(case, with_grid, grid=branch), _pll_block(case, op),
               _current_block(case, op, shaping is not None, "v_rot" if delay else v_r,
                              outer is not None or drive is not None)]
-    blocks += [b for b in (delay, shaping, outer, drive) if b is not None]
+    blocks += [b for b in (delay, shaping, outer, drive) if b is not None] + gsc[1:]
     external = _dq("v_g") if with_grid else _dq("v_s")
     outputs = _dq("i_s") + (_dq("v_s") if with_grid else ()) + _dq("i_r")
+    outputs += (_dq("i_f") + _dq("i_pcc")) if gsc else ()
     a, b, c, d, states, groups = connect(blocks, external, outputs)
     return LinearModel(a, b, c, d, states, groups, external, outputs,
                        model_options(case, with_grid, grid), op)
