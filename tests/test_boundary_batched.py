@@ -68,10 +68,10 @@ def test_series_capacitor_points_near_the_axis_are_confirmed_in_sweeps():
 
 
 def test_fallback_by_name_and_cli(capsys):
-    gsc = with_overrides(PAPER_CASE, {"gsc.enabled": True})
-    got = batched_stability_boundary(gsc, "grid.scr", [2.5], "pll.kp_pu", 1.0, 8.0, tol=0.05,
+    ac = with_overrides(PAPER_CASE, {"gsc.enabled": True, "gsc.q_control": "ac_voltage"})
+    got = batched_stability_boundary(ac, "grid.scr", [2.5], "pll.kp_pu", 1.0, 8.0, tol=0.05,
                                      n_scan=5)
-    assert got[0].status == "found" and "per row by the GNC (gsc.enabled" in got[0].message
+    assert got[0].status == "found" and "per row by the GNC (gsc.q_control" in got[0].message
     got = batched_stability_boundary(PAPER_CASE, "machine.pole_pairs", [2], "pll.kp_pu", 1.0,
                                      3.0, tol=0.05, n_scan=3)
     assert "machine.pole_pairs is not a parameter of the batched model" in got[0].message

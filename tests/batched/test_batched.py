@@ -139,12 +139,7 @@ def test_mixed_structures_and_unrepresentable_cases_are_refused_by_name():
     assert set(structure(inp)) == {0, 1}
     with pytest.raises(ParameterError, match="different structure"):
         closed_loop_batch(inp, operating_points(inp))
-    gsc = with_overrides(PAPER_CASE, {"gsc.enabled": True, "grid.scr": 2.5})
-    inp = batch_inputs(gsc, {"pll.kp_pu": [1.0]})
-    with pytest.raises(ParameterError, match="gsc.enabled"):
-        closed_loop_batch(inp, operating_points(batch_inputs(PAPER_CASE, {"pll.kp_pu": [1.0]})))
-    with pytest.raises(ValueError, match="gsc.enabled"):
-        operating_points(inp)
+    # the GSC's refusals (ac_voltage control): tests/batched/test_batched_gsc.py
     with pytest.raises(ValueError, match="machine.pole_pairs: not a parameter"):
         batch_inputs(PAPER_CASE, {"machine.pole_pairs": [2]})
     sampled = with_overrides(PAPER_CASE, {"pll.discretization": "sampled"})

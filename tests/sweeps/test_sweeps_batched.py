@@ -119,12 +119,12 @@ def test_confirm_band_and_sample_rules():
 
 
 def test_unrepresentable_points_fall_back_to_the_gnc_by_name():
-    spec = make_spec([{"key": "gsc.enabled", "values": [False, True]},
+    spec = make_spec([{"key": "gsc.q_control", "values": ["reactive_power", "ac_voltage"]},
                       {"key": "pll.kp_pu", "values": [1.0, 2.0]}],
-                     overrides={"grid.scr": 2.5}, name="fallback")
+                     overrides={"grid.scr": 2.5, "gsc.enabled": True}, name="fallback")
     cols, params = BatchedEvaluation(sample=0.0, all_below=0)(spec, spec.points(0, 4))
     assert list(cols["verdict_method"]) == ["state_space"] * 2 + ["gnc"] * 2
-    assert all(n.startswith("no state space: gsc.enabled") for n in cols["verdict_note"][2:])
+    assert all(n.startswith("no state space: gsc.q_control") for n in cols["verdict_note"][2:])
     assert all(v is not None for v in cols["gnc_stable"][2:])
     spec2 = make_spec([{"key": "machine.pole_pairs", "values": [2, 3]}], name="unread")
     cols, _ = BatchedEvaluation(all_below=0)(spec2, spec2.points(0, 2))

@@ -18,6 +18,7 @@ import numpy as np
 
 from dfiglab.batched.inputs import BatchInputs, state_space_refusal
 from dfiglab.batched.operating import BatchedOperatingPoint, grid_line, keeps_stator_resistance
+from dfiglab.gsc_statespace import GscLinearParams, gsc_control_blocks, turbine_plant
 from dfiglab.pade import pade_statespace
 from dfiglab.params import ParameterError
 
@@ -85,11 +86,16 @@ def current_gains(inp: BatchInputs) -> tuple[np.ndarray, np.ndarray]:
 
 def structure(inp: BatchInputs) -> np.ndarray:
     """(n_points,) int code of the zero patterns that change the states: bit 0 K_iPLL = 0,
-    bit 1 K_iI = 0, bit 2 no delay, bit 3 a series capacitor. Points of one
-    :func:`closed_loop_batch` call must share it."""
+    bit 1 K_iI = 0, bit 2 no delay, bit 3 a series capacitor; bits 4-7 the grid-side
+    converter's (:func:`dfiglab.gsc_statespace.gsc_structure`; read, and harmless, without
+    one). Points of one :func:`closed_loop_batch` call must share it."""
     tau = inp.get("converter.delay_samples") * inp.get("converter.sample_time_s")
+    g = (inp.get("gsc.ki_i") == 0.0).astype(int) | (inp.get("gsc.dc_ki") == 0.0) << 1 \
+        | (inp.get("gsc.delay_samples") == 0.0) << 2
+    if inp.case.gsc.pll == "own":
+        g |= (inp.get("gsc.pll_ki_pu") * inp.get("pll.ki_table") == 0.0) << 3
     return ((pll_gains(inp)[1] == 0.0).astype(int) | (current_gains(inp)[1] == 0.0) << 1
-            | (tau == 0.0) << 2 | (inp.get("grid.series_compensation") > 0.0) << 3)
+            | (tau == 0.0) << 2 | (inp.get("grid.series_compensation") > 0.0) << 3 | g << 4)
 
 
 def _dq(name: str) -> tuple[str, str]:
@@ -145,6 +151,35 @@ def _plant(inp: BatchInputs, cap: bool) -> tuple[_Block, np.ndarray]:
     lossless = (r_s + r_g == 0.0) & ~cap
     return (_blk(n_pts, a, b, c, d, states, _dq("v_g") + _dq("v_r"),
                  _dq("i_s") + _dq("i_r") + _dq("v_s"), groups), lossless)
+
+
+def _gsc_params(inp: BatchInputs, op: BatchedOperatingPoint) -> GscLinearParams:
+    """The grid-side converter's parameters per point (``gsc_statespace.gsc_linear_params``
+    over points): the machine and line as in :func:`_plant`, ``H_c`` as
+    ``Case.gsc_dc_time_constant_s``, the own PLL's gains as ``gsc.gsc_pll_case``."""
+    f1 = inp.get("machine.f1_hz")
+    wb = 2 * np.pi * f1
+    l_m = inp.get("machine.l_m_pu") / wb
+    r_line, x_line = grid_line(inp)
+    l_g = x_line / wb
+    h_set = inp.get("gsc.dc_time_constant_s")
+    h_c = np.where(h_set > 0, h_set, inp.get("gsc.dc_capacitance_f")
+                   * inp.get("machine.dc_voltage_v") ** 2 / (2 * inp.get("machine.rated_power_w")))
+    scale = (inp.get("machine.rated_voltage_v") * np.sqrt(2.0 / 3.0)
+             if inp.case.pll.gain_basis == "per_volt" else 1.0)
+    return GscLinearParams(
+        l_s=inp.get("machine.l_ls_pu") / wb + l_m, l_r=inp.get("machine.l_lr_pu") / wb + l_m,
+        l_m=l_m, r_s=np.where(keeps_stator_resistance(inp), inp.get("machine.r_s_pu"), 0.0),
+        r_r=inp.get("machine.r_r_pu"), w1=wb, w_sl=2 * np.pi * (f1 - inp.get(
+            "machine.rotor_frequency_hz")), r_g=r_line, l_g=l_g,
+        c_inv=inp.get("grid.series_compensation") * wb**2 * l_g,
+        l_f=inp.get("gsc.l_f_pu") / wb, r_f=inp.get("gsc.r_f_pu"), kp_i=inp.get("gsc.kp_i"),
+        ki_i=inp.get("gsc.ki_i"), dc_kp=inp.get("gsc.dc_kp"), dc_ki=inp.get("gsc.dc_ki"),
+        h_c=h_c, tau_g=inp.get("gsc.delay_samples") * inp.get("converter.sample_time_s"),
+        pll_kp=inp.get("gsc.pll_kp_pu") * inp.get("pll.kp_table") * scale,
+        pll_ki=inp.get("gsc.pll_ki_pu") * inp.get("pll.ki_table") * scale,
+        v_sd0=op.v_sd0, i_fd0=op.i_fd0, i_fq0=op.i_fq0, e_fd0=op.e_fd0, e_fq0=op.e_fq0,
+        i_rd0=op.i_rd0, i_rq0=op.i_rq0, v_rd0=op.v_rd0, v_rq0=op.v_rq0)
 
 
 def _pll(inp: BatchInputs, op: BatchedOperatingPoint, p_only: bool) -> _Block:
@@ -306,13 +341,21 @@ def closed_loop_batch(inp: BatchInputs, op: BatchedOperatingPoint,
     code = int(codes[0]) if codes.size else 0
     n_pts = inp.n
     plant, lossless = _plant(inp, bool(code & 8))
+    gsc: list[_Block] = []
+    if op.i_fd0 is not None:            # the operating point has the grid-side converter
+        p = _gsc_params(inp, op)
+        gsc = [_Block(*(getattr(r, f) for f in _Block.__dataclass_fields__)) for r in
+               [turbine_plant(p, True)] + gsc_control_blocks(
+                   p, inp.case.converter.pade_order, inp.case.gsc.pll == "own")]
+        plant = gsc[0]
     shaping = _reshaping(inp)
     delay = None if code & 4 else _delay(inp)
     blocks = [plant, _pll(inp, op, bool(code & 1)),
               _current(inp, op, shaping is not None, bool(code & 2),
                        "v_rot" if delay is not None else "v_r")]
-    blocks += [b for b in (delay, shaping) if b is not None]
-    outputs = _dq("i_s") + _dq("v_s") + _dq("i_r")
+    blocks += [b for b in (delay, shaping) if b is not None] + gsc[1:]
+    outputs = _dq("i_s") + _dq("v_s") + _dq("i_r") + ((_dq("i_f") + _dq("i_pcc")) if gsc
+                                                      else ())
     a, b, c, d = _connect(blocks, _dq("v_g"), outputs, n_pts, full)
     states = tuple(s for blk in blocks for s in blk.states)
     groups = tuple(g for blk in blocks for g in blk.groups)

@@ -1,7 +1,7 @@
 """Point parameters as columns: a base case plus one array per varied numeric key.
 
 :data:`BATCHED_KEYS` are the numeric parameters the batched model reads per point (every
-one that enters the stator-path state space or its operating point);
+one that enters the state space, with the grid-side converter, or its operating point);
 :data:`STRUCTURAL_KEYS` change the set of states or the model itself and are fixed per
 batch (the caller groups points by them and builds one base case per group). A key in
 neither set is refused by name (:func:`batch_inputs`), so no parameter is ever dropped.
@@ -27,13 +27,18 @@ BATCHED_KEYS: tuple[str, ...] = (
     "pll.kp_table", "pll.ki_table", "reshaping.hpf_cutoff_hz", "reshaping.hpf_q",
     "reshaping.hpf_gain", "grid.scr", "grid.x_over_r", "grid.series_compensation",
     "grid.voltage_pu", "operating.p_ref_pu", "operating.q_ref_pu",
+    "gsc.l_f_pu", "gsc.r_f_pu", "gsc.kp_i", "gsc.ki_i", "gsc.delay_samples",
+    "gsc.dc_capacitance_f", "gsc.dc_time_constant_s", "gsc.dc_kp", "gsc.dc_ki",
+    "gsc.q_ref_pu", "gsc.pll_kp_pu", "gsc.pll_ki_pu",
 )
-"""Numeric keys read per point (arrays over the points)."""
+"""Numeric keys read per point (arrays over the points; the ``gsc.*`` ones with
+``gsc.enabled``)."""
 
 STRUCTURAL_KEYS: tuple[str, ...] = (
     "reshaping.mode", "converter.pade_order", "converter.delay_model",
     "converter.hold_model", "model.include_stator_resistance", "pll.gain_basis",
     "pll.discretization", "current_control.gain_basis", "gsc.enabled", "grid.impedance_file",
+    "gsc.q_control", "gsc.pll",
 )
 """Keys fixed within one batch (they change the states or whether a state space exists);
 ``converter.delay_model`` only matters to the GNC confirmation (the state space always
@@ -46,8 +51,10 @@ def state_space_refusal(case: Case) -> str | None:
     if getattr(case.grid, "impedance_file", ""):
         return "grid.impedance_file: a tabulated grid impedance has no state-space model"
     if case.gsc.enabled:
-        return ("gsc.enabled: the state-space model covers the stator path only (the "
-                "grid-side converter is in the analytical admittance)")
+        from dfiglab.gsc_statespace import state_space_refusal as gsc_refusal
+        why = gsc_refusal(case)
+        if why is not None:
+            return why
     if case.outer.enabled:
         return ("outer.enabled: the batched model has the paper's controls only (rotor "
                 "current references fixed); outer loops go through the per-point path")

@@ -32,7 +32,8 @@ assembly than one 16384-point stack, benchmarks/bench_batch.py)."""
 HIDDEN_TOL = 1e-6
 """Relative distance to +-j w1 below which a lossless point's eigenvalue is the hidden
 stator-flux mode (as ``dfiglab.modes``)."""
-GROUPS: tuple[str, ...] = ("machine", "current_loop", "pll", "delay", "reshaping", "grid")
+GROUPS: tuple[str, ...] = ("machine", "current_loop", "pll", "delay", "reshaping", "grid",
+                           "outer_loop", "gsc")
 
 
 @dataclass(frozen=True)
@@ -141,7 +142,8 @@ def verdicts_in_blocks(inp: BatchInputs, op: BatchedOperatingPoint,
     for a in range(0, inp.n, block):
         sl = slice(a, min(a + block, inp.n))
         sub = BatchInputs(inp.case, sl.stop - sl.start, {k: v[sl] for k, v in inp.columns.items()})
-        sub_op = BatchedOperatingPoint(*(getattr(op, f)[sl] for f in op.__dataclass_fields__))
+        sub_op = BatchedOperatingPoint(*(None if getattr(op, f) is None else getattr(op, f)[sl]
+                                         for f in op.__dataclass_fields__))
         parts.append(batched_verdicts(closed_loop_batch(sub, sub_op), participation))
     if len(parts) == 1:
         return parts[0]

@@ -17,7 +17,7 @@ Pade error at the mode's frequency (:func:`confirm_band`; with a series capacito
 is at least :data:`CAPACITOR_BAND_PER_S`), and for a seeded sample of
 ``sample`` of the other points (by point index, whatever the chunking). A disagreement
 between the two is kept in ``verdict_disagrees`` and counted by the runner. Points the state
-space cannot represent (tabulated grid, grid-side converter, sampled hold or PLL) and
+space cannot represent (tabulated grid, the GSC's ac_voltage control, sampled hold or PLL) and
 chunks with an axis the batched model does not read are evaluated per point by the GNC
 (``verdict_method = "gnc"``, ``verdict_note`` naming why).
 
@@ -210,6 +210,9 @@ class BatchedEvaluation:
                 d[f"mode_participation_{name}"][rows] = v.participation[:, g]
             d["mode_top_state"][rows] = np.asarray(v.states, dtype=object)[v.top_state]
             delay = sub.get("converter.delay_samples") * sub.get("converter.sample_time_s")
+            if sub_op.i_fd0 is not None:     # the GSC's own Pade delay errs as well
+                delay = np.maximum(delay, sub.get("gsc.delay_samples")
+                                   * sub.get("converter.sample_time_s"))
             band = max(self.band_per_s, CAPACITOR_BAND_PER_S) if code & 8 else self.band_per_s
             near = confirm_band(v.real_per_s, v.f_dq_hz, delay, case.converter.pade_order, band)
             if spec.n_points <= self.all_below:

@@ -32,7 +32,8 @@ STATUSES: tuple[str, ...] = ("ok", "no_operating_point", "invalid", "error")
 rejected by :mod:`dfiglab.params` (e.g. a normal sample below zero); ``error`` the point's
 own exception (the message is kept, the point is never dropped)."""
 
-MODE_GROUPS: tuple[str, ...] = ("machine", "current_loop", "pll", "delay", "reshaping", "grid")
+MODE_GROUPS: tuple[str, ...] = ("machine", "current_loop", "pll", "delay", "reshaping", "grid",
+                                "outer_loop", "gsc")
 """State groups of the ``mode_participation_*`` columns (:data:`dfiglab.statespace.STATE_GROUPS`)."""
 
 INFRASTRUCTURE_ERRORS: tuple[type[BaseException], ...] = (OSError, MemoryError)
@@ -87,6 +88,8 @@ RESULT_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("mode_participation_reshaping", "float64", "participation of the reshaping branch [-]"),
     ("mode_participation_grid", "float64", "participation of the grid (series capacitor) [-]"),
     ("mode_top_state", "string", "state of largest participation in the least-damped mode"),
+    ("mode_participation_outer_loop", "float64", "participation of the outer P/Q loops [-]"),
+    ("mode_participation_gsc", "float64", "participation of the grid-side converter [-]"),
 )
 """Result columns: (name, Arrow type, meaning [unit]). Undefined values are null (bool,
 int) or NaN (float); see ``docs/sweeps.md``."""
