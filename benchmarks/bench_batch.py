@@ -12,7 +12,9 @@
 3. The per-point GNC path on a strided subset (the old default) for the speed-up.
 4. ``--dask-points``: the same sweep on a 2-worker LocalCluster (start-up apart), the 2-core
    rate; 0 skips it. ``--process-points``: on 2 local processes (``ProcessExecutor``).
-5. The grid-side converter (no state space: per-point GNC fallback), its rate.
+5. ``--gsc-points``: the same three with the grid-side converter (``gsc.enabled``, SCR from
+   2.6 where the turbine has a steady state; (n, 26, 26) matrices): floor, batched
+   verdicts, whole sweep and the per-point GNC; 0 skips it.
 6. ``--memory``: peak RSS of a child process running 2e4 and 2e5 points (bounded by the
    batch, not the sweep); ``--million``: 10^6 points serially (minutes).
 
@@ -40,30 +42,40 @@ from dfiglab.sweeps.evaluate import evaluate_chunk
 from dfiglab.sweeps.runner import run_sweep
 
 
-def grid_spec(n_points: int, **overrides):
+def grid_spec(n_points: int, scr_low: float = 2.05, **overrides):
     n = int(round(np.sqrt(n_points)))
     m = int(np.ceil(n_points / n))
     return make_spec([{"key": "pll.kp_pu", "range": {"start": 0.5, "stop": 8.0, "num": n}},
-                      {"key": "grid.scr", "range": {"start": 2.05, "stop": 8.0, "num": m,
+                      {"key": "grid.scr", "range": {"start": scr_low, "stop": 8.0, "num": m,
                                                     "scale": "log"}}],
                      overrides=overrides, name=f"bench_batch_{n * m}")
 
 
+def gsc_spec(n_points: int):
+    """The same map with the grid-side converter (its steady state needs SCR >= ~2.5)."""
+    return grid_spec(n_points, scr_low=2.6, **{"gsc.enabled": True})
+
+
 def floor_and_batched(spec) -> dict:
+    """Rates [points/s] by wall clock and by this process's CPU time (``*_cpu_per_s``: what
+    the machine's load does not change; the shared 2-core machine runs 9 sessions)."""
     pts = spec.points(0, spec.n_points)
     inp = batch_inputs(spec.case, {k: pts.values[k] for k in spec.keys})
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     op = operating_points(inp)
     v = verdicts_in_blocks(inp, op)
-    t_batched = time.perf_counter() - t0
+    t_batched, c_batched = time.perf_counter() - t0, time.process_time() - c0
     model = closed_loop_batch(inp, op)
-    best = np.inf
+    best = best_cpu = np.inf
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         np.linalg.eigvals(model.a)
         best = min(best, time.perf_counter() - t0)
-    return {"n": spec.n_points, "shape": list(model.a.shape), "floor_per_s": spec.n_points / best,
-            "batched_per_s": spec.n_points / t_batched, "n_unstable": int((~v.stable).sum())}
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    n = spec.n_points
+    return {"n": n, "shape": list(model.a.shape), "floor_per_s": n / best,
+            "batched_per_s": n / t_batched, "floor_cpu_per_s": n / best_cpu,
+            "batched_cpu_per_s": n / c_batched, "n_unstable": int((~v.stable).sum())}
 
 
 def sweep_rate(spec, executor=None, batch_size=8192) -> dict:
@@ -107,6 +119,7 @@ def main() -> None:
     ap.add_argument("--points", type=int, default=20000)
     ap.add_argument("--dask-points", type=int, default=30000)
     ap.add_argument("--process-points", type=int, default=30000)
+    ap.add_argument("--gsc-points", type=int, default=20000)
     ap.add_argument("--memory", action="store_true")
     ap.add_argument("--million", action="store_true")
     a = ap.parse_args()
@@ -120,7 +133,9 @@ def main() -> None:
            "ratio_batched_to_floor": fb["floor_per_s"] / fb["batched_per_s"],
            "ratio_sweep_to_floor": fb["floor_per_s"] / sw["per_s"],
            "speedup_vs_per_point": sw["per_s"] / pp}
-    print(f"stator path, {fb['shape']}: eigvals floor {fb['floor_per_s']:.0f}/s; batched "
+    print(f"stator path, {fb['shape']}: eigvals floor {fb['floor_per_s']:.0f}/s "
+          f"({fb['floor_cpu_per_s']:.0f}/s of CPU time, batched {fb['batched_cpu_per_s']:.0f}/s)"
+          f"; batched "
           f"verdicts {fb['batched_per_s']:.0f}/s ({res['ratio_batched_to_floor']:.2f}x the "
           f"floor); whole serial sweep {sw['per_s']:.0f}/s ({res['ratio_sweep_to_floor']:.2f}x "
           f"the floor; {sw['verdict_methods']}); per-point GNC {pp:.0f}/s "
@@ -158,11 +173,24 @@ def main() -> None:
         d = res["processes"]
         print(f"{d['n']} points: serial {d['serial_per_s']:.0f}/s, 2 local processes "
               f"{d['processes_per_s']:.0f}/s ({d['ratio']:.2f}x; start-up {d['start_s']:.1f} s)")
-    gspec = grid_spec(64, **{"gsc.enabled": True})
-    g = sweep_rate(gspec, batch_size=64)
-    res["gsc"] = {"n": 64, "per_s": g["per_s"], "methods": g["verdict_methods"]}
-    print(f"with the GSC (no state space, per-point GNC fallback): {g['per_s']:.0f}/s "
-          f"{g['verdict_methods']}")
+    if a.gsc_points:
+        gspec = gsc_spec(a.gsc_points)
+        gfb = floor_and_batched(gspec)
+        gsw = sweep_rate(gspec)
+        gpp = per_point_rate(gspec, 60)
+        res["gsc"] = {"floor": gfb, "serial_sweep": gsw, "per_point_per_s": gpp,
+                      "ratio_batched_to_floor": gfb["floor_per_s"] / gfb["batched_per_s"],
+                      "ratio_sweep_to_floor": gfb["floor_per_s"] / gsw["per_s"],
+                      "speedup_vs_per_point": gsw["per_s"] / gpp}
+        g = res["gsc"]
+        print(f"with the GSC, {gfb['shape']}: eigvals floor {gfb['floor_per_s']:.0f}/s "
+              f"({gfb['floor_cpu_per_s']:.0f}/s of CPU time, batched "
+              f"{gfb['batched_cpu_per_s']:.0f}/s); "
+              f"batched verdicts {gfb['batched_per_s']:.0f}/s "
+              f"({g['ratio_batched_to_floor']:.2f}x the floor); whole serial sweep "
+              f"{gsw['per_s']:.0f}/s ({g['ratio_sweep_to_floor']:.2f}x the floor; "
+              f"{gsw['verdict_methods']}); per-point GNC {gpp:.0f}/s (batched sweep "
+              f"{g['speedup_vs_per_point']:.0f}x faster)")
     if a.memory:
         res["memory"] = [child_peak_rss_mb(n) for n in (20000, 200000)]
         print("peak RSS: " + ", ".join(f"{m['n']} points {m['peak_rss_mb']:.0f} MB "
