@@ -186,12 +186,3 @@ def test_series_capacitor_modes_are_the_exact_poles_of_the_system_analyze_assess
         # Pade order 3 against the exact delay: 1e-10 1/s at these frequencies (docs/sweeps.md)
         assert abs(v.real_per_s[j] - lead.real_per_s) < 1e-6, (k, v.real_per_s[j], lead)
         assert bool(v.stable[j]) is a.stable
-
-
-def test_outer_loops_are_refused_by_name_not_dropped():
-    """The batched model has the paper's controls only: a case with outer loops
-    (``outer.enabled``, docs/turbine.md) must go through the per-point path, named."""
-    from dfiglab.batched.inputs import state_space_refusal
-    why = state_space_refusal(with_overrides(PAPER_CASE, {"outer.enabled": True}))
-    assert why is not None and why.startswith("outer.enabled")
-    assert state_space_refusal(PAPER_CASE) is None

@@ -88,14 +88,17 @@ def structure(inp: BatchInputs) -> np.ndarray:
     """(n_points,) int code of the zero patterns that change the states: bit 0 K_iPLL = 0,
     bit 1 K_iI = 0, bit 2 no delay, bit 3 a series capacitor; bits 4-7 the grid-side
     converter's (:func:`dfiglab.gsc_statespace.gsc_structure`; read, and harmless, without
-    one). Points of one :func:`closed_loop_batch` call must share it."""
+    one); bits 8-9 K_iP = 0, K_iQ = 0 of the outer loops (likewise). Points of one
+    :func:`closed_loop_batch` call must share it."""
     tau = inp.get("converter.delay_samples") * inp.get("converter.sample_time_s")
     g = (inp.get("gsc.ki_i") == 0.0).astype(int) | (inp.get("gsc.dc_ki") == 0.0) << 1 \
         | (inp.get("gsc.delay_samples") == 0.0) << 2
     if inp.case.gsc.pll == "own":
         g |= (inp.get("gsc.pll_ki_pu") * inp.get("pll.ki_table") == 0.0) << 3
+    o = (inp.get("outer.p_ki") == 0.0).astype(int) | (inp.get("outer.q_ki") == 0.0) << 1
     return ((pll_gains(inp)[1] == 0.0).astype(int) | (current_gains(inp)[1] == 0.0) << 1
-            | (tau == 0.0) << 2 | (inp.get("grid.series_compensation") > 0.0) << 3 | g << 4)
+            | (tau == 0.0) << 2 | (inp.get("grid.series_compensation") > 0.0) << 3 | g << 4
+            | o << 8)
 
 
 def _dq(name: str) -> tuple[str, str]:
@@ -226,7 +229,7 @@ def _reshaping(inp: BatchInputs) -> _Block | None:
 
 
 def _current(inp: BatchInputs, op: BatchedOperatingPoint, with_g: bool, p_only: bool,
-             out: str) -> _Block:
+             out: str, with_ref: bool = False) -> _Block:
     n_pts = inp.n
     kp, ki = current_gains(inp)
     ncol = 4 if with_g else 3
@@ -235,15 +238,53 @@ def _current(inp: BatchInputs, op: BatchedOperatingPoint, with_g: bool, p_only: 
     de[:, 0, 2], de[:, 0, 3] = -op.i_rq0, op.i_rq0
     de[:, 1, 2], de[:, 1, 3] = op.i_rd0, -op.i_rd0
     de = de[:, :, :ncol]
+    if with_ref:           # + i_ref of the outer loops
+        de = np.concatenate([de, np.broadcast_to(I2, (n_pts, 2, 2))], axis=2)
+        ncol += 2
     rot = np.zeros((n_pts, 2, ncol))
     rot[:, 0, 2], rot[:, 1, 2] = -op.v_rq0, op.v_rd0        # eq. (6)
     d = kp[:, None, None] * de + rot
-    inputs = _dq("i_r") + ("theta",) + (("g",) if with_g else ())
+    inputs = _dq("i_r") + ("theta",) + (("g",) if with_g else ()) + (_dq("i_ref") if with_ref
+                                                                     else ())
     if p_only:
         return _blk(n_pts, np.zeros((0, 0)), np.zeros((0, ncol)), np.zeros((2, 0)), d, (),
                     inputs, _dq(out), ())
     return _blk(n_pts, np.zeros((2, 2)), ki[:, None, None] * de, I2, d, ("xi_d", "xi_q"),
                 inputs, _dq(out), ("current_loop",) * 2)
+
+
+def _outer(inp: BatchInputs, op: BatchedOperatingPoint, code: int) -> _Block:
+    """The outer P and Q (or |v_s|) loops (``outer_loops.outer_block_matrices`` over points):
+    per axis a filter state (x' = w_f (m - x)) and, with K_i > 0, an integrator z (z' = K_i
+    x); i_ref = K_p x + z, m = M_v v_s + M_i i_s of eq. (T2), V_sq0 = 0."""
+    n_pts = inp.n
+    vd, vq, i_d, i_q = op.v_sd0, np.zeros(n_pts), op.i_sd0, op.i_sq0
+    meas = np.zeros((n_pts, 2, 4))                      # [M_v | M_i]
+    meas[:, 0, 0], meas[:, 0, 1], meas[:, 0, 2], meas[:, 0, 3] = i_d, i_q, vd, vq
+    if inp.case.outer.q_control == "voltage":
+        meas[:, 1, 0], meas[:, 1, 1] = vd / np.hypot(vd, vq), vq / np.hypot(vd, vq)
+    else:                                              # -dQ
+        meas[:, 1, 0], meas[:, 1, 1], meas[:, 1, 2], meas[:, 1, 3] = i_q, -i_d, -vq, vd
+    wf = 2 * np.pi * inp.get("outer.filter_hz")
+    axes = [(inp.get("outer.p_kp"), inp.get("outer.p_ki"), not code & 256),
+            (inp.get("outer.q_kp"), inp.get("outer.q_ki"), not code & 512)]
+    n = 2 + sum(integ for _, _, integ in axes)
+    a = np.zeros((n_pts, n, n))
+    b = np.zeros((n_pts, n, 4))
+    c = np.zeros((n_pts, 2, n))
+    a[:, 0:2, 0:2] = -wf[:, None, None] * I2
+    b[:, 0:2] = wf[:, None, None] * meas
+    names = ["outer_x_p", "outer_x_q"]
+    j = 2
+    for ax, (kp, ki, integ) in enumerate(axes):
+        c[:, ax, ax] = kp
+        if integ:
+            a[:, j, ax] = ki
+            c[:, ax, j] = 1.0
+            names.append(f"outer_z_{'pq'[ax]}")
+            j += 1
+    return _blk(n_pts, a, b, c, np.zeros((2, 4)), tuple(names), _dq("v_s") + _dq("i_s"),
+                _dq("i_ref"), ("outer_loop",) * n)
 
 
 def _delay(inp: BatchInputs) -> _Block:
@@ -350,10 +391,11 @@ def closed_loop_batch(inp: BatchInputs, op: BatchedOperatingPoint,
         plant = gsc[0]
     shaping = _reshaping(inp)
     delay = None if code & 4 else _delay(inp)
+    outer = _outer(inp, op, code) if inp.case.outer.enabled else None
     blocks = [plant, _pll(inp, op, bool(code & 1)),
               _current(inp, op, shaping is not None, bool(code & 2),
-                       "v_rot" if delay is not None else "v_r")]
-    blocks += [b for b in (delay, shaping) if b is not None] + gsc[1:]
+                       "v_rot" if delay is not None else "v_r", outer is not None)]
+    blocks += [b for b in (delay, shaping, outer) if b is not None] + gsc[1:]
     outputs = _dq("i_s") + _dq("v_s") + _dq("i_r") + ((_dq("i_f") + _dq("i_pcc")) if gsc
                                                       else ())
     a, b, c, d = _connect(blocks, _dq("v_g"), outputs, n_pts, full)

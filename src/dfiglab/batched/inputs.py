@@ -30,15 +30,16 @@ BATCHED_KEYS: tuple[str, ...] = (
     "gsc.l_f_pu", "gsc.r_f_pu", "gsc.kp_i", "gsc.ki_i", "gsc.delay_samples",
     "gsc.dc_capacitance_f", "gsc.dc_time_constant_s", "gsc.dc_kp", "gsc.dc_ki",
     "gsc.q_ref_pu", "gsc.pll_kp_pu", "gsc.pll_ki_pu",
+    "outer.p_kp", "outer.p_ki", "outer.q_kp", "outer.q_ki", "outer.filter_hz",
 )
 """Numeric keys read per point (arrays over the points; the ``gsc.*`` ones with
-``gsc.enabled``)."""
+``gsc.enabled``, the ``outer.*`` ones with ``outer.enabled``)."""
 
 STRUCTURAL_KEYS: tuple[str, ...] = (
     "reshaping.mode", "converter.pade_order", "converter.delay_model",
     "converter.hold_model", "model.include_stator_resistance", "pll.gain_basis",
     "pll.discretization", "current_control.gain_basis", "gsc.enabled", "grid.impedance_file",
-    "gsc.q_control", "gsc.pll",
+    "gsc.q_control", "gsc.pll", "outer.enabled", "outer.q_control",
 )
 """Keys fixed within one batch (they change the states or whether a state space exists);
 ``converter.delay_model`` only matters to the GNC confirmation (the state space always
@@ -51,13 +52,13 @@ def state_space_refusal(case: Case) -> str | None:
     if getattr(case.grid, "impedance_file", ""):
         return "grid.impedance_file: a tabulated grid impedance has no state-space model"
     if case.gsc.enabled:
+        if case.outer.enabled:
+            return ("outer.enabled: true cannot be combined with gsc.enabled = true (the "
+                    "per-point path refuses it by name too)")
         from dfiglab.gsc_statespace import state_space_refusal as gsc_refusal
         why = gsc_refusal(case)
         if why is not None:
             return why
-    if case.outer.enabled:
-        return ("outer.enabled: the batched model has the paper's controls only (rotor "
-                "current references fixed); outer loops go through the per-point path")
     if case.current_control.decoupling != "none":
         return ("current_control.decoupling: the batched model has the paper's current PI; "
                 "the feed-forward goes through the per-point path")
