@@ -54,8 +54,7 @@ def test_the_pll_guard_can_fail():
 # --- the grid-side converter is an element, not a flag (docs/architecture.md) ---------------
 GSC_FLAG_READERS = {
     "operating.py": 1,        # steady_state_branches: where the flag becomes an element
-    "batched/operating.py": 1,   # refuses the GSC by name (the per-point path has it)
-    "batched/inputs.py": 1,      # refuses the GSC by name (no state-space model)
+    "batched/inputs.py": 1,      # the GSC's refusals (ac_voltage, with the outer loops)
     "explore/limits.py": 1,      # the GSC's own loop delay in the explorer's work bound
     "cli/scan.py": 3,            # the scan command's GSC options (its owner's, to move)
     "network/loadflow.py": 1,    # the network package's turbines (its owner's, to move)
