@@ -188,3 +188,27 @@ def test_gsc_sweep_verdicts_equal_the_per_point_gnc():
     re = np.asarray(cols["mode_real_per_s"], dtype=float)
     assert np.min(np.abs(re)) < 0.02 * np.max(np.abs(re))
     assert all(math.isfinite(p) for p in cols["mode_participation_gsc"])
+
+
+def test_gsc_seeded_random_sweep_state_space_equals_gnc_at_every_point():
+    """60 seeded random turbines (K_pPLL, SCR, GSC current and DC gains, GSC delay), every
+    point confirmed by the per-point GNC (exact delay): the state-space verdict equals the
+    GNC's at every point with a steady state; both stable and unstable points occur."""
+    from dfiglab.sweeps import make_spec
+    from dfiglab.sweeps.batched_eval import BatchedEvaluation
+
+    def rnd(key, low, high, seed):
+        return {"key": key, "random": {"distribution": "uniform", "low": low, "high": high,
+                                       "n": 60, "seed": seed}}
+
+    spec = make_spec([rnd("pll.kp_pu", 0.5, 8.0, 1), rnd("grid.scr", 2.4, 5.0, 2),
+                      rnd("gsc.kp_i", 1.0, 9.0, 3), rnd("gsc.dc_kp", 0.05, 3.0, 4),
+                      rnd("gsc.delay_samples", 0.5, 2.5, 5)], combine="zip",
+                     overrides={"gsc.enabled": True, "gsc.l_f_pu": 0.2}, name="gsc_random")
+    cols, _ = BatchedEvaluation(sample=0.0)(spec, spec.points(0, spec.n_points))
+    ok = [j for j in range(spec.n_points) if cols["status"][j] == "ok"]
+    assert len(ok) >= 40
+    assert all(cols["verdict_method"][j] == "state_space+gnc" for j in ok)
+    ss = [bool(cols["ss_stable"][j]) for j in ok]
+    assert ss == [bool(cols["gnc_stable"][j]) for j in ok]
+    assert 5 <= sum(ss) <= len(ss) - 5
