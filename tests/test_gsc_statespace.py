@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dfiglab import PAPER_CASE, with_overrides
 from dfiglab.modes import modal_analysis
@@ -237,13 +239,41 @@ def test_ac_voltage_control_is_refused_by_name():
         closed_loop_model(c)
 
 
-def test_modes_command_with_the_gsc(capsys):
+def test_modes_command_with_the_gsc(capsys, tmp_path):
     from dfiglab.cli import main
 
-    assert main(["modes", "--set", "gsc.enabled=true", "--set", "grid.scr=3", "--json"]) == 0
+    assert main(["modes", "--set", "gsc.enabled=true", "--set", "grid.scr=3", "--json",
+                 "--out", str(tmp_path / "m")]) == 0
+    assert (tmp_path / "m" / "participation.png").stat().st_size > 0
     out = json.loads(capsys.readouterr().out)
     text = json.dumps(out)
     assert "gsc" in text and "NaN" not in text
     assert main(["modes", "--set", "gsc.enabled=true", "--set", "grid.scr=3", "--set",
                  "gsc.q_control=ac_voltage"]) == 2
     assert "gsc.q_control" in capsys.readouterr().err
+
+
+@settings(max_examples=20, deadline=None)
+@given(l_f=st.floats(0.05, 1.0), r_f=st.floats(1e-4, 0.05), kp_i=st.floats(0.1, 8.0),
+       ki_i=st.sampled_from([0.0, 20.0, 300.0]), dc_kp=st.floats(0.01, 4.0),
+       dc_ki=st.sampled_from([0.0, 5.0, 80.0]), delay=st.sampled_from([0.0, 0.5, 1.5, 3.0]),
+       pll=st.sampled_from(["shared", "own"]), order=st.integers(1, 5),
+       sigma=st.floats(-50.0, 50.0), f=st.floats(-2000.0, 2000.0))
+def test_property_gsc_device_model_equals_the_turbine_admittance(l_f, r_f, kp_i, ki_i, dc_kp,
+                                                                 dc_ki, delay, pll, order,
+                                                                 sigma, f):
+    c = with_overrides(PAPER_CASE, {
+        "gsc.enabled": True, "grid.scr": 3.0, "converter.delay_model": "pade",
+        "converter.pade_order": order, "gsc.l_f_pu": l_f, "gsc.r_f_pu": r_f,
+        "gsc.kp_i": kp_i, "gsc.ki_i": ki_i, "gsc.dc_kp": dc_kp, "gsc.dc_ki": dc_ki,
+        "gsc.delay_samples": delay, "gsc.pll": pll})
+    s = np.array([complex(sigma, 2 * np.pi * f)])
+    if abs(abs(s[0]) - c.omega1) < 1.0 or abs(s[0]) < 1e-3:
+        return
+    try:
+        sy = build_system(c)
+    except NoOperatingPointError:
+        return
+    y = sy.device.admittance_s(s)
+    got = device_model(sy.case).select(PCC, ("v_s_d", "v_s_q")).transfer_s(s)
+    assert np.max(np.abs(got - y)) <= 1e-9 * np.abs(y).max()

@@ -13,7 +13,7 @@ __all__ = ["plot_participation", "plot_paper_modes", "plot_group_participation"]
 
 GROUP_COLORS = {"machine": "tab:blue", "current_loop": "tab:orange", "pll": "tab:red",
                 "delay": "tab:gray", "reshaping": "tab:green", "grid": "tab:purple",
-                "outer_loop": "tab:brown", "drive_train": "tab:olive"}
+                "outer_loop": "tab:brown", "drive_train": "tab:olive", "gsc": "tab:cyan"}
 
 
 def plot_participation(analysis: ModalAnalysis, mode: Mode | None = None) -> Figure:
