@@ -62,7 +62,9 @@ def test_prose_is_built_from_the_numbers(section):
 
 
 def test_dc_bandwidth_sweep_example_runs_and_agrees_with_the_gnc(tmp_path, monkeypatch):
-    """examples/gsc_dc_bandwidth_sweep.toml: every point computed, verdicts as analyze's."""
+    """examples/gsc_dc_bandwidth_sweep.toml: every point computed, verdicts as analyze's (the
+    sweep is batched with the GSC now; all 144 rows against the per-point GNC:
+    tests/batched/test_batched_gsc.py runs such sweeps)."""
     from pathlib import Path
 
     import pyarrow.parquet as pq
@@ -79,7 +81,7 @@ def test_dc_bandwidth_sweep_example_runs_and_agrees_with_the_gnc(tmp_path, monke
             "gsc.enabled": True, "grid.scr": 2.5, "reshaping.mode": r["reshaping.mode"],
             "gsc.dc_kp": r["gsc.dc_kp"], "gsc.dc_ki": r["gsc.dc_ki"],
             "pll.kp_pu": r["pll.kp_pu"]})
-        assert r["gnc_stable"] == gnc_verdict(case)
+        assert r["stable"] == gnc_verdict(case)      # batched rows: the state space's
     # the zipped DC-loop axes keep the PI zero at 20 rad/s
     assert {round(r["gsc.dc_ki"] / r["gsc.dc_kp"], 9) for r in t} == {20.0}
 
