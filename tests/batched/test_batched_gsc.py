@@ -212,3 +212,18 @@ def test_gsc_seeded_random_sweep_state_space_equals_gnc_at_every_point():
     ss = [bool(cols["ss_stable"][j]) for j in ok]
     assert ss == [bool(cols["gnc_stable"][j]) for j in ok]
     assert 5 <= sum(ss) <= len(ss) - 5
+
+
+def test_gsc_batched_boundary_equals_the_per_row_gnc_bisection():
+    """Critical K_pPLL with the GSC at SCR 2.5 and 3 (dfiglab.boundary): the batched
+    state-space bisection (bracket confirmed by the GNC) and the per-row GNC bisection end on
+    the same bracket (measured 5.5967 and 8.6904 p.u. both; tol 0.01 relative)."""
+    from dfiglab.boundary import batched_stability_boundary, stability_boundary
+
+    gsc = with_overrides(PAPER_CASE, GSC)
+    got = batched_stability_boundary(gsc, "grid.scr", [2.5, 3.0], "pll.kp_pu", 1.0, 10.0,
+                                     tol=0.01)
+    want = stability_boundary(gsc, "grid.scr", [2.5, 3.0], "pll.kp_pu", 1.0, 10.0, tol=0.01)
+    for g, w in zip(got, want, strict=True):
+        assert g.status == w.status == "found" and "confirmed by the GNC" in g.message
+        assert abs(g.critical - w.critical) <= 0.01 * w.critical
