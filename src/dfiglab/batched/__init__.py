@@ -1,14 +1,16 @@
 """Batched verdicts: many operating points of one system evaluated at once.
 
-The same linearised stator-path system as :mod:`dfiglab.statespace` (eqs. (1)-(8) of [1]_
-with the Pade delay), assembled with a leading points axis: the operating point
+The same linearised system as :mod:`dfiglab.statespace` (eqs. (1)-(8) of [1]_ with the
+Pade delay; the outer P/Q loops and the grid-side converter, :mod:`dfiglab.gsc_statespace`,
+when the case has them), assembled with a leading points axis: the operating point
 (:mod:`dfiglab.batched.operating`), the closed-loop matrices A of shape
 (n_points, n_states, n_states) (:mod:`dfiglab.batched.assembly`) and one batched
 eigen-solve giving each point's verdict, right-half-plane count and least-damped mode with
 the participation of its states (:mod:`dfiglab.batched.verdicts`). Point parameters come
 as columns over a base case (:mod:`dfiglab.batched.inputs`); a case the state space
-cannot represent (tabulated grid, grid-side converter, sampled hold or PLL) is refused by
-name, and the caller falls back to the per-point GNC (:mod:`dfiglab.sweeps.batched_eval`).
+cannot represent (tabulated grid, the GSC's ac_voltage control, sampled hold or PLL) is
+refused by name, and the caller falls back to the per-point GNC
+(:mod:`dfiglab.sweeps.batched_eval`).
 
 References
 ----------
