@@ -32,6 +32,8 @@ R_s = R_g = 0, the stator-flux mode at dq +-j w1 that cancels in det(I + Y Z_g)
 Not representable here (refused with a ParameterError naming the field):
 ``converter.hold_model = "sampled"`` (x/sinh x is not rational) and
 ``pll.discretization = "sampled"``; the sampled controller is :mod:`dfiglab.discrete`.
+The grid-side converter (``gsc.enabled``) is the blocks of :mod:`dfiglab.gsc_statespace`
+(its turbine plant replaces :func:`plant_block`; ``gsc.q_control = ac_voltage`` refused).
 
 References
 ----------
@@ -472,6 +474,8 @@ def device_model(case: Case, op: OperatingPoint | None = None) -> LinearModel:
     -------
     LinearModel
         A (n, n), B (n, 2), C (4, n), D (4, 2); n = 8 + 2 pade_order + filter states.
+        With the grid-side converter also the outputs i_f and i_pcc = i_s + i_f (the
+        turbine's admittance is the one from v_s to i_pcc; :mod:`dfiglab.gsc_statespace`).
 
     Raises
     ------
@@ -504,6 +508,7 @@ def closed_loop_model(case: Case, op: OperatingPoint | None = None,
     Returns
     -------
     LinearModel
-        A (n, n), B (n, 2), C (6, n), D (6, 2) [p.u., time in s], same n as the device.
+        A (n, n), B (n, 2), C (6, n), D (6, 2) [p.u., time in s], same n as the device
+        (with the grid-side converter C (10, n), D (10, 2): also i_f, i_pcc).
     """
     return _assemble(case, op, with_grid=True, grid=grid)
