@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dfiglab import PAPER_CASE, with_overrides
+from dfiglab.gsc import gsc_response_s
 from dfiglab.modes import modal_analysis
 from dfiglab.operating import NoOperatingPointError
 from dfiglab.params import ParameterError
@@ -86,9 +87,16 @@ def test_device_transfer_function_is_the_turbine_admittance():
         sy = build_system(c)
         s = _s_axis(sy.case)
         y = sy.device.admittance_s(s)
-        y_ss = device_model(sy.case).select(PCC, ("v_s_d", "v_s_q")).transfer_s(s)
+        m = device_model(sy.case)
+        y_ss = m.select(PCC, ("v_s_d", "v_s_q")).transfer_s(s)
         scale = np.abs(y).max(axis=(1, 2), keepdims=True)
         assert np.max(np.abs(y_ss - y) / scale) < 1e-9, c.gsc
+        # the GSC's own part, di_f/dv of gsc.gsc_response_s (its DC-link coupling included)
+        y_f = gsc_response_s(sy.case, sy.operating_point, s,
+                             grid_inductance_pu_s=sy.grid.equivalent_at_f1().inductance_pu_s
+                             ).admittance
+        y_f_ss = m.select(("i_f_d", "i_f_q"), ("v_s_d", "v_s_q")).transfer_s(s)
+        assert np.max(np.abs(y_f_ss - y_f) / np.abs(y_f).max(axis=(1, 2), keepdims=True)) < 1e-9
 
 
 def test_closed_loop_transfer_is_feedback_of_the_turbine_and_the_grid():
