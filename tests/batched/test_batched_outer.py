@@ -104,3 +104,14 @@ def test_outer_loop_sweep_verdicts_equal_the_per_point_gnc():
     assert ss == [bool(x) for x in cols["gnc_stable"]] and not any(cols["verdict_disagrees"])
     assert 0 < sum(ss) < len(ss)
     assert all(p > 0.0 for p in cols["mode_participation_outer_loop"])
+
+
+def test_drive_train_and_decoupling_are_refused_by_name_not_dropped():
+    """The batched model has the rotor speed fixed and the paper's current PI: a case with
+    the drive train or the current-loop feed-forward goes through the per-point path, named
+    (so neither is ever evaluated without)."""
+    for over, key in (({"drive_train.enabled": True}, "drive_train.enabled"),
+                      ({"current_control.decoupling": "feed_forward"},
+                       "current_control.decoupling")):
+        why = state_space_refusal(with_overrides(PAPER_CASE, over))
+        assert why is not None and why.startswith(key), why
