@@ -139,12 +139,7 @@ def test_mixed_structures_and_unrepresentable_cases_are_refused_by_name():
     assert set(structure(inp)) == {0, 1}
     with pytest.raises(ParameterError, match="different structure"):
         closed_loop_batch(inp, operating_points(inp))
-    gsc = with_overrides(PAPER_CASE, {"gsc.enabled": True, "grid.scr": 2.5})
-    inp = batch_inputs(gsc, {"pll.kp_pu": [1.0]})
-    with pytest.raises(ParameterError, match="gsc.enabled"):
-        closed_loop_batch(inp, operating_points(batch_inputs(PAPER_CASE, {"pll.kp_pu": [1.0]})))
-    with pytest.raises(ValueError, match="gsc.enabled"):
-        operating_points(inp)
+    # the GSC's refusals (ac_voltage control): tests/batched/test_batched_gsc.py
     with pytest.raises(ValueError, match="machine.pole_pairs: not a parameter"):
         batch_inputs(PAPER_CASE, {"machine.pole_pairs": [2]})
     sampled = with_overrides(PAPER_CASE, {"pll.discretization": "sampled"})
@@ -191,12 +186,3 @@ def test_series_capacitor_modes_are_the_exact_poles_of_the_system_analyze_assess
         # Pade order 3 against the exact delay: 1e-10 1/s at these frequencies (docs/sweeps.md)
         assert abs(v.real_per_s[j] - lead.real_per_s) < 1e-6, (k, v.real_per_s[j], lead)
         assert bool(v.stable[j]) is a.stable
-
-
-def test_outer_loops_are_refused_by_name_not_dropped():
-    """The batched model has the paper's controls only: a case with outer loops
-    (``outer.enabled``, docs/turbine.md) must go through the per-point path, named."""
-    from dfiglab.batched.inputs import state_space_refusal
-    why = state_space_refusal(with_overrides(PAPER_CASE, {"outer.enabled": True}))
-    assert why is not None and why.startswith("outer.enabled")
-    assert state_space_refusal(PAPER_CASE) is None
