@@ -90,7 +90,8 @@ def _check_turbine(name: str, case) -> None:
 
 def _gsc_pll_steps(name: str, case):
     """(rhs, sample) of the GSC's own PLL (``gsc.pll = own``), None without one."""
-    if not case.gsc.enabled or case.gsc.pll != "own":
+    from dfiglab.operating import steady_state_branches
+    if not steady_state_branches(case) or case.gsc.pll != "own":
         return None
     from dfiglab.gsc import gsc_pll_case
     try:
