@@ -186,9 +186,9 @@ def test_every_existing_grid_goes_through_the_same_capabilities(tmp_path):
 
 
 def test_a_device_without_a_model_for_a_method_is_refused_by_name():
-    """The device list carries its capabilities: the grid-side converter has no state-space
-    or discrete model and is refused by name there (no gsc.enabled branch in those models);
-    a measured admittance has only the frequency domain."""
+    """The device list carries its capabilities: the grid-side converter has a state-space
+    model (gsc_statespace) but no discrete one and is refused by name there (no gsc.enabled
+    branch in that model); a measured admittance has only the frequency domain."""
     from dfiglab.device import ResponseDevice, device_methods, device_parts
     from dfiglab.response import FrequencyResponse
     from dfiglab.system import require
@@ -196,8 +196,8 @@ def test_a_device_without_a_model_for_a_method_is_refused_by_name():
     sy = build_system(GSC_CASE)
     assert [d.name for d in device_parts(sy.device)] == ["DFIG stator path", "grid-side converter"]
     require(sy, "simulate")
-    with pytest.raises(UnsupportedElementError, match="state space: device 'grid-side converter'"):
-        closed_loop_model(GSC_CASE)
+    assert "state space" in device_methods(device_parts(sy.device)[1])
+    assert closed_loop_model(GSC_CASE).a.shape[0] > closed_loop_model(CASE).a.shape[0]
     with pytest.raises(UnsupportedElementError, match="discrete model: device 'grid-side converter'"):
         discrete_model(GSC_CASE, "continuous")
     f = np.linspace(-500.0, 500.0, 11)

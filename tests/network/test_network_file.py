@@ -274,3 +274,13 @@ def test_any_line_value_is_accepted_or_refused_by_name(field, value):
     except ParameterError as exc:
         msg = str(exc)
         assert "\n" not in msg and ("line" in msg or "bus" in msg), msg
+
+
+def test_an_integer_beyond_the_float_range_is_one_line_naming_the_field():
+    """A hypothesis case of the network sweep files: an integer of 400 digits in a float
+    field raised OverflowError (a traceback) instead of the field's range."""
+    data = _farm(strings=1, per_string=2)
+    line = next(ln for ln in data["line"] if ln["name"] == "export")
+    line["series_compensation"] = 10**400
+    with pytest.raises(ParameterError, match=r"line\.export\.series_compensation: .*out of range"):
+        network_from_dict(data)

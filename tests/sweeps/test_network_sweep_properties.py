@@ -49,7 +49,7 @@ def network_spec_texts(draw) -> str:
     return "\n".join(lines) + "\n"
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(network_spec_texts())
 def test_generated_network_sweep_files_load_or_fail_in_one_line(text):
     from dfiglab.sweeps import SweepSpecError

@@ -123,11 +123,15 @@ def _coerce(where: str, spec: Field, value: Any) -> Any:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ParameterError(f"{where}: expected a number{spec.range_text()}, got "
                              f"{str(value)[:40]!r}")
+    try:
+        x = float(value)
+    except OverflowError:                   # an integer beyond the float range
+        raise ParameterError(f"{where}: {str(value)[:20]}... is out of range"
+                             f"{spec.range_text()}") from None
     if spec.type == "int":
-        if not float(value).is_integer():
+        if not x.is_integer():
             raise ParameterError(f"{where}: expected an integer{spec.range_text()}, got {value!r}")
         value = int(value)
-    x = float(value)
     if math.isnan(x) or (math.isinf(x) and not (spec.allow_inf and x > 0)):
         raise ParameterError(f"{where}: {x} is not allowed (range{spec.range_text()})")
     too_low = spec.low is not None and (x < spec.low or (spec.low_open and x == spec.low))
