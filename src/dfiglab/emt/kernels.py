@@ -47,7 +47,7 @@ from dfiglab.emt.gsc_steps import (
     hold_through_delay,
     machine_currents,
 )
-from dfiglab.emt.jit import JIT_FLAGS, inline_copy, jit
+from dfiglab.emt.jit import JIT_FLAGS, jit, splice_calls
 from dfiglab.emt.layout import *  # noqa: F403  (the layout constants, re-exported)
 from dfiglab.emt.layout import (
     C_EA_D,
@@ -444,13 +444,13 @@ def kernels_for(pll_rhs, pll_sample, kinds: tuple[str, ...] = ("dfig",)) -> Kern
             ns[flag] = kind in kinds
             tag += letter if kind in kinds else ""
         ns["bound_pll_rhs"], ns["bound_pll_sample"] = pll_rhs, pll_sample
-        # the rotor-side controller inlined (measured: a separate call costs ~2 % of the
-        # Fig. 9 loop; the flux equations stay written in for the same reason)
-        for fn in (pi_constants, rsc_control):
-            ns[fn.__name__] = inline_copy(fn)
         ns["bound_plant_rhs"] = _specialise(_plant_rhs, ns, tag)
         ns["bound_rk4_interval"] = _specialise(_rk4_interval, ns, tag)
-        ns["run_samples"] = _specialise(_run_samples, ns, tag)
+        # the rotor-side controller's source pasted into the loop (docs/simulator.md:
+        # as a call it cost +5.7 % of the Fig. 9 loop, inlined by numba +2.7-3.2 %)
+        ns["run_samples"] = _specialise(
+            splice_calls(_run_samples, {"pi_constants": pi_constants,
+                                        "rsc_control": rsc_control}, ns), ns, tag)
         _KERNELS[key] = Kernels(ns["bound_plant_rhs"], ns["bound_rk4_interval"],
                                 ns["run_samples"])
     return _KERNELS[key]

@@ -1,0 +1,145 @@
+"""Source-level inlining of a shared step into a kernel (``dfiglab.emt.jit.splice_calls``):
+the same results as the call on plain functions (mutated arrays, rebound parameters,
+arguments that are expressions, tuple returns), refusals of the shapes it cannot paste,
+and the single-turbine kernel built with it equal bit for bit to the one built with
+numba's IR inlining (``inline_copy``, the way it was built before)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dfiglab.emt import SimEvent, SimOptions, simulate_case
+from dfiglab.emt import kernels as K
+from dfiglab.emt.jit import SpliceError, inline_copy, splice_calls
+from dfiglab.params import PAPER_CASE, with_overrides
+
+SCALE = 3.0
+
+
+def step(buf, x, k, n):
+    """Mutates ``buf``, rebinds ``x``, reads a global and a builtin; returns a tuple."""
+    total = 0.0
+    for i in range(n):
+        buf[i] += x * SCALE
+        total += buf[i]
+    x = x + 1.0
+    return total, abs(x) + math.sqrt(k)
+
+
+def side(buf, v):
+    buf[0] = v
+
+
+def caller(buf, x, m):
+    a = 0.0
+    out = []
+    for j in range(3):
+        a, b = step(buf, x + j, m[j], 2)
+        side(buf, a)
+        out.append((a, b, x))
+    return out, buf.copy()
+
+
+def test_spliced_caller_equals_the_caller_with_calls():
+    spliced = splice_calls(caller, {"step": step, "side": side}, dict(globals()))
+    assert "step" not in spliced.__code__.co_names            # no call left
+    assert "side" not in spliced.__code__.co_names
+    assert "step__total" in spliced.__code__.co_varnames      # its locals, renamed
+    m = np.array([4.0, 9.0, 16.0])
+    want = caller(np.arange(3.0), 0.5, m)
+    got = spliced(np.arange(3.0), 0.5, m)
+    assert got[0] == want[0]
+    np.testing.assert_array_equal(got[1], want[1])
+
+
+def test_splice_does_not_touch_the_template_or_the_namespace_it_does_not_need():
+    ns = dict(globals())
+    before = caller.__code__
+    splice_calls(caller, {"step": step}, ns)
+    assert caller.__code__ is before
+    assert ns["caller"] is caller
+
+
+def early(x):
+    if x > 0:
+        return 1.0
+    return 2.0
+
+
+def keyword(x, y=1.0):
+    return x + y
+
+
+def nested(x):
+    f = lambda t: t + 1  # noqa: E731
+    return f(x)
+
+
+def uses_early(x):
+    a = early(x)
+    return a
+
+
+def uses_keyword(x):
+    a = keyword(x)
+    return a
+
+
+def uses_nested(x):
+    a = nested(x)
+    return a
+
+
+def uses_step_by_keyword(buf):
+    a, b = step(buf, 1.0, 4.0, n=2)
+    return a, b
+
+
+@pytest.mark.parametrize("template, name, callee, message", [
+    (uses_early, "early", early, "Return"),
+    (uses_keyword, "keyword", keyword, "plain positional"),
+    (uses_nested, "nested", nested, "Lambda"),
+    (uses_step_by_keyword, "step", step, "by position"),
+    (uses_early, "step", step, "not called"),
+])
+def test_splice_refuses_what_it_cannot_paste(template, name, callee, message):
+    with pytest.raises(SpliceError, match=message):
+        splice_calls(template, {name: callee}, dict(globals()))
+
+
+def test_splice_refuses_a_global_bound_to_another_object():
+    ns = dict(globals(), SCALE=4.0)
+    with pytest.raises(SpliceError, match="SCALE"):
+        splice_calls(caller, {"step": step}, ns)
+
+
+def _ir_inlined(template, callees, namespace):
+    """The way the kernel was built before: numba's IR inlining of the same callees."""
+    for name, fn in callees.items():
+        namespace[name] = inline_copy(fn)
+    return template
+
+
+@pytest.mark.parametrize("pll, sets", [
+    ("sampled", {"pll.kp_pu": 2.57, "reshaping.mode": "gz1"}),
+    ("continuous", {"outer.enabled": True, "drive_train.enabled": True,
+                    "current_control.decoupling": "feed_forward", "grid.x_over_r": 10.0,
+                    "model.include_stator_resistance": True}),
+])
+def test_spliced_kernel_is_the_ir_inlined_kernel_bit_for_bit(monkeypatch, pll, sets):
+    """A 1 deg phase step: every record column of the spliced kernel equals the IR-inlined
+    kernel's exactly (the same floating-point operations in the same order)."""
+    case = with_overrides(PAPER_CASE, sets)
+
+    def run():
+        r = simulate_case(case, 0.05, events=[SimEvent(0.01, grid_phase_step_deg=1.0)],
+                          options=SimOptions(pll=pll), raise_on_divergence=False)
+        return r.timeseries.values
+
+    spliced = run()
+    monkeypatch.setattr(K, "_KERNELS", {})
+    monkeypatch.setattr(K, "splice_calls", _ir_inlined)
+    inlined = run()
+    np.testing.assert_array_equal(spliced, inlined)
+    assert np.ptp(spliced[:, 1:], axis=0).max() > 1e-3          # the step moved the run
