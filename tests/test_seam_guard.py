@@ -23,7 +23,7 @@ def _readers(files) -> set[str]:
 def _sources():
     for p in SRC.rglob("*.py"):
         rel = p.relative_to(SRC)
-        if rel.parts[0] == "params" or str(rel) in GRID_MODULES:
+        if str(rel) in GRID_MODULES:
             continue
         yield str(rel), p.read_text(encoding="utf-8")
 
