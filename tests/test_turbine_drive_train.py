@@ -21,8 +21,10 @@ from hypothesis import strategies as st
 
 from dfiglab import PAPER_CASE, with_overrides
 from dfiglab.devices.device import DFIGDevice
+from dfiglab.core.pade import pade_delay
 from dfiglab.devices.dfig import delay, pll_matrices
 from dfiglab.devices.drive_train import DriveTrainDFIGDevice, drive_train_admittance_s
+from dfiglab.devices.operating import case_grid_equivalent
 from dfiglab.devices.outer_loops import OuterLoopDFIGDevice, measurement_matrices
 from dfiglab.devices.reshaping import compensation_dq
 from dfiglab.devices.system import build_system, require
@@ -121,10 +123,19 @@ def _direct_admittance(case, op, s):
     gd = delay(case, s)
     # feed-forward of the RSC (current_control.decoupling): j w_sl sigma L_r i_r^c and
     # j w_sl (L_m/L_s) v_s^c / (j w_1), measured in the PLL frame
+    # (eq. (F2')): F_v reads v_s(t_k^-) = v_s + jump, the jump D (held - applied) of the PCC
+    # voltage behind l_g with the converter voltage held half a sample longer than G_d has it
     f_i, f_v = np.zeros((2, 2)), np.zeros((2, 2))
+    jump = np.zeros(s.shape, complex)
     if case.current_control.decoupling == "feed_forward":
         f_i = wsl * m.sigma * l_r * jm
         f_v = (m.l_m_pu / m.l_s_pu) * (wsl / w1) * eye
+        l_g = case_grid_equivalent(case).inductance_pu_s
+        d_jump = l_g * l_m / ((l_s + l_g) * l_r - l_m**2)
+        cv = case.converter
+        half = (pade_delay(s, 0.5 * cv.sample_time_s, cv.pade_order)
+                if cv.delay_model == "pade" else np.exp(-0.5 * cv.sample_time_s * s))
+        jump = d_jump * (half - 1.0)        # per v_r = G_d u: D (G_d e^{-s T_s/2} - G_d) u
     ys = []
     for k, sk in enumerate(s):
         gt = {"mppt": 2 * t0 / w0, "speed_pi": -(d.speed_kp + d.speed_ki / sk),
@@ -140,8 +151,9 @@ def _direct_admittance(case, op, s):
         a[2:4] = np.hstack([l_m * d2, m.r_r_pu * eye + l_r * d2, -eye, z, z,
                             (de_dw if mech else np.zeros(2))[:, None], z1, z1])
         # eq. (5): v_r = G_d [G_i (i_ref + G^i v_s - i_r) + G^m v_s
-        #                     + F_i (i_r - G^i v_s) + F_v (I - G^v) v_s]
-        a[4:6, 0:10] = np.hstack([z, gd[k] * (gi * eye - f_i), eye, -gd[k] * gi * eye, z])
+        #                     + F_i (i_r - G^i v_s) + F_v ((I - G^v) v_s + jump)]
+        a[4:6, 0:10] = np.hstack([z, gd[k] * (gi * eye - f_i), eye - gd[k] * jump[k] * f_v,
+                                  -gd[k] * gi * eye, z])
         rhs[4:6] = gd[k] * (gi * gpi[k] + gm[k] - f_i @ g_i[k] + f_v @ (eye - g_v[k]))
         if o.enabled:
             # eq. (T1): x = F (M_v v_s + M_i i_s); i_ref = K (x - [T_ref, 0]), T_ref = G_T w_g

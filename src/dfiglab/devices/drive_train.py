@@ -41,7 +41,12 @@ import numpy as np
 
 from dfiglab.core import mat2
 from dfiglab.core.winding import refine_path, turns_to_count, winding_angle
-from dfiglab.devices.decoupling import decoupled, feed_forward_matrices
+from dfiglab.devices.decoupling import (
+    decoupled,
+    feed_forward_matrices,
+    sample_feedthrough,
+    sample_inductance,
+)
 from dfiglab.devices.dfig import (
     delay,
     machine_blocks,
@@ -173,9 +178,11 @@ def _current_reference_gain(case: Case, op: OperatingPoint) -> np.ndarray:
     return np.array([-m.l_s_pu / (m.l_m_pu * op.v_sd0), 0.0])
 
 
-def _current_loop(case: Case, s: np.ndarray, op: OperatingPoint):
+def _current_loop(case: Case, s: np.ndarray, op: OperatingPoint, l_g: float | None = None):
     """Machine blocks, G_d, G_i^-1, W and P of eq. (8) (each (n, 2, 2) or (n, 1, 1)): with
-    ``current_control.decoupling`` the W_c and P_c of eq. (F2) (:mod:`dfiglab.devices.decoupling`)."""
+    ``current_control.decoupling`` the W_c and P_c of eq. (F2') (:mod:`dfiglab.devices.decoupling`;
+    ``l_g`` [p.u. s] the grid inductance behind the sample v_s(t_k^-), None: the case's) and
+    in the G_i^-1 slot G_i^-1 (1 - f_v F), the factor of the rotor EMF path (F_v = f_v I)."""
     y_ss, y_sr, y_rs, y_rr = machine_blocks(case, s)
     gd = delay(case, s)[:, None, None]
     kp, ki = case.current_pi_gains
@@ -189,23 +196,26 @@ def _current_loop(case: Case, s: np.ndarray, op: OperatingPoint):
         return y_ss, y_sr, y_rs, y_rr, gd, gi_inv, w, gpi + gi_inv * gm - y_rs
     f_i, f_v = feed_forward_matrices(case)
     c = I2 - gi_inv * f_i[None]                                           # eq. (F2)
-    w = mat2.inv(gi_inv * I2 + gd * mat2.mul(c, y_rr))
+    f_s = sample_feedthrough(case, s, gd[:, 0, 0], sample_inductance(case, l_g))
+    w = mat2.inv(gi_inv * I2 + gd * mat2.mul(c, y_rr)                     # eq. (F2')
+                 - (gi_inv * f_s[:, None, None]) * f_v[None])
     p = (gpi - gi_inv * mat2.mul(f_i[None], g_i) - mat2.mul(c, y_rs)
          + gi_inv * (gm + mat2.mul(f_v[None], I2 - g_v)))
-    return y_ss, y_sr, y_rs, y_rr, gd, gi_inv, w, p
+    return y_ss, y_sr, y_rs, y_rr, gd, gi_inv * (1.0 - f_v[0, 0] * f_s)[:, None, None], w, p
 
 
-def electrical_response_s(case: Case, s: np.ndarray, op: OperatingPoint
+def electrical_response_s(case: Case, s: np.ndarray, op: OperatingPoint, l_g: float | None = None
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(H_v, h_e, h_r) of eq. (D5) at complex dq ``s`` (n,) [rad/s]: the stator and rotor
     currents [i_s; i_r] per PCC voltage (n, 4, 2), per rotor EMF injection e_w (n, 4, 2)
     and per torque reference (n, 4, 1), of the paper's device or, with ``outer.enabled``,
-    with the outer loops (eq. (T3))."""
+    with the outer loops (eq. (T3)); ``l_g`` as for :func:`drive_train_admittance_s`."""
     s = np.atleast_1d(np.asarray(s, dtype=complex))
-    y_ss, y_sr, y_rs, y_rr, gd, gi_inv, w, p = _current_loop(case, s, op)
+    y_ss, y_sr, y_rs, y_rr, gd, gi_inv, w, p = _current_loop(case, s, op, l_g)
     b, b_r = gd * mat2.mul(y_sr, w), gd * mat2.mul(y_rr, w)            # per i_ref
     y0, y_r0 = y_ss + mat2.mul(b, p), y_rs + mat2.mul(b_r, p)           # per v_s
-    e, e_r = gi_inv * mat2.mul(y_sr, w), gi_inv * mat2.mul(y_rr, w)     # per e_w
+    # per e_w: Y_sr (I - G_d W C Y_rr) = G_i^-1 (1 - f_v F) Y_sr W (eq. (F2'); e_w does not jump)
+    e, e_r = gi_inv * mat2.mul(y_sr, w), gi_inv * mat2.mul(y_rr, w)
     if case.outer.enabled:
         from dfiglab.devices.outer_loops import measurement_matrices, outer_gain_s
         big_s, k = outer_gain_s(case, s)
@@ -227,11 +237,11 @@ def electrical_response_s(case: Case, s: np.ndarray, op: OperatingPoint
     return h_v, h_e, h_r
 
 
-def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint):
+def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint, l_g: float | None = None):
     """H_v (n, 4, 2), sigma h_w (n, 4) and the scaled return difference
     sigma (G_m^-1 - t h_w) (n,) of eq. (D6) (sigma of :func:`torque_control_s`)."""
     s = np.atleast_1d(np.asarray(s, dtype=complex))
-    h_v, h_e, h_r = electrical_response_s(case, s, op)
+    h_v, h_e, h_r = electrical_response_s(case, s, op, l_g)
     e_w = case.bases.omega_rad_s * (J @ rotor_flux0(case, op))                # (2,)
     sigma = s / (s + 1.0) if _speed_integrator(case) else np.ones(s.shape, complex)
     h_w = sigma[:, None] * (h_e @ e_w) + h_r[:, :, 0] * torque_control_s(case, op, s)[:, None]
@@ -240,7 +250,8 @@ def _loop_terms(case: Case, s: np.ndarray, op: OperatingPoint):
     return h_v, h_w, sigma * mechanical_inverse_s(case, s) - h_w @ t, t
 
 
-def drive_train_admittance_s(case: Case, s: np.ndarray, op: OperatingPoint) -> np.ndarray:
+def drive_train_admittance_s(case: Case, s: np.ndarray, op: OperatingPoint,
+                             l_g: float | None = None) -> np.ndarray:
     """Y_dq (n, 2, 2) [p.u.] of the DFIG with the drive train (and the outer loops when
     ``outer.enabled``), eq. (D6), at complex dq ``s`` (n,) [rad/s].
 
@@ -251,42 +262,49 @@ def drive_train_admittance_s(case: Case, s: np.ndarray, op: OperatingPoint) -> n
     s : ndarray, shape (n,)
         Complex dq frequencies [rad/s].
     op : OperatingPoint
+    l_g : float, optional
+        The grid element's series inductance [p.u. s] behind the decoupling's sample
+        v_s(t_k^-) (eq. (F2')); default the case's Thevenin line.
 
     Returns
     -------
     ndarray, shape (n, 2, 2)
     """
     _check(case)
-    if not case.drive_train.enabled:        # the decoupled current loop alone (eq. (F2))
-        return electrical_response_s(case, s, op)[0][:, 0:2]
-    h_v, h_w, d, t = _loop_terms(case, s, op)
+    if not case.drive_train.enabled:        # the decoupled current loop alone (eq. (F2'))
+        return electrical_response_s(case, s, op, l_g)[0][:, 0:2]
+    h_v, h_w, d, t = _loop_terms(case, s, op, l_g)
     gain = (t @ h_v) / d[:, None]                                           # (n, 2)
     return h_v[:, 0:2] + h_w[:, 0:2, None] * gain[:, None, :]
 
 
-def _electrical_rhp_poles(case: Case, op: OperatingPoint) -> int:
+def _electrical_rhp_poles(case: Case, op: OperatingPoint, l_g: float | None = None) -> int:
     if not decoupled(case):
         if case.outer.enabled:
             from dfiglab.devices.outer_loops import outer_open_loop_rhp_poles
             return outer_open_loop_rhp_poles(case, op)
         return open_loop_rhp_poles(case, op=op)
-    return _decoupled_rhp_poles(case, op)
+    return _decoupled_rhp_poles(case, op, l_g)
 
 
-def _decoupled_rhp_poles(case: Case, op: OperatingPoint) -> int:
+def _decoupled_rhp_poles(case: Case, op: OperatingPoint, l_g: float | None = None) -> int:
     """RHP poles of the decoupled electrical device: RHP zeros of det(W_c^-1), counted on
-    det(G_i^-1 Z_rr + G_d C) / q (q = det Z_rr at R_r + 0.01, no RHP zeros or poles), plus,
-    with the outer loops, the net winding of det(S - K' M_i B_c) / (s + 1)^m as for eq. (T3)."""
+    det(G_i^-1 (1 - f_v F) Z_rr + G_d C) / q (eq. (F2'), F_v = f_v I; q = det Z_rr at
+    R_r + 0.01, no RHP zeros or poles), plus, with the outer loops, the net winding of
+    det(S - K' M_i B_c) / (s + 1)^m as for eq. (T3)."""
     f1 = case.machine.f1_hz
     r_ref = case.machine.r_r_pu + 0.01
+    l_jump = sample_inductance(case, l_g)
 
     def current(f):
         s = 2j * np.pi * np.asarray(f, dtype=float)
         kp, ki = case.current_pi_gains
         gi_inv = (s / (kp * s + ki) if ki > 0.0 else np.full(s.shape, 1.0 / kp))[:, None, None]
-        f_i, _ = feed_forward_matrices(case)
+        f_i, f_v = feed_forward_matrices(case)
         z_rr = rotor_impedance_s(case, s)
-        h = mat2.det(gi_inv * z_rr + delay(case, s)[:, None, None] * (I2 - gi_inv * f_i[None]))
+        gd = delay(case, s)
+        sample = (1.0 - f_v[0, 0] * sample_feedthrough(case, s, gd, l_jump))[:, None, None]
+        h = mat2.det(gi_inv * sample * z_rr + gd[:, None, None] * (I2 - gi_inv * f_i[None]))
         return h / mat2.det(rotor_impedance_s(case, s, r_ref))
 
     n = rhp_zeros_by_winding(current, symmetric_axis_hz(20e3, f1, False))
@@ -302,7 +320,7 @@ def _decoupled_rhp_poles(case: Case, op: OperatingPoint) -> int:
         s = 2j * np.pi * np.asarray(f, dtype=float)
         if v_int:
             s = np.where(s == 0.0, 1e-9j, s)
-        _, y_sr, _, _, gd, _, w, _ = _current_loop(case, s, op)
+        _, y_sr, _, _, gd, _, w, _ = _current_loop(case, s, op, l_g)
         big_s, k = outer_gain_s(case, s)
         d = mat2.det(big_s - mat2.mul(k, mat2.mul(m_i[None], gd * mat2.mul(y_sr, w))))
         return d / ((s + 1.0) ** (n_int - v_int) * s**v_int)
@@ -315,13 +333,14 @@ def _decoupled_rhp_poles(case: Case, op: OperatingPoint) -> int:
     return max(0, n - count)
 
 
-def drive_train_open_loop_rhp_poles(case: Case, op: OperatingPoint) -> int:
+def drive_train_open_loop_rhp_poles(case: Case, op: OperatingPoint, l_g: float | None = None
+                                    ) -> int:
     """RHP poles of Y of eq. (D6): the electrical device's (current loop, outer loops) plus
     the net RHP zeros of the mechanical return difference sigma (G_m^-1 - t h_w) / (s + 1) by
     its winding along the dq axis (its RHP poles are the electrical device's and cancel
-    in the sum)."""
+    in the sum); ``l_g`` as for :func:`drive_train_admittance_s`."""
     _check(case)
-    n_el = _electrical_rhp_poles(case, op)
+    n_el = _electrical_rhp_poles(case, op, l_g)
     if not case.drive_train.enabled:
         return n_el
     v_int = int(case.outer.enabled and case.outer.q_control == "voltage" and case.outer.q_ki > 0)
@@ -330,7 +349,7 @@ def drive_train_open_loop_rhp_poles(case: Case, op: OperatingPoint) -> int:
         s = 2j * np.pi * np.asarray(f, dtype=float)
         if v_int:                  # the device's axis pole at dq 0 (|v_s| held): just off it
             s = np.where(s == 0.0, 1e-9j, s)
-        return _loop_terms(case, s, op)[2] / (s + 1.0)
+        return _loop_terms(case, s, op, l_g)[2] / (s + 1.0)
 
     f1 = case.machine.f1_hz
     dense = np.concatenate([f0 + np.linspace(-3.0, 3.0, 3001) for f0 in (-f1, f1)])
@@ -352,10 +371,14 @@ class DriveTrainDFIGDevice(CaseModel):
     ----------
     case : the case (``drive_train.enabled`` true).
     op : its operating point.
+    grid_inductance_pu_s : the series inductance [p.u. s] of the grid element it is
+        connected to (behind the decoupling's sample v_s(t_k^-), eq. (F2')); None: the
+        case's Thevenin line.
     """
 
     case: Case
     op: OperatingPoint
+    grid_inductance_pu_s: float | None = None
 
     @property
     def methods(self) -> frozenset:
@@ -373,7 +396,7 @@ class DriveTrainDFIGDevice(CaseModel):
         _check(self.case)
 
     def admittance_s(self, s_dq: np.ndarray) -> np.ndarray:
-        return drive_train_admittance_s(self.case, s_dq, self.op)
+        return drive_train_admittance_s(self.case, s_dq, self.op, self.grid_inductance_pu_s)
 
     def axis_poles_ab_hz(self) -> tuple[float, ...]:
         """Alpha-beta f_1 (dq 0) with an integrating voltage loop, else none (R_s kept)."""
@@ -382,7 +405,7 @@ class DriveTrainDFIGDevice(CaseModel):
         return (self.f1_hz,) if v_int else ()
 
     def open_loop_rhp_poles(self) -> int:
-        return drive_train_open_loop_rhp_poles(self.case, self.op)
+        return drive_train_open_loop_rhp_poles(self.case, self.op, self.grid_inductance_pu_s)
 
     def describe(self) -> dict:
         c, d = self.case, self.case.drive_train

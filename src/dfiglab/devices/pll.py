@@ -49,7 +49,7 @@ from dfiglab.params.pll_registry import DEFAULT_PLL
 
 __all__ = ["PllModel", "ContinuousSrfPll", "SampledSrfPll", "SymmetricalPll",
            "register_pll", "unregister_pll", "pll_model", "pll_names", "PLL_REGISTRY",
-           "DEFAULT_PLL", "hold_gain", "pll_q_column", "complex_scalar_matrix"]
+           "DEFAULT_PLL", "hold_gain", "pcc_jump_gain", "pll_q_column", "complex_scalar_matrix"]
 
 def _scalar(x: np.ndarray) -> np.ndarray:
     return np.asarray(x)[..., None, None]
@@ -321,11 +321,16 @@ class SampledSrfPll(PllModel):
         the held converter voltage, ``D = l_g l_m / ((l_s + l_g) l_r - l_m^2)`` (the kernel's
         ``-l_g c12``); the averaged model has G_d u where the left limit holds u_{k-n-1}."""
         s = np.asarray(s, dtype=complex)
-        m, wb = case.machine, case.bases.omega_rad_s
-        l_s, l_r, l_m = m.l_s_pu / wb, m.l_r_pu / wb, m.l_m_pu / wb
-        d = l_g * l_m / ((l_s + l_g) * l_r - l_m**2)
         held = np.exp(-(case.converter.delay_samples + 0.5) * case.converter.sample_time_s * s)
-        return d * (held - gd)
+        return pcc_jump_gain(case, l_g) * (held - gd)
+
+
+def pcc_jump_gain(case, l_g: float) -> float:
+    """D = l_g l_m / ((l_s + l_g) l_r - l_m^2) [-]: the step of the PCC voltage per step of
+    the held rotor voltage behind the grid inductance ``l_g`` [p.u. s] (the kernel's -l_g c12)."""
+    m, wb = case.machine, case.bases.omega_rad_s
+    l_s, l_r, l_m = m.l_s_pu / wb, m.l_r_pu / wb, m.l_m_pu / wb
+    return l_g * l_m / ((l_s + l_g) * l_r - l_m**2)
 
 
 

@@ -181,7 +181,7 @@ def turbine_device(case: Case, op: OperatingPoint, l_g: float | None = None,
             raise ParameterError(f"{key} cannot be combined with a converter in parallel "
                                  "(gsc.enabled = true); allowed: gsc.enabled = false")
         from dfiglab.devices.drive_train import DriveTrainDFIGDevice
-        stator = DriveTrainDFIGDevice(case, op)
+        stator = DriveTrainDFIGDevice(case, op, l_g)
     elif case.outer.enabled:
         if branches:     # the converters' DC-link coupling reads the fixed-reference rotor
             raise ParameterError("outer.enabled: true cannot be combined with a converter "

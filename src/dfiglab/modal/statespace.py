@@ -305,10 +305,10 @@ def _current_block(case: Case, op: OperatingPoint, with_g: bool, out: str,
         ff = np.zeros((2, de.shape[1] + 2))          # + columns (v_s_d, v_s_q)
         ff[:, 0:2] = f_i                             # F_i i_r^c, F_v v_s^c (PLL frame)
         ff[:, 2] = f_i @ [op.i_rq0, -op.i_rd0] + f_v @ [op.v_sq0, -op.v_sd0]
-        ff[:, -2:] = f_v
+        ff[:, -2:] = f_v                             # on the sample v_s(t_k^-) (eq. (F2'))
         de, rot = np.hstack([de, np.zeros((2, 2))]), np.hstack([rot, np.zeros((2, 2))])
         rot = rot + ff
-        inputs = inputs + _dq("v_s")
+        inputs = inputs + _dq("v_s_sample")
     if ki == 0.0:
         # P control: no integrator states (they would be decoupled eigenvalues at 0)
         return Block(np.zeros((0, 0)), np.zeros((0, de.shape[1])), np.zeros((2, 0)),
@@ -327,6 +327,22 @@ def _delay_block(case: Case) -> Block | None:
     c, d = np.kron(I2, c1), d1 * I2
     states = tuple(f"delay_{ax}{k + 1}" for ax in "dq" for k in range(n))
     return Block(a, b, c, d, states, _dq("v_rot"), _dq("v_r"), "delay")
+
+
+def _sample_block(case: Case, parts: tuple, converter_output: str) -> Block | None:
+    """The decoupling's PCC-voltage sample v_s(t_k^-) of eq. (F2')
+    (:func:`dfiglab.devices.decoupling.sample_block_matrices`) from v_s and the converter's
+    delayed output, behind the grid inductance of the system's device; None without it."""
+    if case.current_control.decoupling == "none":
+        return None
+    from dfiglab.devices.decoupling import sample_block_matrices, sample_inductance
+    from dfiglab.devices.drive_train import DriveTrainDFIGDevice
+    dev = next(d for d in parts if isinstance(d, DriveTrainDFIGDevice))
+    a, b, c, d = sample_block_matrices(case, sample_inductance(case, dev.grid_inductance_pu_s))
+    n = case.converter.pade_order
+    states = tuple(f"sample_{ax}{k + 1}" for ax in "dq" for k in range(n))
+    return Block(a, b, c, d, states, _dq("v_s") + _dq(converter_output), _dq("v_s_sample"),
+                 "delay")
 
 
 def _outer_block(case: Case, op: OperatingPoint) -> Block | None:
@@ -449,7 +465,8 @@ def _assemble(case: Case, op: OperatingPoint | None, with_grid: bool,
     blocks = [gsc[0] if gsc else plant_block(case, with_grid, grid=branch), _pll_block(case, op),
               _current_block(case, op, shaping is not None, "v_rot" if delay else v_r,
                              outer is not None or drive is not None)]
-    blocks += [b for b in (delay, shaping, outer, drive) if b is not None] + gsc[1:]
+    sample = _sample_block(case, parts, v_r)
+    blocks += [b for b in (delay, shaping, outer, drive, sample) if b is not None] + gsc[1:]
     external = _dq("v_g") if with_grid else _dq("v_s")
     outputs = _dq("i_s") + (_dq("v_s") if with_grid else ()) + _dq("i_r")
     outputs += (_dq("i_f") + _dq("i_pcc")) if gsc else ()
