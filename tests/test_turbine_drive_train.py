@@ -20,8 +20,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dfiglab import PAPER_CASE, with_overrides
-from dfiglab.devices.device import DFIGDevice
 from dfiglab.core.pade import pade_delay
+from dfiglab.devices.device import DFIGDevice
 from dfiglab.devices.dfig import delay, pll_matrices
 from dfiglab.devices.drive_train import DriveTrainDFIGDevice, drive_train_admittance_s
 from dfiglab.devices.operating import case_grid_equivalent

@@ -7,10 +7,11 @@ Checked against independent methods, not against the simulator's own output:
   the PI integrator holding V_r0 minus the feed-forward; any slip and gains: equilibrium;
 * the kernel with the feed-forward and zero gains is the kernel without, bit for bit;
 * the growth and frequency of an unstable sub-synchronous mode fitted to the waveform
-  against the state-space eigenvalue (0.2 1/s, 0.1 Hz) at K_pI 5, where the feed-forward
-  moves that eigenvalue by 0.5 1/s;
+  against the state-space eigenvalue (0.01 1/s, 0.01 Hz) at K_pI 5, where the feed-forward
+  moves that eigenvalue by 0.5 1/s and the sample v_s(t_k^-) of eq. (F2') by 0.026 1/s;
 * the critical series compensation: the sign of the EMT growth rate either side of the
-  GNC's k_crit (default suite) and the EMT bisection within 1 % of it (slow).
+  GNC's k_crit (default suite: 1 % at the paper's gains, 0.5 % at K_pI 5) and the EMT
+  bisection within 0.5 % of it at K_pI 15.75, 5 and 30 (slow).
 """
 
 from __future__ import annotations
@@ -152,15 +153,17 @@ k = 0.0016, 1.5 times its k_crit with the feed-forward."""
 def test_unstable_subsynchronous_mode_growth_and_frequency_vs_state_space():
     """K_pI 5, k = 0.0016: the growing oscillation of the stator current, fitted as one dq
     mode (spectrum.fit_mode, 1-4 s after a 1e-3 deg phase step: linear range), against
-    the least-damped state-space eigenvalue with the feed-forward (Pade delay): 0.2 1/s and
-    0.1 Hz; the PI-only eigenvalue is 0.5 1/s away (the check can fail)."""
+    the least-damped state-space eigenvalue with the feed-forward (Pade delay, eq. (F2')):
+    0.01 1/s and 0.01 Hz (measured 0.0023 1/s, 0.0001 Hz); the PI-only eigenvalue is
+    0.5 1/s away, and without the sample term of eq. (F2') the eigenvalue was +1.1190 1/s,
+    0.028 1/s from the fit (the check can fail)."""
     c = with_overrides(PAPER_CASE, KP5)
     mode = least_damped_positive(c)
     pi_only = least_damped_positive(with_overrides(c, NONE))
     assert mode.real_per_s > 0.5 and abs(mode.real_per_s - pi_only.real_per_s) > 0.4
     fit = emt_mode_fit(c)
-    assert abs(fit.growth_per_s - mode.real_per_s) < 0.2, (fit, mode.real_per_s)
-    assert abs(fit.f_hz - (mode.f_dq_hz + c.machine.f1_hz)) < 0.1, (fit, mode.f_dq_hz)
+    assert abs(fit.growth_per_s - mode.real_per_s) < 0.01, (fit, mode.real_per_s)
+    assert abs(fit.f_hz - (mode.f_dq_hz + c.machine.f1_hz)) < 0.01, (fit, mode.f_dq_hz)
 
 
 def _gnc_critical(case):
@@ -184,15 +187,31 @@ def test_emt_growth_changes_sign_at_the_gnc_critical_compensation():
     assert growth(with_overrides(c, NONE), 1.01) < 0
 
 
+def test_emt_growth_changes_sign_at_the_gnc_critical_compensation_at_slow_current_pi():
+    """K_pI 5 with the feed-forward: the EMT decays at 0.995 k_crit (GNC, eq. (F2')) and grows
+    at 1.005 k_crit. Without the sample v_s(t_k^-) in the F_v path the GNC's k_crit was
+    1.2 % below the EMT's (docs/turbine.md section 6c), so 1.005 of it still decayed."""
+    c = with_overrides(PAPER_CASE, {**FF, "current_control.kp_printed": 5.0})
+    k = _gnc_critical(c)
+
+    def growth(factor):
+        return emt_growth_rate(with_overrides(c, {"grid.series_compensation":
+                                                  factor * k})).growth_per_s
+    assert growth(0.995) < 0 < growth(1.005)
+
+
 @pytest.mark.slow
-def test_critical_compensation_emt_bisection_vs_gnc_within_one_percent():
-    """Critical k = X_C/X_L with the feed-forward, paper gains: bisection on the sign of
-    the simulator's growth rate (dfiglab.studies.subsync) vs bisection on the GNC verdict (exact
-    delay), 1 % (measured +0.3 %)."""
-    c = with_overrides(PAPER_CASE, FF)
+@pytest.mark.parametrize("kp", [15.75, 5.0, 30.0])
+def test_critical_compensation_emt_bisection_vs_gnc_within_one_percent(kp):
+    """Critical k = X_C/X_L with the feed-forward, current PI K_pI 15.75 (the paper's), 5
+    and 30: bisection on the sign of the simulator's growth rate (dfiglab.studies.subsync,
+    bracket 0.2 %) vs bisection on the GNC verdict (exact delay, eq. (F2')). Acceptance 1 %,
+    asserted 0.5 % (measured +0.13 %, bracket +0.04 .. +0.21 %, on all three; without the
+    sample term of eq. (F2') K_pI 5 was +1.18 %)."""
+    c = with_overrides(PAPER_CASE, {**FF, "current_control.kp_printed": kp})
     k = _gnc_critical(c)
     emt = critical_compensation_emt(c, 0.8 * k, 1.25 * k, rtol=0.002)
-    assert emt.critical == pytest.approx(k, rel=0.01), (k, emt)
+    assert emt.critical == pytest.approx(k, rel=0.005), (k, emt)
 
 
 def test_voltage_limit_clips_the_pi_output_plus_the_feed_forward():
@@ -237,9 +256,11 @@ def _report() -> None:
             c = with_overrides(PAPER_CASE, {**FF, **extra, "current_control.decoupling": dec})
             k = _gnc_critical(c)
             emt = critical_compensation_emt(c, 0.8 * k, 1.25 * k, rtol=0.002)
-            print(f"| {label}, {dec} | {k:.6f} | {emt.critical:.6f} "
-                  f"[{emt.lower:.6f}, {emt.upper:.6f}] | "
-                  f"{100 * (emt.critical / k - 1):+.2f} % |", flush=True)
+            print(f"| {label}, {dec} | {k:.7f} | {emt.critical:.7f} "
+                  f"[{emt.lower:.7f}, {emt.upper:.7f}] | "
+                  f"{100 * (emt.critical / k - 1):+.2f} % (bracket "
+                  f"{100 * (emt.lower / k - 1):+.2f} .. {100 * (emt.upper / k - 1):+.2f} %) |",
+                  flush=True)
     c = with_overrides(PAPER_CASE, KP5)
     mode = least_damped_positive(c)
     pi_only = least_damped_positive(with_overrides(c, NONE))

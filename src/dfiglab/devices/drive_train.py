@@ -20,7 +20,9 @@ loop is a rank-one update of its admittance (eq. (D6))::
 
 The same device carries the rotor-side decoupling feed-forward
 (``current_control.decoupling``, :mod:`dfiglab.devices.decoupling`, eq. (F2): W and P of the current
-loop replaced), with or without the drive train and the outer loops.
+loop replaced; eq. (F2'): F_v reads the sample v_s(t_k^-), behind the grid inductance
+``grid_inductance_pu_s`` of :class:`DriveTrainDFIGDevice`), with or without the drive train
+and the outer loops.
 
 Not modelled here (refused by name): the sampled PLL (its measurement feedthrough), the
 grid-side converter together with the drive train, and the discrete model (``methods`` of

@@ -26,10 +26,11 @@ The PI integrator starts at V_r0 - F_i I_r0 - F_v V_s0 (:func:`integrator_start`
 the operating point is the sampled system's equilibrium as without the feed-forward.
 
 The sample v_s(t_k^-) is the left limit of a voltage that steps at every hold update
-(docs/scan.md, Finding 1), while eq. (F2) reads the continuous v_s: through F_v this moves
-the EMT's critical series compensation by +0.3 % at the paper's current PI and +1.2 % at
-K_pI 5 against the GNC (docs/turbine.md section 6c, with the measurements that trace it to
-this sample).
+(docs/scan.md, Finding 1); the analytical model reads that sample too, eq. (F2')
+(:func:`dfiglab.devices.decoupling.sample_feedthrough`): with eq. (F2) alone, which read
+the continuous v_s, the EMT's critical series compensation was +0.3 % at the paper's current
+PI and +1.2 % at K_pI 5 against the GNC, with eq. (F2') +0.13 % on both (docs/turbine.md
+section 6c).
 """
 
 from __future__ import annotations
