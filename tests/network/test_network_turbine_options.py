@@ -4,6 +4,7 @@ general nodal path, not the one-turbine shortcut of ``assess_network``), and the
 of a network verdict says which of them the result has."""
 
 import tomllib
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -78,7 +79,13 @@ def test_network_state_space_of_a_turbine_with_options_is_the_single_turbine_one
     from dfiglab.network.statespace import network_model, network_modes
     sets = {**sets, "pll.kp_pu": 2.57, "converter.delay_model": "pade"}
     case = with_overrides(PAPER_CASE, {**sets, "grid.scr": 2.3})
-    md = network_modes(network_model(build_network_system(_net(case, sets))))
+    net = _net(case, sets)
+    # a network turbine's jump terms (the RSC decoupling's sample v_s(t_k^-), eq. (F2'), as
+    # the sampled PLL's measurement) sit behind its own case's line (docs/turbine.md): the
+    # single case's here, like for like
+    net = replace(net, turbines=tuple(replace(t, case=with_overrides(t.case, {"grid.scr": 2.3}))
+                                      for t in net.turbines))
+    md = network_modes(network_model(build_network_system(net)))
     ref = np.linalg.eigvals(closed_loop_model(case).a)
     assert md.eigenvalues.size == ref.size
     for z in ref:
