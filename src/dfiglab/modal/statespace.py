@@ -496,7 +496,8 @@ def device_model(case: Case, op: OperatingPoint | None = None, device=None) -> L
     Returns
     -------
     LinearModel
-        A (n, n), B (n, 2), C (4, n), D (4, 2); n = 8 + 2 pade_order + filter states.
+        A (n, n), B (n, 2), C (4, n), D (4, 2); n = 8 + 2 pade_order + filter states
+        (+ 2 pade_order with the decoupling: the sample of eq. (F2'), group "delay").
         With the grid-side converter also the outputs i_f and i_pcc = i_s + i_f (the
         turbine's admittance is the one from v_s to i_pcc; :mod:`dfiglab.modal.gsc_statespace`).
 
