@@ -10,6 +10,8 @@ not against the code's own output:
   behind the grid);
 * the term vanishes at s = 0 (the steady state and Y(0) are unchanged, to the bit), and the
   Pade form of the state space tends to the exact one as the order grows;
+* the closed form against a direct solve of the whole circuit per frequency with the jump
+  written into the controller row (hypothesis: slip, current PI, grid, frequency, delay);
 * the device built with a grid inductance other than the case's: state space vs admittance;
 * the GNC's and the open-loop counts against the eigenvalues of the state space on seeded
   random decoupling cases, strongly unstable ones included.
@@ -19,16 +21,21 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
 from dfiglab import PAPER_CASE, with_overrides
 from dfiglab.devices.decoupling import sample_feedthrough
 from dfiglab.devices.dfig import delay
 from dfiglab.devices.drive_train import DriveTrainDFIGDevice
+from dfiglab.devices.operating import NoOperatingPointError
 from dfiglab.devices.pll import pcc_jump_gain
 from dfiglab.devices.system import build_system
 from dfiglab.grids.elements import SeriesBranch
 from dfiglab.modal.statespace import closed_loop_model, device_model, plant_block
+from dfiglab.params import ParameterError
 from dfiglab.stability.nyquist import generalized_nyquist
+from tests.test_turbine_drive_train import _direct_admittance
 
 FF = {"current_control.decoupling": "feed_forward", "grid.x_over_r": 10.0}
 
@@ -149,3 +156,28 @@ def test_the_sample_applies_with_either_pll_type_that_the_decoupling_has(pll):
     y = sy.device.admittance_s(s)
     y0 = DriveTrainDFIGDevice(sy.case, sy.operating_point, 0.0).admittance_s(s)
     assert np.abs(y - y0).max() > 5e-4 * np.abs(y).max()
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(f_r=st.floats(35.0, 65.0), kp=st.floats(2.0, 40.0), scr=st.floats(1.5, 20.0),
+       x_over_r=st.floats(2.0, 50.0), delay_samples=st.sampled_from([0.5, 1.5, 2.5]),
+       f_hz=st.floats(-3000.0, 3000.0), sigma=st.floats(-5.0, 5.0),
+       pade=st.booleans())
+def test_eq_f2_prime_equals_the_direct_circuit_solve(f_r, kp, scr, x_over_r, delay_samples,
+                                                     f_hz, sigma, pade):
+    """Y of eq. (F2') against the direct solve of the small-signal circuit at one s (the
+    feed-forward and the sample's jump written into the controller row,
+    tests/test_turbine_drive_train.py), anywhere near the axis, exact or Pade delay: 1e-9."""
+    ov = {**FF, "machine.rotor_frequency_hz": f_r, "current_control.kp_printed": kp,
+          "current_control.ki_printed": 100.0 * kp, "grid.scr": scr, "grid.x_over_r": x_over_r,
+          "converter.delay_samples": delay_samples,
+          "converter.delay_model": "pade" if pade else "exact"}
+    try:
+        sy = build_system(with_overrides(PAPER_CASE, ov))
+    except (ParameterError, NoOperatingPointError):
+        assume(False)                 # no operating point at this draw
+    s = np.array([2j * np.pi * f_hz + sigma])
+    assume(abs(s[0]) > 1e-6)          # the direct solve writes the PI as K_p + K_i / s
+    y = sy.device.admittance_s(s)
+    y_direct = _direct_admittance(sy.case, sy.operating_point, s)
+    np.testing.assert_allclose(y, y_direct, rtol=1e-9, atol=1e-9 * np.abs(y_direct).max())
