@@ -337,8 +337,9 @@ def _sample_block(case: Case, parts: tuple, converter_output: str) -> Block | No
         return None
     from dfiglab.devices.decoupling import sample_block_matrices, sample_inductance
     from dfiglab.devices.drive_train import DriveTrainDFIGDevice
-    dev = next(d for d in parts if isinstance(d, DriveTrainDFIGDevice))
-    a, b, c, d = sample_block_matrices(case, sample_inductance(case, dev.grid_inductance_pu_s))
+    dev = next((d for d in parts if isinstance(d, DriveTrainDFIGDevice)), None)
+    l_g = sample_inductance(case, None if dev is None else dev.grid_inductance_pu_s)
+    a, b, c, d = sample_block_matrices(case, l_g)
     n = case.converter.pade_order
     states = tuple(f"sample_{ax}{k + 1}" for ax in "dq" for k in range(n))
     return Block(a, b, c, d, states, _dq("v_s") + _dq(converter_output), _dq("v_s_sample"),
