@@ -33,7 +33,7 @@ from dfiglab.core.response import FrequencyResponse
 from dfiglab.core.tabulated import mirrored_axis_values, mirrored_range_ab_hz
 from dfiglab.devices.dfig import admittance_full_s, open_loop_rhp_poles
 from dfiglab.devices.operating import OperatingPoint
-from dfiglab.grids.pcc import CaseModel, PCCSide
+from dfiglab.grids.pcc import CaseModel, PCCSide, near_axis_poles_ab
 from dfiglab.params import Case
 
 __all__ = ["Device", "device_parts", "device_methods", "device_name", "FREQUENCY_DOMAIN",
@@ -169,6 +169,11 @@ class ParallelDevice:
         counts = [p.open_loop_rhp_poles() for p in self.parts]
         return None if any(c is None for c in counts) else sum(counts)
 
+    def near_axis_poles_ab(self, max_re_per_s: float) -> tuple[complex, ...]:
+        """The parts' poles near the axis [1/s] (alpha-beta), what each can give
+        (:func:`dfiglab.grids.pcc.near_axis_poles_ab`)."""
+        return tuple(q for p in self.parts for q in near_axis_poles_ab(p, max_re_per_s))
+
     def describe(self) -> dict:
         return {"device": "parallel", "parts": [p.describe() for p in self.parts]}
 
@@ -196,6 +201,9 @@ class ScaledDevice:
 
     def open_loop_rhp_poles(self) -> int | None:
         return self.device.open_loop_rhp_poles()
+
+    def near_axis_poles_ab(self, max_re_per_s: float) -> tuple[complex, ...]:
+        return near_axis_poles_ab(self.device, max_re_per_s)
 
     def describe(self) -> dict:
         return {"device": "scaled", "count": self.count, "unit": self.device.describe()}

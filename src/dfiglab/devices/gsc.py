@@ -38,10 +38,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dfiglab.core.roots import near_axis_zeros
+from dfiglab.core.winding import refine_path, turns_to_count, winding_angle
 from dfiglab.devices.dfig import (
     SingularFrequencyError,
     delay,
-    rhp_zeros_by_winding,
     rotor_response_s,
     symmetric_axis_hz,
 )
@@ -285,40 +286,67 @@ def _has_voltage_integrator(case: Case) -> bool:
     return case.gsc.q_control == "ac_voltage" and case.gsc.ac_ki > 0
 
 
-@functools.lru_cache(maxsize=256)
-def _loop_rhp_zeros(case: Case, op: OperatingPoint, l_g: float | None = None) -> int:
-    """RHP zeros of det A (the GSC's own poles) by the winding along the dq axis, each row
-    divided by a stable scalar of its growth so that det -> a constant at +-j inf (the q
-    row multiplied by G_ac, which has no RHP zero or pole)."""
+def _scaled_loop_det(case: Case, op: OperatingPoint, l_g: float | None, s: np.ndarray
+                     ) -> np.ndarray:
+    """det A at complex dq frequencies ``s`` [rad/s], each row divided by a stable scalar of
+    its growth so that det -> a constant at +-j inf (the q row multiplied by G_ac, which has
+    no RHP zero or pole): the same zeros as det A off s = 0."""
     g = case.gsc
     l_f = g.l_f_pu / case.bases.omega_rad_s
+    a = _loop_matrix(case, op, s, l_g)[0]
+    # AC-voltage mode: row 5 is (F_g in column 2, G_ac^-1 = s/(K_p s + K_i) in column 5);
+    # times G_ac = K_p + K_i/s it is (F_g G_ac, 1), regular at s = 0 (the declared axis
+    # pole) since F_g(0) = 0 with F_g/s -> -D_g T_s/2 (every delay model has G_d'(0) =
+    # -tau); G_ac's zero -K_i/K_p is in the LHP, so the RHP count is unchanged
+    a[:, 5, :] = 0.0
+    a[:, 5, 5] = 1.0
+    if g.q_control == "ac_voltage":
+        f_g = ac_measurement_feedthrough(case, s, l_g)[0]
+        s0 = np.abs(s) < 1e-9
+        f_over_s = np.where(s0, -0.5 * pcc_jump_coefficients(case, l_g)[0]
+                            * case.converter.sample_time_s, f_g / np.where(s0, 1.0, s))
+        a[:, 5, 2] = g.ac_kp * f_g + g.ac_ki * f_over_s
+    scale = np.ones((s.shape[0], _N), dtype=complex)
+    scale[:, 0:2] = (l_f * (s + 1e3))[:, None]
+    scale[:, 4] = (s + 1e3) / 1e3
+    return np.linalg.det(a / scale[:, :, None])
 
+
+@functools.lru_cache(maxsize=256)
+def _loop_axis_path(case: Case, op: OperatingPoint, l_g: float | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """(f [Hz], det) of :func:`_scaled_loop_det` along the dq axis, refined until no step
+    turns it by more than 0.3 rad (:func:`dfiglab.core.winding.refine_path`)."""
     def fn(f):
-        s = 2j * np.pi * f
-        a = _loop_matrix(case, op, s, l_g)[0]
-        # AC-voltage mode: row 5 is (F_g in column 2, G_ac^-1 = s/(K_p s + K_i) in column 5);
-        # times G_ac = K_p + K_i/s it is (F_g G_ac, 1), regular at s = 0 (the declared axis
-        # pole) since F_g(0) = 0 with F_g/s -> -D_g T_s/2 (every delay model has G_d'(0) =
-        # -tau); G_ac's zero -K_i/K_p is in the LHP, so the RHP count is unchanged
-        a[:, 5, :] = 0.0
-        a[:, 5, 5] = 1.0
-        if g.q_control == "ac_voltage":
-            f_g = ac_measurement_feedthrough(case, s, l_g)[0]
-            s0 = np.abs(s) < 1e-9
-            f_over_s = np.where(s0, -0.5 * pcc_jump_coefficients(case, l_g)[0]
-                                * case.converter.sample_time_s, f_g / np.where(s0, 1.0, s))
-            a[:, 5, 2] = g.ac_kp * f_g + g.ac_ki * f_over_s
-        scale = np.ones((s.shape[0], _N), dtype=complex)
-        scale[:, 0:2] = (l_f * (s + 1e3))[:, None]
-        scale[:, 4] = (s + 1e3) / 1e3
-        return np.linalg.det(a / scale[:, :, None])
+        return _scaled_loop_det(case, op, l_g, 2j * np.pi * f)
 
     # a log seed (fine at low f) and a 5 Hz linear one: a zero near the axis turns the phase
     # by ~pi within a few Hz, which a sparse seed could step over as a whole turn (the
     # delay makes such zeros likely: tests/devices/test_gsc_verdicts.py)
     f = np.unique(np.concatenate([symmetric_axis_hz(20e3, case.machine.f1_hz, False),
                                   np.linspace(-20e3, 20e3, 8001)]))
-    return rhp_zeros_by_winding(fn, f)
+    f, d, _ = refine_path(f, fn(f), fn, tol_rad=0.3, max_passes=14)
+    return f, d
+
+
+@functools.lru_cache(maxsize=256)
+def _loop_rhp_zeros(case: Case, op: OperatingPoint, l_g: float | None = None) -> int:
+    """RHP zeros of det A (the GSC's own poles) by the winding of :func:`_loop_axis_path`,
+    closed from the top end back to the bottom."""
+    _, d = _loop_axis_path(case, op, l_g)
+    count, _ = turns_to_count(winding_angle(d) + float(np.angle(d[0] / d[-1])))
+    return max(0, -count)
+
+
+@functools.lru_cache(maxsize=256)
+def _loop_near_axis_zeros(case: Case, op: OperatingPoint, l_g: float | None,
+                          max_re_per_s: float) -> tuple[complex, ...]:
+    """Zeros of det A (the GSC's own poles, dq frame [1/s], both of each conjugate pair)
+    with |Re s| <= ``max_re_per_s``: seeded where the phase of :func:`_loop_axis_path` turns
+    faster than a zero at that distance makes it turn, polished by Newton's method
+    (:func:`dfiglab.core.roots.near_axis_zeros`)."""
+    f, d = _loop_axis_path(case, op, l_g)
+    return near_axis_zeros(lambda s: _scaled_loop_det(case, op, l_g, s), f, d, max_re_per_s)
 
 
 @dataclass(frozen=True, eq=False)
@@ -368,6 +396,14 @@ class GscDevice(CaseModel):
         PLL loops), counted at run time. The rotor-power term has the stator path's poles,
         which its own device counts."""
         return _loop_rhp_zeros(self.case, self.op, self.grid_inductance_pu_s)
+
+    def near_axis_poles_ab(self, max_re_per_s: float) -> tuple[complex, ...]:
+        """The GSC loop's own poles (zeros of det A) with |Re s| <= ``max_re_per_s`` [1/s],
+        in the alpha-beta frame (s_dq + j w_1, both of each conjugate pair) [1/s]; the
+        rotor-power term's (the stator path's) are its device's to give."""
+        w1 = 2j * np.pi * self.f1_hz
+        return tuple(p + w1 for p in _loop_near_axis_zeros(
+            self.case, self.op, self.grid_inductance_pu_s, float(max_re_per_s)))
 
     def describe(self) -> dict:
         g = self.case.gsc

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-__all__ = ["PCCSide", "CaseModel"]
+__all__ = ["PCCSide", "CaseModel", "near_axis_poles_ab"]
 
 
 @runtime_checkable
@@ -37,6 +37,17 @@ class PCCSide(Protocol):
 
     def describe(self) -> dict:
         """Model options that a summary must state."""
+
+
+def near_axis_poles_ab(side, max_re_per_s: float) -> tuple[complex, ...]:
+    """Open-loop poles of a PCC side [1/s] in the alpha-beta frame (s_dq + j w_1, both of
+    each conjugate pair) with |Re p| <= ``max_re_per_s`` [1/s], from its optional method
+    ``near_axis_poles_ab(max_re_per_s)`` (the GNC lays a local grid around them,
+    :func:`dfiglab.stability.nyquist.local_pole_grid_hz`); () for a side without it or that
+    cannot say (it returns None, e.g. tabulated data)."""
+    fn = getattr(side, "near_axis_poles_ab", None)
+    got = fn(max_re_per_s) if fn is not None else None
+    return tuple(complex(p) for p in got) if got is not None else ()
 
 
 class CaseModel:

@@ -9,6 +9,15 @@ the right around the alpha-beta frequencies where the device or the grid has pol
 axis (0 and 2 f_1 for the DFIG with R_s neglected), and closed at infinity, where L tends
 to a constant.
 
+Open-loop poles near the axis (not on it) turn det(I + L) by pi within |Re p| / 2 pi Hz; a
+closed-loop zero on the other side of the axis next to one turns it by pi the same way, and
+a seed step that holds both sees 2 pi, aliased to 0, so no refinement starts there. The
+sides that know their poles give them (``near_axis_poles_ab``, :func:`near_axis_poles`),
+and a local grid is laid around each before the refinement (:func:`local_pole_grid_hz`):
+spacing |Re p| / (2 pi LOCAL_STEPS_PER_WIDTH) Hz at the pole, growing by LOCAL_GROWTH per
+point until it meets the seed's. The pole's turn is then resolved and a zero nearby turns a
+step by at most pi, which the refinement sees (docs/stability.md, "Near-axis poles").
+
 Real-axis crossings of the eigen-loci left of -1 are located on the model itself (a
 bracketed root of Im lambda, not read off the sampled axis), each with its direction:
 clockwise crossings make the encirclements, and those of an unstable system are its
@@ -34,10 +43,12 @@ from dfiglab.core.frames import dq_to_sequence
 from dfiglab.core.response import FrequencyResponse
 from dfiglab.core.roots import bracketed_roots
 from dfiglab.core.winding import insert_points, split_steps, turns_to_count, winding_angle
+from dfiglab.grids.pcc import near_axis_poles_ab as pcc_near_axis_poles
 
 __all__ = ["GNCResult", "Crossing", "loop_gain_alphabeta", "generalized_nyquist",
            "default_axis_hz", "track_eigenvalues", "F_MAX_HZ", "INDENT_HZ", "check_same_f1",
-           "open_loop_poles"]
+           "open_loop_poles", "near_axis_poles", "local_pole_grid_hz", "NEAR_AXIS_RE_PER_S",
+           "MAX_NEAR_AXIS_POLES", "MAX_POINTS_PER_POLE"]
 
 F_MAX_HZ = 20e3
 """Upper end of the Nyquist axis: well past the delay's 1/(2 pi tau) and the 5 kHz
@@ -52,6 +63,20 @@ POLE_ARC_GAIN = 20.0
 """A crossing within POLE_ARC_HZ of an axis pole where |lambda| > POLE_ARC_GAIN is on that
 pole's arc too (a series capacitor makes the loop gain hundreds to thousands there): the
 encirclement is real, but its frequency is the pole's, not the mode's."""
+NEAR_AXIS_RE_PER_S = 10.0
+"""Open-loop poles with 0 < |Re p| <= this [1/s] get a local grid (their turn spans about
+1.6 Hz or less; wider ones the seed grid and the turn refinement resolve)."""
+MAX_NEAR_AXIS_POLES = 32
+"""Bound on the poles given a local grid per call (the closest to the axis first)."""
+MAX_POINTS_PER_POLE = 240
+"""Bound on the points of one pole's local grid (both sides)."""
+LOCAL_STEPS_PER_WIDTH = 8.0
+"""Points per |Re p| / 2 pi Hz at the pole (the pole's turn then takes >= 8 steps)."""
+LOCAL_GROWTH = 1.3
+"""Ratio of neighbouring steps of a local grid."""
+MIN_LOCAL_STEP_HZ = 1e-6
+"""Smallest step of a local grid [Hz] (the refinement's smallest, too): a pole closer than
+2 pi LOCAL_STEPS_PER_WIDTH MIN_LOCAL_STEP_HZ ~ 5e-5 1/s to the axis is resolved no better."""
 
 
 def default_axis_hz(f_min_hz: float = 0.05, f_max_hz: float = F_MAX_HZ,
@@ -158,7 +183,10 @@ class GNCResult(ResultDisplay):
     ``crossings[k].f_hz``, about 0.2 Re s Hz away); empty when stable;
     ``growth_per_s``: the estimated growth rate [1/s] of each of those modes;
     ``closest_hz``/``closest_distance``: where each locus comes nearest to -1;
-    ``axis_hz``: the range of the contour along the axis.
+    ``axis_hz``: the range of the contour along the axis;
+    ``near_axis_poles_ab``: the open-loop poles [1/s] (alpha-beta) given a local grid;
+    ``near_axis_poles_left_out``: those beyond :data:`MAX_NEAR_AXIS_POLES` (farthest from
+    the axis), left to the seed grid and the refinement.
     """
 
     _display_rows = "crossings"
@@ -176,6 +204,8 @@ class GNCResult(ResultDisplay):
     growth_per_s: tuple[float, ...] = ()
     open_loop_known: bool = True
     axis_hz: tuple[float, float] = (-F_MAX_HZ, F_MAX_HZ)
+    near_axis_poles_ab: tuple[complex, ...] = ()
+    near_axis_poles_left_out: int = 0
 
     @property
     def closed_loop_rhp_poles(self) -> int:
@@ -300,6 +330,38 @@ def open_loop_poles(device, grid) -> tuple[int, bool]:
     return sum(c or 0 for c in counts), all(c is not None for c in counts)
 
 
+def near_axis_poles(device, grid, lo_hz: float = -F_MAX_HZ, hi_hz: float = F_MAX_HZ,
+                    max_re_per_s: float = NEAR_AXIS_RE_PER_S) -> tuple[complex, ...]:
+    """Open-loop poles of L [1/s] (alpha-beta frame) with 0 < |Re p| <= ``max_re_per_s`` and
+    alpha-beta frequency in (lo_hz, hi_hz): what the device and the grid give through their
+    optional ``near_axis_poles_ab(max_re_per_s)`` (:func:`dfiglab.grids.pcc.near_axis_poles_ab`:
+    a side without it, or that returns None, as tabulated data, adds none), sorted by |Re p|."""
+    out = {*pcc_near_axis_poles(device, max_re_per_s), *pcc_near_axis_poles(grid, max_re_per_s)}
+    keep = [p for p in out if 0.0 < abs(p.real) <= max_re_per_s
+            and lo_hz < p.imag / (2 * np.pi) < hi_hz]
+    return tuple(sorted(keep, key=lambda p: (abs(p.real), p.imag)))
+
+
+def local_pole_grid_hz(f_seed: np.ndarray, poles: tuple[complex, ...]) -> np.ndarray:
+    """Axis points [Hz] around each near-axis pole p (alpha-beta [1/s]): at f_p = Im p / 2 pi
+    and f_p +- the partial sums of steps h_0 LOCAL_GROWTH^k, h_0 = |Re p| / (2 pi
+    LOCAL_STEPS_PER_WIDTH) (at least MIN_LOCAL_STEP_HZ), up to the step that reaches the
+    seed's spacing at f_p (at most MAX_POINTS_PER_POLE points per pole)."""
+    f_seed = np.asarray(f_seed, float)
+    n_side = MAX_POINTS_PER_POLE // 2
+    out = [np.empty(0)]
+    for p in poles:
+        f_p = p.imag / (2 * np.pi)
+        i = int(np.clip(np.searchsorted(f_seed, f_p), 1, f_seed.size - 1))
+        gap = float(f_seed[i] - f_seed[i - 1])
+        h0 = max(abs(p.real) / (2 * np.pi * LOCAL_STEPS_PER_WIDTH), MIN_LOCAL_STEP_HZ)
+        steps = h0 * LOCAL_GROWTH ** np.arange(n_side)
+        steps = steps[: max(1, int(np.searchsorted(steps, 0.5 * gap)))]
+        d = np.cumsum(steps)
+        out.append(np.concatenate([[f_p], f_p - d, f_p + d]))
+    return np.unique(np.concatenate(out))
+
+
 def generalized_nyquist(device, grid, f_hz: np.ndarray | None = None,
                         tol_rad: float = 0.25, max_passes: int = 8) -> GNCResult:
     """Generalized Nyquist criterion for det(I + Y_ab Z_g,ab) (eq. (15) of [1]_).
@@ -309,7 +371,9 @@ def generalized_nyquist(device, grid, f_hz: np.ndarray | None = None,
     device, grid : the two sides of the PCC.
     f_hz : initial alpha-beta axis [Hz] (default :func:`default_axis_hz`, clipped to the
         range the device and grid data cover); refined until no step turns det(I + L) or a
-        tracked 1 + lambda by more than ``tol_rad`` [rad] (at most ``max_passes`` passes).
+        tracked 1 + lambda by more than ``tol_rad`` [rad] (at most ``max_passes`` passes),
+        after a local grid is laid around each open-loop pole near the axis
+        (:func:`near_axis_poles`, :func:`local_pole_grid_hz`).
 
     Returns
     -------
@@ -328,6 +392,10 @@ def generalized_nyquist(device, grid, f_hz: np.ndarray | None = None,
     f0 = np.unique(np.concatenate([f0[(f0 >= lo) & (f0 <= hi)], [lo, hi]]))
     poles = sorted(set(device.axis_poles_ab_hz()) | set(grid.axis_poles_ab_hz()))
     poles = [p for p in poles if lo < p < hi]
+    near = near_axis_poles(device, grid, lo, hi)
+    if near:
+        f0 = np.union1d(f0, local_pole_grid_hz(f0, near[:MAX_NEAR_AXIS_POLES]))
+        f0 = f0[(f0 >= lo) & (f0 <= hi)]
 
     def values(x):
         return _loop_ab(device, grid, 2j * np.pi * x)
@@ -372,4 +440,6 @@ def generalized_nyquist(device, grid, f_hz: np.ndarray | None = None,
         growth_per_s=tuple(c.mode_growth_per_s for c in modes), closest_hz=tuple(float(f[i]) for i in k),
         closest_distance=tuple(float(dist[i, j]) for j, i in enumerate(k)),
         f_hz=f, eigenloci=eig, winding_residual_rad=residual, crossings=tuple(cross),
-        open_loop_known=known, axis_hz=(float(f[0]), float(f[-1])))
+        open_loop_known=known, axis_hz=(float(f[0]), float(f[-1])),
+        near_axis_poles_ab=near[:MAX_NEAR_AXIS_POLES],
+        near_axis_poles_left_out=max(0, len(near) - MAX_NEAR_AXIS_POLES))
