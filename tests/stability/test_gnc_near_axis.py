@@ -1,0 +1,139 @@
+"""The GNC with open-loop poles near the imaginary axis (dfiglab.stability.nyquist, "Near-axis
+poles"): a GSC's DC loop placed by a hair on either side of the axis, open loop and closed
+loop, against the state-space eigenvalues (the same Pade delay in both models)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dfiglab import PAPER_CASE, with_overrides
+from dfiglab.devices.system import build_system
+from dfiglab.modal.statespace import closed_loop_model, device_model
+from dfiglab.stability.nyquist import (
+    MAX_POINTS_PER_POLE,
+    generalized_nyquist,
+    local_pole_grid_hz,
+)
+
+# the documented case of tests/modal/test_gsc_statespace.py, Pade order 4 in both models
+BASE = {
+    "gsc.enabled": True, "converter.delay_model": "pade", "converter.pade_order": 4,
+    "pll.kp_pu": 1.0, "grid.scr": 4.85, "grid.x_over_r": 5.0, "operating.p_ref_pu": -0.255,
+    "operating.q_ref_pu": 0.15, "model.include_stator_resistance": True,
+    "gsc.l_f_pu": 0.432, "gsc.r_f_pu": 0.0135, "gsc.kp_i": 3.1, "gsc.ki_i": 0.0,
+    "gsc.delay_samples": 0.0, "gsc.dc_time_constant_s": 0.02, "gsc.dc_kp": 0.02,
+    "gsc.dc_ki": 60.0, "gsc.q_ref_pu": 0.155, "gsc.pll": "own", "gsc.pll_kp_pu": 1.1}
+
+
+def _dc_mode(a: np.ndarray) -> complex:
+    """The DC-loop eigenvalue (upper half plane, 5-150 rad/s, the one nearest the axis)."""
+    lam = np.linalg.eigvals(a)
+    lam = lam[(lam.imag > 5.0) & (lam.imag < 150.0)]
+    return complex(lam[np.argmin(np.abs(lam.real))])
+
+
+def _closed_loop(over: dict, dc_kp: float):
+    sy = build_system(with_overrides(PAPER_CASE, {**BASE, **over, "gsc.dc_kp": dc_kp}))
+    return sy, _dc_mode(closed_loop_model(sy.case).a)
+
+
+def _placed_case(rng, p_ref_sign: float, cl_target: float):
+    """A random DC loop whose closed-loop mode has Re s = ``cl_target`` [1/s] (K_p,dc by the
+    secant method, bounded), or None when the draw leaves the range."""
+    over = {"gsc.dc_ki": float(rng.uniform(30.0, 90.0)),
+            "gsc.dc_time_constant_s": float(rng.uniform(0.015, 0.03)),
+            "grid.scr": float(rng.uniform(3.5, 6.5)),
+            "operating.p_ref_pu": p_ref_sign * float(rng.uniform(0.05, 0.5)),
+            "gsc.pll_kp_pu": float(rng.uniform(0.8, 1.5)),
+            "gsc.delay_samples": float(rng.choice([0.0, 0.5]))}
+    k0, k1 = 0.01, 0.03
+    m0, (sy, m1) = _closed_loop(over, k0)[1], _closed_loop(over, k1)
+    for _ in range(8):
+        if abs(m1.real - cl_target) < 1e-3 * abs(cl_target):
+            return sy, m1
+        k0, k1 = k1, k1 - (m1.real - cl_target) * (k1 - k0) / (m1.real - m0.real)
+        if not 1e-4 < k1 < 1.0:
+            return None
+        m0, (sy, m1) = m1, _closed_loop(over, k1)
+    return None
+
+
+def _hard_cases(n_per_class: int, seed: int):
+    """Seeded cases in four classes: the open loop right (P_ref < 0) or left (P_ref > 0) of
+    the closed loop, the closed loop stable or unstable by 0.002-0.05 1/s."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for p_sign in (-1.0, 1.0):
+        for cl_sign in (-1.0, 1.0):
+            got, tries = 0, 0
+            while got < n_per_class and tries < 4 * n_per_class:
+                tries += 1
+                placed = _placed_case(rng, p_sign, cl_sign * float(rng.uniform(0.002, 0.05)))
+                if placed is not None:
+                    out.append(placed)
+                    got += 1
+    return out
+
+
+def test_local_grid_resolves_the_pole_and_meets_the_seed():
+    """The local grid's step is |Re p| / (8 2 pi) at the pole and grows by 1.3 per point to
+    the seed's spacing; at most MAX_POINTS_PER_POLE points."""
+    seed = np.linspace(0.0, 100.0, 26)                    # 4 Hz apart
+    p = complex(0.06, 2 * np.pi * 55.9)
+    f = local_pole_grid_hz(seed, (p,))
+    steps = np.diff(f)
+    i = int(np.argmin(np.abs(f - 55.9)))
+    assert f[i] == pytest.approx(55.9, abs=1e-12)
+    assert steps[i] == pytest.approx(0.06 / (2 * np.pi * 8), rel=1e-9)
+    assert steps.max() < 2.0 and steps.max() > 2.0 / 1.3 ** 2
+    assert np.allclose(steps[i + 1:i + 5] / steps[i:i + 4], 1.3)
+    tiny = local_pole_grid_hz(seed, (complex(1e-12, 2 * np.pi * 55.9),))
+    assert tiny.size <= MAX_POINTS_PER_POLE + 1
+
+
+def test_near_axis_poles_are_the_state_space_poles():
+    """The GSC's near-axis poles (zeros of det A, Newton from the axis) vs the device's
+    state-space eigenvalues (an independent model of the same loop): both of the pair, in
+    the alpha-beta frame (s_dq + j w_1), within 1e-6 relative. (The stator path's
+    stator-flux pole, -0.41 +- 312.8j here, is not the GSC's to give.)"""
+    sy = build_system(with_overrides(PAPER_CASE, BASE))
+    ol = np.linalg.eigvals(device_model(sy.case).a)
+    near = [q for q in ol if abs(q.real) < 10.0 and 1.0 < abs(q.imag) < 150.0]
+    assert len(near) == 2 and min(abs(q.real) for q in near) > 0.01
+    got = sy.device.near_axis_poles_ab(10.0)
+    w1 = 2j * np.pi * sy.device.f1_hz
+    assert len(got) == 2
+    for q in near:
+        assert min(abs(g - (q + w1)) for g in got) < 1e-6 * abs(q)
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_hard_cases_gnc_count_is_the_eigenvalue_count(seed):
+    """12 seeded cases per seed (24 in all), open-loop DC-loop poles 0.01-0.5 1/s from the
+    axis on either side, closed loop stable or unstable by 0.002-0.05 1/s: the GNC's
+    closed-loop RHP count equals the state space's, and for the unstable ones whose
+    encirclement marks the mode (P = 0) the oscillation it reports is the eigenvalue's
+    alpha-beta frequency within 0.05 Hz, its growth within 0.05 1/s (a first-order estimate
+    from the crossing; Re s is a few hundredths of 1/s)."""
+    cases = _hard_cases(3, seed)
+    assert len(cases) >= 10
+    classes = set()
+    for sy, mode in cases:
+        ol = np.linalg.eigvals(device_model(sy.case).a)
+        ol_mode = ol[np.argmin(np.abs(ol - mode))]
+        lam = np.linalg.eigvals(closed_loop_model(sy.case).a)
+        n_ss = int((lam.real > 0).sum())
+        g = generalized_nyquist(sy.device, sy.grid)
+        classes.add((ol_mode.real > 0, mode.real > 0))
+        assert g.open_loop_rhp_poles == int((ol.real > 0).sum())
+        assert g.closed_loop_rhp_poles == n_ss, (sy.case.gsc, mode, ol_mode, g.encirclements)
+        assert len(g.near_axis_poles_ab) >= 2
+        if n_ss and not g.open_loop_rhp_poles:
+            f_ab = sy.device.f1_hz + np.array([1, -1]) * mode.imag / (2 * np.pi)
+            assert len(g.oscillation_hz) >= 1
+            for f, grow in zip(g.oscillation_hz, g.growth_per_s, strict=True):
+                assert np.min(np.abs(f_ab - f)) < 0.05
+                assert abs(grow - mode.real) < 0.05
+    # the dangerous pairs are there: RHP pole + stable mode, LHP pole + unstable mode
+    assert {(True, False), (False, True)} <= classes
