@@ -19,6 +19,7 @@ from dfiglab.devices.system import build_system
 from dfiglab.modal.modes import modal_analysis
 from dfiglab.modal.statespace import closed_loop_model, device_model
 from dfiglab.params import ParameterError
+from dfiglab.stability.nyquist import generalized_nyquist
 from dfiglab.stability.poles import characteristic, closed_loop_poles, rhp_zero_count
 
 PCC = ("i_pcc_d", "i_pcc_q")
@@ -164,8 +165,9 @@ def test_near_axis_pole_pair_the_state_space_count_is_the_fine_winding():
     """A GSC whose DC loop is open-loop unstable by a hair (device pole +0.06 + 37.2j 1/s)
     and closed-loop stable by a hair (-0.006 + 36.85j): the eigenvalues say 0 RHP poles;
     the argument principle on a 20 uHz grid around the pair agrees, Z = P - (ccw turns)
-    = 2 - 2. (The GNC's default seed grid, ~0.3 Hz here, steps over
-    the pair's two turns and reports Z = 2: a disagreement the batched path reports.)"""
+    = 2 - 2, and so does the GNC: the GSC gives its near-axis poles, the GNC lays a local
+    grid around them and its refinement then finds the zero beside each. (A log seed alone,
+    ~0.3 Hz here, steps over the pair's two turns: Z = 2.)"""
     c = with_overrides(PAPER_CASE, {
         "gsc.enabled": True, "converter.delay_model": "pade", "converter.pade_order": 2,
         "pll.kp_pu": 1.0, "grid.scr": 4.85, "grid.x_over_r": 5.0, "operating.p_ref_pu": -0.255,
@@ -193,6 +195,13 @@ def test_near_axis_pole_pair_the_state_space_count_is_the_fine_winding():
         ccw += (fine[-1] - fine[0]) / (2 * np.pi)
     # each band: one ccw turn the seed misses (LHP zero left, RHP pole right of the axis)
     assert abs(ccw - 2.0) < 0.05 and p_ol - round(ccw) == 0
+    gnc = generalized_nyquist(sy.device, sy.grid)
+    assert (gnc.open_loop_rhp_poles, gnc.encirclements, gnc.stable) == (2, -2, True)
+    # the local grids: around both poles of the pair, alpha-beta f_1 -+ 5.92 Hz
+    w1 = 2j * np.pi * sy.device.f1_hz
+    near = sorted(ol[(np.abs(ol.real) < 1.0) & (np.abs(ol.imag) < 150.0)] + w1,
+                  key=lambda q: q.imag)
+    assert np.allclose(sorted(gnc.near_axis_poles_ab, key=lambda q: q.imag), near, rtol=1e-6)
 
 
 def test_pade_eigenvalue_vs_the_exact_delay_pole():
