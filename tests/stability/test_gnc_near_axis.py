@@ -112,10 +112,10 @@ def test_near_axis_poles_are_the_state_space_poles():
 def test_hard_cases_gnc_count_is_the_eigenvalue_count(seed):
     """12 seeded cases per seed (24 in all), open-loop DC-loop poles 0.01-0.5 1/s from the
     axis on either side, closed loop stable or unstable by 0.002-0.05 1/s: the GNC's
-    closed-loop RHP count equals the state space's, and for the unstable ones whose
-    encirclement marks the mode (P = 0) the oscillation it reports is the eigenvalue's
-    alpha-beta frequency within 0.05 Hz, its growth within 0.05 1/s (a first-order estimate
-    from the crossing; Re s is a few hundredths of 1/s)."""
+    closed-loop RHP count equals the state space's, and for the unstable ones (P = 0 or 2)
+    the oscillation it reports is the eigenvalue's pair (alpha-beta f_1 +- Im s / 2 pi)
+    within 1e-5 Hz, its growth within 1e-5 1/s (the zero of det(I + L) next to the pole,
+    located on the model: the same system as the state space, Pade order 4 in both)."""
     cases = _hard_cases(3, seed)
     assert len(cases) >= 10
     classes = set()
@@ -129,11 +129,11 @@ def test_hard_cases_gnc_count_is_the_eigenvalue_count(seed):
         assert g.open_loop_rhp_poles == int((ol.real > 0).sum())
         assert g.closed_loop_rhp_poles == n_ss, (sy.case.gsc, mode, ol_mode, g.encirclements)
         assert len(g.near_axis_poles_ab) >= 2
-        if n_ss and not g.open_loop_rhp_poles:
-            f_ab = sy.device.f1_hz + np.array([1, -1]) * mode.imag / (2 * np.pi)
-            assert len(g.oscillation_hz) >= 1
-            for f, grow in zip(g.oscillation_hz, g.growth_per_s, strict=True):
-                assert np.min(np.abs(f_ab - f)) < 0.05
-                assert abs(grow - mode.real) < 0.05
+        f_ab = sy.device.f1_hz + np.array([-1, 1]) * mode.imag / (2 * np.pi)
+        if n_ss:
+            assert np.allclose(g.oscillation_hz, f_ab, rtol=0, atol=1e-5), (g.oscillation_hz, f_ab)
+            assert np.allclose(g.growth_per_s, mode.real, rtol=0, atol=1e-5)
+        else:
+            assert g.oscillation_hz == ()
     # the dangerous pairs are there: RHP pole + stable mode, LHP pole + unstable mode
     assert {(True, False), (False, True)} <= classes

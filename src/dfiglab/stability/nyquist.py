@@ -16,7 +16,7 @@ sides that know their poles give them (``near_axis_poles_ab``, :func:`near_axis_
 and a local grid is laid around each before the refinement (:func:`local_pole_grid_hz`):
 spacing |Re p| / (2 pi LOCAL_STEPS_PER_WIDTH) Hz at the pole, growing by LOCAL_GROWTH per
 point until it meets the seed's. The pole's turn is then resolved and a zero nearby turns a
-step by at most pi, which the refinement sees (docs/stability.md, "Near-axis poles").
+step by at most pi, which the refinement sees (docs/conventions.md, "Stability readings").
 
 Real-axis crossings of the eigen-loci left of -1 are located on the model itself (a
 bracketed root of Im lambda, not read off the sampled axis), each with its direction:
@@ -41,7 +41,7 @@ from dfiglab.core.display import ResultDisplay
 from dfiglab.core.errors import AnalysisError
 from dfiglab.core.frames import dq_to_sequence
 from dfiglab.core.response import FrequencyResponse
-from dfiglab.core.roots import bracketed_roots
+from dfiglab.core.roots import bracketed_roots, near_axis_zeros
 from dfiglab.core.winding import insert_points, split_steps, turns_to_count, winding_angle
 from dfiglab.grids.pcc import near_axis_poles_ab as pcc_near_axis_poles
 
@@ -180,7 +180,9 @@ class GNCResult(ResultDisplay):
     ``oscillation_hz``: of an unstable system, the alpha-beta frequencies [Hz] (sorted) its
     oscillation shows, one per clockwise crossing away from the axis poles: the mode that
     crossing points to (:attr:`Crossing.mode_hz`; the raw crossing frequency is
-    ``crossings[k].f_hz``, about 0.2 Re s Hz away); empty when stable;
+    ``crossings[k].f_hz``, about 0.2 Re s Hz away), and the RHP zeros of det(I + L) within
+    :data:`NEAR_AXIS_RE_PER_S` of the axis located on the model when there are near-axis
+    open-loop poles (an unstable mode beside one need not encircle); empty when stable;
     ``growth_per_s``: the estimated growth rate [1/s] of each of those modes;
     ``closest_hz``/``closest_distance``: where each locus comes nearest to -1;
     ``axis_hz``: the range of the contour along the axis;
@@ -362,6 +364,25 @@ def local_pole_grid_hz(f_seed: np.ndarray, poles: tuple[complex, ...]) -> np.nda
     return np.unique(np.concatenate(out))
 
 
+def _near_axis_modes(device, grid, f: np.ndarray, det: np.ndarray) -> list[tuple[float, float]]:
+    """(alpha-beta frequency [Hz], growth [1/s]) of the closed-loop RHP zeros of det(I + L)
+    within NEAR_AXIS_RE_PER_S of the axis, located on the model from the refined axis
+    (:func:`dfiglab.core.roots.near_axis_zeros`): beside a near-axis open-loop pole an
+    unstable mode need not make an encirclement (P = Z), so no crossing names it. Analytic
+    sides only (Newton leaves the axis); a point where the model is singular ends it."""
+    if not (device.analytic and grid.analytic):
+        return []
+
+    def fun(s):
+        return mat2.det(np.eye(2) + _loop_ab(device, grid, s))
+
+    try:
+        zeros = near_axis_zeros(fun, f, det, NEAR_AXIS_RE_PER_S)
+    except (ValueError, np.linalg.LinAlgError):
+        return []
+    return [(z.imag / (2 * np.pi), z.real) for z in zeros if z.real > 0]
+
+
 def generalized_nyquist(device, grid, f_hz: np.ndarray | None = None,
                         tol_rad: float = 0.25, max_passes: int = 8) -> GNCResult:
     """Generalized Nyquist criterion for det(I + Y_ab Z_g,ab) (eq. (15) of [1]_).
@@ -430,14 +451,19 @@ def generalized_nyquist(device, grid, f_hz: np.ndarray | None = None,
     cross = _crossings(f, seg, eig, values, poles)
     p_ol, known = open_loop_poles(device, grid)
     unstable = (n_cw + p_ol) != 0
-    modes = sorted((c for c in cross if c.clockwise and not c.near_axis_pole
-                    and np.isfinite(c.mode_hz)), key=lambda c: c.mode_hz) if unstable else []
+    modes = [(c.mode_hz, c.mode_growth_per_s) for c in cross if c.clockwise
+             and not c.near_axis_pole and np.isfinite(c.mode_hz)] if unstable else []
+    if unstable and near:    # located zeros replace the crossings' estimates of them
+        located = _near_axis_modes(device, grid, f, det)
+        modes = located + [m for m in modes
+                           if all(abs(m[0] - q[0]) > NEAR_POLE_HZ for q in located)]
+    modes.sort()
     dist = np.abs(eig + 1.0)
     k = np.argmin(dist, axis=0)
     return GNCResult(
         encirclements=n_cw, open_loop_rhp_poles=p_ol, stable=not unstable,
-        oscillation_hz=tuple(c.mode_hz for c in modes),
-        growth_per_s=tuple(c.mode_growth_per_s for c in modes), closest_hz=tuple(float(f[i]) for i in k),
+        oscillation_hz=tuple(float(m[0]) for m in modes),
+        growth_per_s=tuple(float(m[1]) for m in modes), closest_hz=tuple(float(f[i]) for i in k),
         closest_distance=tuple(float(dist[i, j]) for j, i in enumerate(k)),
         f_hz=f, eigenloci=eig, winding_residual_rad=residual, crossings=tuple(cross),
         open_loop_known=known, axis_hz=(float(f[0]), float(f[-1])),
