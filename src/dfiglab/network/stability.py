@@ -38,9 +38,17 @@ import numpy as np
 from dfiglab.core.errors import AnalysisError
 from dfiglab.core.frames import sequence_to_dq
 from dfiglab.core.winding import refine_path, turns_to_count, winding_angle
+from dfiglab.grids.pcc import near_axis_poles_ab
 from dfiglab.network.elements import Network
 from dfiglab.network.nodal import NetworkSystem, build_network_system
-from dfiglab.stability.nyquist import F_MAX_HZ, INDENT_HZ, default_axis_hz
+from dfiglab.stability.nyquist import (
+    F_MAX_HZ,
+    INDENT_HZ,
+    MAX_NEAR_AXIS_POLES,
+    NEAR_AXIS_RE_PER_S,
+    default_axis_hz,
+    local_pole_grid_hz,
+)
 
 __all__ = ["NetworkGNC", "network_gnc", "network_poles", "ModeParticipation", "participation",
            "NetworkAssessment", "assess_network", "bus_view", "single_case"]
@@ -158,6 +166,10 @@ def network_gnc(nsys: NetworkSystem, tol_rad: float = 0.25, max_passes: int = 12
     for p in poles:
         keep &= np.abs(f - p) >= INDENT_HZ * (1 - 1e-9)
     f = np.union1d(f[keep], resonance_points_ab_hz(nsys))
+    near = sorted({p for t in nsys.turbines for p in near_axis_poles_ab(t.device, NEAR_AXIS_RE_PER_S)
+                   if 0.0 < abs(p.real)}, key=lambda p: (abs(p.real), p.imag))
+    if near:     # the turbines' own poles near the axis (dfiglab.stability.nyquist)
+        f = np.union1d(f, local_pole_grid_hz(f, tuple(near[:MAX_NEAR_AXIS_POLES])))
     f = f[(f >= lo) & (f <= hi)]
     for p in poles:
         f = f[np.abs(f - p) >= INDENT_HZ * (1 - 1e-9)]
@@ -405,6 +417,9 @@ class BusDevice:
 
     def axis_poles_ab_hz(self):
         return tuple(sorted({f for t in self.parts for f in t.device.axis_poles_ab_hz()}))
+
+    def near_axis_poles_ab(self, max_re_per_s):
+        return tuple(p for t in self.parts for p in near_axis_poles_ab(t.device, max_re_per_s))
 
     def open_loop_rhp_poles(self):
         c = [t.device.open_loop_rhp_poles() for t in self.parts]
