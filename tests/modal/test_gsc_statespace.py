@@ -197,10 +197,11 @@ def test_near_axis_pole_pair_the_state_space_count_is_the_fine_winding():
     assert abs(ccw - 2.0) < 0.05 and p_ol - round(ccw) == 0
     gnc = generalized_nyquist(sy.device, sy.grid)
     assert (gnc.open_loop_rhp_poles, gnc.encirclements, gnc.stable) == (2, -2, True)
-    # the local grids: around both poles of the pair, alpha-beta f_1 -+ 5.92 Hz
+    # the local grids: around both poles of the pair (alpha-beta f_1 -+ 5.92 Hz) and of the
+    # stator-flux mode (-0.41 1/s, alpha-beta 0.22 and 99.78 Hz)
     w1 = 2j * np.pi * sy.device.f1_hz
-    near = sorted(ol[(np.abs(ol.real) < 1.0) & (np.abs(ol.imag) < 150.0)] + w1,
-                  key=lambda q: q.imag)
+    near = sorted(ol[np.abs(ol.real) < 1.0] + w1, key=lambda q: q.imag)
+    assert len(near) == 4
     assert np.allclose(sorted(gnc.near_axis_poles_ab, key=lambda q: q.imag), near, rtol=1e-6)
 
 

@@ -93,19 +93,22 @@ def test_local_grid_resolves_the_pole_and_meets_the_seed():
 
 
 def test_near_axis_poles_are_the_state_space_poles():
-    """The GSC's near-axis poles (zeros of det A, Newton from the axis) vs the device's
-    state-space eigenvalues (an independent model of the same loop): both of the pair, in
-    the alpha-beta frame (s_dq + j w_1), within 1e-6 relative. (The stator path's
-    stator-flux pole, -0.41 +- 312.8j here, is not the GSC's to give.)"""
+    """The turbine's near-axis poles (the GSC's: zeros of det A, Newton from the axis; the
+    stator path's stator-flux mode with R_s: zeros of 1 / det Y, Newton from seeds) vs the
+    device's state-space eigenvalues with |Re| <= 10 1/s (an independent model of the same
+    turbine): the same four, in the alpha-beta frame (s_dq + j w_1), within 1e-6 relative."""
     sy = build_system(with_overrides(PAPER_CASE, BASE))
     ol = np.linalg.eigvals(device_model(sy.case).a)
-    near = [q for q in ol if abs(q.real) < 10.0 and 1.0 < abs(q.imag) < 150.0]
-    assert len(near) == 2 and min(abs(q.real) for q in near) > 0.01
-    got = sy.device.near_axis_poles_ab(10.0)
     w1 = 2j * np.pi * sy.device.f1_hz
-    assert len(got) == 2
+    near = ol[np.abs(ol.real) <= 10.0] + w1
+    assert near.size == 4 and np.abs(near.real).min() > 0.01
+    got = np.array(sy.device.near_axis_poles_ab(10.0))
+    assert got.size == 4
     for q in near:
-        assert min(abs(g - (q + w1)) for g in got) < 1e-6 * abs(q)
+        assert np.abs(got - q).min() < 1e-6 * abs(q)
+    # the GSC's two are the DC loop's (dq +-37.2j), the stator path's the stator flux's
+    gsc = np.array(sy.device.parts[1].near_axis_poles_ab(10.0)) - w1
+    assert np.allclose(np.sort(np.abs(gsc.imag)), 37.19, atol=0.01)
 
 
 @pytest.mark.parametrize("seed", [11, 12])

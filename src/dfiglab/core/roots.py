@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-__all__ = ["bracketed_roots", "near_axis_zeros"]
+__all__ = ["bracketed_roots", "near_axis_zeros", "polished_zeros"]
 
 
 def bracketed_roots(fun, a: np.ndarray, b: np.ndarray, ga: np.ndarray, gb: np.ndarray,
@@ -98,7 +98,20 @@ def near_axis_zeros(fun, f_hz: np.ndarray, values: np.ndarray, max_re_per_s: flo
     z = 1j * np.pi * (f[k] + f[k + 1]) - np.sign(rate[k]) * dist
     limit = 4.0 * dist + 2.0 * np.pi * np.diff(f)[k]
     scale = float(np.median(np.abs(v[np.isfinite(v)]))) if np.any(np.isfinite(v)) else 1.0
+    return polished_zeros(fun, z, limit, max_re_per_s, 1e-8 * scale, max_iter)
+
+
+def polished_zeros(fun, seeds: np.ndarray, step_limit: np.ndarray, max_re_per_s: float,
+                   max_abs: float, max_iter: int = 40) -> tuple[complex, ...]:
+    """Newton's method on an analytic ``fun`` from every seed at once (central-difference
+    derivative, steps clipped to ``step_limit``); the iterates that converge (last step below
+    1e-11 relative) with |Re z| <= ``max_re_per_s`` and |fun(z)| < ``max_abs``, sorted by
+    imaginary part, duplicates merged; an iterate that leaves the strip |Re z| <= 2
+    ``max_re_per_s`` is dropped. ``fun``: (m,) complex -> (m,) complex."""
+    z = np.asarray(seeds, dtype=complex).copy()
+    limit = np.broadcast_to(np.asarray(step_limit, dtype=float), z.shape)
     done = np.zeros(z.size, bool)
+    gone = np.zeros(z.size, bool)
     with np.errstate(all="ignore"):
         for _ in range(max_iter):
             h = 1e-7 * (1.0 + np.abs(z))
@@ -107,12 +120,13 @@ def near_axis_zeros(fun, f_hz: np.ndarray, values: np.ndarray, max_re_per_s: flo
             step = np.where(np.abs(dg) > 0, g0 / np.where(dg == 0, 1.0, dg), 0.0)
             big = np.abs(step) > limit
             step = np.where(big, step / np.abs(step) * limit, step)
-            z = np.where(done, z, z - step)
+            z = np.where(done | gone, z, z - step)
             done |= np.abs(step) < 1e-11 * (1.0 + np.abs(z))
-            if np.all(done | ~np.isfinite(z)):
+            gone |= ~np.isfinite(z) | (np.abs(z.real) > 2.0 * max_re_per_s)   # left the strip
+            if np.all(done | gone):
                 break
-        ok = done & np.isfinite(z) & (np.abs(z.real) <= max_re_per_s)
-        ok &= np.abs(fun(np.where(ok, z, 0.0))) < 1e-8 * scale
+        ok = done & ~gone & (np.abs(z.real) <= max_re_per_s)
+        ok &= np.abs(fun(np.where(ok, z, 0.0))) < max_abs
     out: list[complex] = []
     for r in sorted(z[ok].tolist(), key=lambda c: c.imag):
         if all(abs(r - q) > 1e-7 * (1.0 + abs(q)) for q in out):

@@ -23,13 +23,16 @@ References
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from dfiglab.core import mat2
 from dfiglab.core.frames import dq_to_sequence, sequence_to_dq
 from dfiglab.core.response import FrequencyResponse
+from dfiglab.core.roots import polished_zeros
 from dfiglab.core.tabulated import mirrored_axis_values, mirrored_range_ab_hz
 from dfiglab.devices.dfig import admittance_full_s, open_loop_rhp_poles
 from dfiglab.devices.operating import OperatingPoint
@@ -77,6 +80,32 @@ def device_name(device) -> str:
     return str(getattr(device, "name", type(device).__name__))
 
 
+STATOR_FLUX_SEEDS = np.array([-3.0, -1.7, -0.5, 1.0])
+"""Newton starts for the stator-flux pole: Im s = w_1 + k r, Re s = -r / 2, with r =
+R_s w_b / l_s [1/s] the stator's rate (the mode sits near -0.5 r + j (w_1 - 1.7 r) for the
+paper's controls, tests/devices/test_device_near_axis.py)."""
+
+
+@functools.lru_cache(maxsize=256)
+def _stator_flux_poles_dq(case: Case, op: OperatingPoint, l_g: float | None
+                          ) -> tuple[complex, ...]:
+    """Poles of Y near dq +-j w_1 within 10 1/s of the axis [1/s] (both of the conjugate
+    pair): zeros of 1 / det Y_dq by :func:`dfiglab.core.roots.polished_zeros` from
+    :data:`STATOR_FLUX_SEEDS`, steps clipped to r. Cached per case."""
+    m = case.machine
+    rate = m.r_s_pu * case.bases.omega_rad_s / (m.l_ls_pu + m.l_m_pu)
+    w1 = 2 * np.pi * m.f1_hz
+
+    def fun(s):
+        with np.errstate(all="ignore"):
+            return 1.0 / mat2.det(admittance_full_s(case, s, op, l_g))
+
+    scale = float(np.median(np.abs(fun(1j * (w1 + 2 * np.pi * np.array([-5.0, 5.0]))))))
+    seeds = -0.5 * rate + 1j * (w1 + STATOR_FLUX_SEEDS * rate)
+    upper = polished_zeros(fun, seeds, rate, 10.0, 1e-8 * scale, max_iter=25)
+    return tuple(sorted({q for p in upper for q in (p, p.conjugate())}, key=lambda q: q.imag))
+
+
 @dataclass(frozen=True, eq=False)
 class DFIGDevice(CaseModel):
     """The paper's device: DFIG stator path with RSC current control, PLL, delay and the
@@ -108,6 +137,19 @@ class DFIGDevice(CaseModel):
         if self.case.model.include_stator_resistance:
             return ()
         return (0.0, 2.0 * self.f1_hz)
+
+    def near_axis_poles_ab(self, max_re_per_s: float) -> tuple[complex, ...]:
+        """With R_s the stator-flux mode of eq. (3), a pole of Y a few tenths of 1/s left of
+        dq -+j w_1 (alpha-beta 0 and 2 f_1), in the alpha-beta frame [1/s] when |Re p| <=
+        ``max_re_per_s`` (:func:`_stator_flux_poles_dq`); without R_s it is on the axis
+        (:meth:`axis_poles_ab_hz`). The rotor-current loop's, the PLL's and the reshaping
+        filters' poles are not given (the seed grid and the refinement resolve them)."""
+        if not self.case.model.include_stator_resistance:
+            return ()
+        w1 = 2j * np.pi * self.f1_hz
+        return tuple(p + w1 for p in _stator_flux_poles_dq(self.case, self.op,
+                                                          self.grid_inductance_pu_s)
+                     if abs(p.real) <= max_re_per_s)
 
     def open_loop_rhp_poles(self) -> int:
         """RHP poles of Y (:func:`dfiglab.devices.dfig.open_loop_rhp_poles`): the rotor-current
