@@ -1,17 +1,20 @@
 """Price of the GNC's local grids around the open-loop poles near the axis
-(dfiglab.stability.nyquist, "Near-axis poles"), same run: the paper case (no near-axis pole
-given: the price is the query) and the documented GSC case with a DC-loop pole pair
-+0.06 +- 37.2j 1/s (two local grids), each with the local grids on and off
-(``MAX_NEAR_AXIS_POLES = 0``), best of 7 after a warm-up call (the device's own pole count
-and near-axis poles are cached per case, as in every GNC call after the first).
+(dfiglab.stability.nyquist, "Near-axis poles"), same run, three cases: the paper case (R_s
+neglected: no near-axis pole, the price is the query), the paper case with R_s (the stator
+path's stator-flux pole, -0.41 1/s, searched once per case) and the GSC case of docs/gsc.md
+with its DC-loop pair +0.06 +- 37.2j 1/s. "before": the near-axis query replaced by one that
+gives nothing (the GNC of main); "after": as shipped. "first": a call with the near-axis
+searches' caches cleared (the first GNC of a case; the open-loop count is cached in both);
+"again": a repeated call. Best of 9 each.
 
-Run: python benchmarks/bench_gnc_near_axis.py  (prints times, ratios and the verdicts)
+Run: python benchmarks/bench_gnc_near_axis.py  (prints times, ratios and the counts)
 """
 
 from timing import best_of
 
 import dfiglab.stability.nyquist as nyquist
 from dfiglab import PAPER_CASE, with_overrides
+from dfiglab.devices import device, gsc
 from dfiglab.devices.system import build_system
 
 GSC_CASE = with_overrides(PAPER_CASE, {
@@ -21,25 +24,34 @@ GSC_CASE = with_overrides(PAPER_CASE, {
     "gsc.l_f_pu": 0.432, "gsc.r_f_pu": 0.0135, "gsc.kp_i": 3.1, "gsc.ki_i": 0.0,
     "gsc.delay_samples": 0.0, "gsc.dc_time_constant_s": 0.02, "gsc.dc_kp": 0.02,
     "gsc.dc_ki": 60.0, "gsc.q_ref_pu": 0.155, "gsc.pll": "own", "gsc.pll_kp_pu": 1.1})
+CASES = (("paper case", PAPER_CASE),
+         ("paper case with R_s", with_overrides(PAPER_CASE, {"model.include_stator_resistance": True})),
+         ("GSC near-axis pair", GSC_CASE))
 
 
-def _run(case, max_poles: int):
-    nyquist.MAX_NEAR_AXIS_POLES = max_poles
-    sy = build_system(case)
-    g = nyquist.generalized_nyquist(sy.device, sy.grid)      # warm-up (cached counts)
-    t = best_of(lambda: nyquist.generalized_nyquist(sy.device, sy.grid), 7)
-    return t, g
+def _first(sy):
+    device._stator_flux_poles_dq.cache_clear()
+    gsc._loop_near_axis_zeros.cache_clear()
+    return nyquist.generalized_nyquist(sy.device, sy.grid)
 
 
 def main() -> None:
-    default = nyquist.MAX_NEAR_AXIS_POLES
-    for name, case in (("paper case", PAPER_CASE), ("GSC near-axis pair", GSC_CASE)):
-        t_off, g_off = _run(case, 0)
-        t_on, g_on = _run(case, default)
-        print(f"{name:20s} local grids off {t_off * 1e3:7.1f} ms (Z = {g_off.closed_loop_rhp_poles}, "
-              f"{g_off.f_hz.size} points), on {t_on * 1e3:7.1f} ms (Z = {g_on.closed_loop_rhp_poles}, "
-              f"{g_on.f_hz.size} points): ratio {t_on / t_off:.3f} (goal <= 1.10 for the paper case)")
-    nyquist.MAX_NEAR_AXIS_POLES = default
+    shipped = nyquist.near_axis_poles
+    for name, case in CASES:
+        sy = build_system(case)
+        sy.device.open_loop_rhp_poles()                 # cached in both (as on main)
+        row = {}
+        for label, query in (("before", lambda *a, **k: ()), ("after", shipped)):
+            nyquist.near_axis_poles = query
+            g = _first(sy)
+            row[label] = (best_of(lambda sy=sy: _first(sy), 9),
+                          best_of(lambda sy=sy: nyquist.generalized_nyquist(sy.device, sy.grid), 9),
+                          g.closed_loop_rhp_poles, g.f_hz.size)
+        nyquist.near_axis_poles = shipped
+        (b1, b2, zb, nb), (a1, a2, za, na) = row["before"], row["after"]
+        print(f"{name:20s} first {b1 * 1e3:6.2f} -> {a1 * 1e3:6.2f} ms ({a1 / b1:5.2f}x), "
+              f"again {b2 * 1e3:6.2f} -> {a2 * 1e3:6.2f} ms ({a2 / b2:5.2f}x); "
+              f"Z {zb} -> {za}, points {nb} -> {na}")
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ from dfiglab import PAPER_CASE, with_overrides
 from dfiglab.devices.system import build_system
 from dfiglab.modal.statespace import closed_loop_model, device_model
 from dfiglab.stability.nyquist import (
+    LOCAL_GROWTH,
     MAX_POINTS_PER_POLE,
     generalized_nyquist,
     local_pole_grid_hz,
@@ -77,8 +78,8 @@ def _hard_cases(n_per_class: int, seed: int):
 
 
 def test_local_grid_resolves_the_pole_and_meets_the_seed():
-    """The local grid's step is |Re p| / (8 2 pi) at the pole and grows by 1.3 per point to
-    the seed's spacing; at most MAX_POINTS_PER_POLE points."""
+    """The local grid's step is |Re p| / (8 2 pi) at the pole and grows by LOCAL_GROWTH per
+    point to half the seed's spacing; at most MAX_POINTS_PER_POLE points."""
     seed = np.linspace(0.0, 100.0, 26)                    # 4 Hz apart
     p = complex(0.06, 2 * np.pi * 55.9)
     f = local_pole_grid_hz(seed, (p,))
@@ -86,8 +87,8 @@ def test_local_grid_resolves_the_pole_and_meets_the_seed():
     i = int(np.argmin(np.abs(f - 55.9)))
     assert f[i] == pytest.approx(55.9, abs=1e-12)
     assert steps[i] == pytest.approx(0.06 / (2 * np.pi * 8), rel=1e-9)
-    assert steps.max() < 2.0 and steps.max() > 2.0 / 1.3 ** 2
-    assert np.allclose(steps[i + 1:i + 5] / steps[i:i + 4], 1.3)
+    assert steps.max() < 2.0 and steps.max() > 2.0 / LOCAL_GROWTH ** 2
+    assert np.allclose(steps[i + 1:i + 5] / steps[i:i + 4], LOCAL_GROWTH)
     tiny = local_pole_grid_hz(seed, (complex(1e-12, 2 * np.pi * 55.9),))
     assert tiny.size <= MAX_POINTS_PER_POLE + 1
 

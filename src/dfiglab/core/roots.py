@@ -102,12 +102,14 @@ def near_axis_zeros(fun, f_hz: np.ndarray, values: np.ndarray, max_re_per_s: flo
 
 
 def polished_zeros(fun, seeds: np.ndarray, step_limit: np.ndarray, max_re_per_s: float,
-                   max_abs: float, max_iter: int = 40) -> tuple[complex, ...]:
+                   max_abs: float, max_iter: int = 40, first_only: bool = False
+                   ) -> tuple[complex, ...]:
     """Newton's method on an analytic ``fun`` from every seed at once (central-difference
     derivative, steps clipped to ``step_limit``); the iterates that converge (last step below
     1e-11 relative) with |Re z| <= ``max_re_per_s`` and |fun(z)| < ``max_abs``, sorted by
     imaginary part, duplicates merged; an iterate that leaves the strip |Re z| <= 2
-    ``max_re_per_s`` is dropped. ``fun``: (m,) complex -> (m,) complex."""
+    ``max_re_per_s`` is dropped. ``fun``: (m,) complex -> (m,) complex. ``first_only``:
+    stop at the first iterate that converges (seeds that all aim at one zero)."""
     z = np.asarray(seeds, dtype=complex).copy()
     limit = np.broadcast_to(np.asarray(step_limit, dtype=float), z.shape)
     done = np.zeros(z.size, bool)
@@ -123,9 +125,11 @@ def polished_zeros(fun, seeds: np.ndarray, step_limit: np.ndarray, max_re_per_s:
             z = np.where(done | gone, z, z - step)
             done |= np.abs(step) < 1e-11 * (1.0 + np.abs(z))
             gone |= ~np.isfinite(z) | (np.abs(z.real) > 2.0 * max_re_per_s)   # left the strip
-            if np.all(done | gone):
+            if np.all(done | gone) or (first_only and np.any(done & ~gone)):
                 break
         ok = done & ~gone & (np.abs(z.real) <= max_re_per_s)
+        if first_only and np.any(ok):
+            ok &= np.arange(z.size) == np.argmax(ok)
         ok &= np.abs(fun(np.where(ok, z, 0.0))) < max_abs
     out: list[complex] = []
     for r in sorted(z[ok].tolist(), key=lambda c: c.imag):

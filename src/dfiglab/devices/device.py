@@ -91,7 +91,8 @@ def _stator_flux_poles_dq(case: Case, op: OperatingPoint, l_g: float | None
                           ) -> tuple[complex, ...]:
     """Poles of Y near dq +-j w_1 within 10 1/s of the axis [1/s] (both of the conjugate
     pair): zeros of 1 / det Y_dq by :func:`dfiglab.core.roots.polished_zeros` from
-    :data:`STATOR_FLUX_SEEDS`, steps clipped to r. Cached per case."""
+    :data:`STATOR_FLUX_SEEDS` (one mode: the first to converge), steps clipped to r.
+    Cached per case."""
     m = case.machine
     rate = m.r_s_pu * case.bases.omega_rad_s / (m.l_ls_pu + m.l_m_pu)
     w1 = 2 * np.pi * m.f1_hz
@@ -102,7 +103,7 @@ def _stator_flux_poles_dq(case: Case, op: OperatingPoint, l_g: float | None
 
     scale = float(np.median(np.abs(fun(1j * (w1 + 2 * np.pi * np.array([-5.0, 5.0]))))))
     seeds = -0.5 * rate + 1j * (w1 + STATOR_FLUX_SEEDS * rate)
-    upper = polished_zeros(fun, seeds, rate, 10.0, 1e-8 * scale, max_iter=25)
+    upper = polished_zeros(fun, seeds, rate, 10.0, 1e-8 * scale, max_iter=25, first_only=True)
     return tuple(sorted({q for p in upper for q in (p, p.conjugate())}, key=lambda q: q.imag))
 
 

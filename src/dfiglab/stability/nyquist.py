@@ -72,7 +72,7 @@ MAX_POINTS_PER_POLE = 240
 """Bound on the points of one pole's local grid (both sides)."""
 LOCAL_STEPS_PER_WIDTH = 8.0
 """Points per |Re p| / 2 pi Hz at the pole (the pole's turn then takes >= 8 steps)."""
-LOCAL_GROWTH = 1.3
+LOCAL_GROWTH = 1.5
 """Ratio of neighbouring steps of a local grid."""
 MIN_LOCAL_STEP_HZ = 1e-6
 """Smallest step of a local grid [Hz] (the refinement's smallest, too): a pole closer than
