@@ -9,6 +9,7 @@ import numpy as np
 from dfiglab import PAPER_CASE, with_overrides
 from dfiglab.core.response import FrequencyResponse
 from dfiglab.devices.device import ResponseDevice, ScaledDevice, admittance
+from dfiglab.devices.fitting import FittedDevice
 from dfiglab.devices.system import build_system
 from dfiglab.grids.pcc import near_axis_poles_ab
 from dfiglab.modal.statespace import device_model
@@ -55,3 +56,18 @@ def test_aggregates_and_data():
     y = admittance(sy.device, np.linspace(1.0, 500.0, 50))
     tab = ResponseDevice(FrequencyResponse(y.f_hz, y.values, "alphabeta", "admittance"))
     assert near_axis_poles_ab(tab, 10.0) == () and near_axis_poles_ab(sy.grid, 10.0) == ()
+
+
+def test_a_rational_fit_gives_its_own_poles():
+    """A fitted device (form y) gives its poles within the bound, both of each pair, shifted
+    to alpha-beta; the scattering form (poles of Y not located) gives none."""
+    poles = np.array([complex(-0.05, 200.0), complex(-30.0, 50.0), complex(-0.2, 0.0)])
+    fit = FittedDevice(poles, np.ones((3, 2, 2), complex), np.eye(2), 50.0, 0.0, (1.0, 100.0))
+    w1 = 2j * np.pi * 50.0
+    got = sorted(fit.near_axis_poles_ab(10.0), key=lambda q: q.imag)
+    want = sorted([complex(-0.05, 200.0) + w1, complex(-0.05, -200.0) + w1, -0.2 + w1],
+                  key=lambda q: q.imag)
+    assert np.allclose(got, want, rtol=0, atol=1e-12)
+    s_form = FittedDevice(poles, np.ones((3, 2, 2), complex), np.eye(2), 50.0, 0.0,
+                          (1.0, 100.0), form="s")
+    assert s_form.near_axis_poles_ab(10.0) is None and near_axis_poles_ab(s_form, 10.0) == ()

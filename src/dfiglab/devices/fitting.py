@@ -123,6 +123,16 @@ class FittedDevice:
     def axis_poles_ab_hz(self) -> tuple[float, ...]:
         return ()
 
+    def near_axis_poles_ab(self, max_re_per_s: float) -> tuple[complex, ...] | None:
+        """The fit's poles with |Re p| <= ``max_re_per_s`` [1/s] (each pair's both), in the
+        alpha-beta frame (p + j w_1) [1/s]: those of the rational form for ``form = y``; None
+        for ``form = s`` (Y's poles are the zeros of det(I + S), not located)."""
+        if self.form == "s":
+            return None
+        w1 = 2j * np.pi * self.f1_hz
+        both = [q for p in self.poles for q in ((p, np.conj(p)) if p.imag != 0 else (p,))]
+        return tuple(complex(q) + w1 for q in both if abs(q.real) <= max_re_per_s)
+
     def open_loop_rhp_poles(self) -> int:
         """RHP poles of Y: those of the rational form for ``form = y``; for ``form = s`` a
         passive S gives a positive-real Y, which has none."""
