@@ -455,8 +455,8 @@ def generalized_nyquist(device, grid, f_hz: np.ndarray | None = None,
              and not c.near_axis_pole and np.isfinite(c.mode_hz)] if unstable else []
     if unstable and near:    # located zeros replace the crossings' estimates of them
         located = _near_axis_modes(device, grid, f, det)
-        modes = located + [m for m in modes
-                           if all(abs(m[0] - q[0]) > NEAR_POLE_HZ for q in located)]
+        modes = located + [m for m in modes if all(   # within the mode's width: the same
+            abs(m[0] - q[0]) > max(NEAR_POLE_HZ, q[1] / (2 * np.pi)) for q in located)]
     modes.sort()
     dist = np.abs(eig + 1.0)
     k = np.argmin(dist, axis=0)
