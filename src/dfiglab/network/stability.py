@@ -4,7 +4,8 @@ two-port (PCC) view at any turbine bus.
 
 * GNC (eq. (15) of [1]_ for 2M x 2M): clockwise encirclements of the origin by
   ``F = det(I + Y_dev Z_net)`` along the alpha-beta axis -f_max..f_max (indented to the right
-  around every declared axis pole, closed at infinity where F -> constant), refined with
+  around every declared axis pole, closed at infinity where F -> constant; local grids
+  around the turbines' near-axis poles, :func:`dfiglab.stability.nyquist.local_pole_grid_hz`), refined with
   :func:`dfiglab.core.winding.refine_path` until no step turns F by more than 0.25 rad, then every
   step verified at its midpoint (a loop hidden between two samples is refined); closed-loop
   RHP poles = encirclements + the open-loop RHP poles of every device (each device once:
