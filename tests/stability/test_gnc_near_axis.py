@@ -141,3 +141,25 @@ def test_hard_cases_gnc_count_is_the_eigenvalue_count(seed):
             assert g.oscillation_hz == ()
     # the dangerous pairs are there: RHP pole + stable mode, LHP pole + unstable mode
     assert {(True, False), (False, True)} <= classes
+
+
+def test_the_bound_on_poles_per_call_is_reported():
+    """A rational device with 40 poles 0.1-0.12 1/s from the axis (20 pairs, 10 Hz apart)
+    and a real pole at -50 1/s that makes Y ~ 1/s at high frequency: the GNC lays grids
+    around MAX_NEAR_AXIS_POLES of them (the closest first) and counts the rest in
+    ``near_axis_poles_left_out``; its count is the argument principle's on the dq axis
+    (:func:`dfiglab.stability.poles.rhp_zero_count`, an independent contour)."""
+    from dfiglab.devices.fitting import FittedDevice
+    from dfiglab.grids.grid import thevenin_grid
+    from dfiglab.stability.nyquist import MAX_NEAR_AXIS_POLES
+    from dfiglab.stability.poles import rhp_zero_count
+    near = [complex(-0.1 - 1e-3 * k, 2 * np.pi * 10.0 * k) for k in range(1, 21)]
+    poles = np.array([*near, complex(-50.0, 0.0)])
+    residues = np.concatenate([np.full((20, 2, 2), 1e-3, complex), [5.0 * np.eye(2)]])
+    fit = FittedDevice(poles, residues, np.zeros((2, 2)), 50.0, 0.0, (1.0, 200.0))
+    grid = thevenin_grid(PAPER_CASE)
+    g = generalized_nyquist(fit, grid)
+    assert len(g.near_axis_poles_ab) == MAX_NEAR_AXIS_POLES
+    assert g.near_axis_poles_left_out == 40 - MAX_NEAR_AXIS_POLES
+    assert max(abs(p.real) for p in g.near_axis_poles_ab) <= 0.1 + 1e-3 * 16 + 1e-12
+    assert g.closed_loop_rhp_poles == rhp_zero_count(fit, grid)
