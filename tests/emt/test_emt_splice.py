@@ -96,12 +96,142 @@ def uses_step_by_keyword(buf):
     return a, b
 
 
+# --- the shapes of the network kernel: early returns, recursion, hoisting, returned calls --
+def classify(x, y):
+    """A chain of early returns (as the PLL slot dispatch and the divergence checks)."""
+    if x > 1.0:
+        return 3, y
+    elif x < -1.0:
+        if y > 0.0:
+            return 2, -y
+        return 1, y * y
+    z = x + y
+    return 0, z
+
+
+def first_over(buf, limit):
+    """A return inside a loop: pasteable only where the caller returns the result."""
+    for i in range(buf.shape[0]):
+        if buf[i] > limit:
+            return i
+    return -1
+
+
+def hold(buf, n, v):
+    """A bare return ending a branch (as hold_through_delay)."""
+    if n == 0:
+        buf[0] = v
+        return
+    buf[n] = v
+    buf[0] += 1.0
+
+
+def pair(buf, x):
+    """Calls two other callees (pasted in turn) and mutates ``buf``."""
+    k, z = classify(x, buf[0])
+    hold(buf, k, z)
+    return z, float(k)
+
+
+def uses_shapes(buf, xs, out):
+    for x in xs:
+        k, (a, b) = classify(x, 0.5), pair(buf, x)        # two calls in one tuple value
+        c = 2.0 * pair(buf, x)[1] + 1.0                    # indexed, in an expression
+        if classify(-x, x)[0] > 1:                         # in an if test
+            c += 1.0
+        out.append((k, a, b, c, buf.copy()))
+    return last_over(buf, 2.5)
+
+
+def last_over(buf, limit):
+    return first_over(buf, limit)                          # the callee's returns kept
+
+
+SHAPES = {"classify": classify, "first_over": first_over, "hold": hold, "pair": pair,
+          "last_over": last_over}
+
+
+def test_spliced_shapes_equal_the_calls():
+    spliced = splice_calls(uses_shapes, SHAPES, dict(globals()))
+    for name in SHAPES:
+        assert name not in spliced.__code__.co_names, name  # every call pasted
+    assert "hold__n" not in spliced.__code__.co_varnames   # a plain-name argument is used
+    xs = np.array([2.0, -2.0, 0.25, -0.5, 1.5, -3.0, 0.0])
+    want, got = [], []
+    assert spliced(np.arange(4.0), xs, got) == uses_shapes(np.arange(4.0), xs, want)
+    for g, w in zip(got, want, strict=True):
+        assert g[:4] == w[:4]
+        np.testing.assert_array_equal(g[4], w[4])
+
+
+def test_spliced_early_returns_equal_the_call_on_random_inputs():
+    rng = np.random.default_rng(7)
+    spliced = splice_calls(uses_early, {"early": early}, dict(globals()))
+    for x in rng.normal(0.0, 2.0, 50):
+        assert spliced(x) == uses_early(x)
+
+
+def assigned_first_over(buf):
+    i = first_over(buf, 1.0)
+    return i
+
+
+def conditional(buf, x):
+    a = early(x) if x > 0 else 0.0
+    return a
+
+
+def after_subscript(buf, x):
+    a = buf[0] + early(x)
+    return a
+
+
+def falls_through(x):
+    if x > 0:
+        if x > 1:
+            return 1.0
+    return 2.0
+
+
+def uses_falls_through(x):
+    a = falls_through(x)
+    return a
+
+
+def as_value(x):
+    f = early
+    return f(x)
+
+
+def recursive(x):
+    a = recursive(x)
+    return a
+
+
+def reads_x():
+    return x_global + 1.0
+
+
+x_global = 2.0
+
+
+def shadows(x_global):
+    a = reads_x()
+    return a + x_global
+
+
 @pytest.mark.parametrize("template, name, callee, message", [
-    (uses_early, "early", early, "Return"),
     (uses_keyword, "keyword", keyword, "plain positional"),
     (uses_nested, "nested", nested, "Lambda"),
     (uses_step_by_keyword, "step", step, "by position"),
     (uses_early, "step", step, "not called"),
+    (assigned_first_over, "first_over", first_over, "Return inside a For"),
+    (conditional, "early", early, "conditional"),
+    (after_subscript, "early", early, "follows a subscript"),
+    (uses_falls_through, "falls_through", falls_through, "can also fall through"),
+    (as_value, "early", early, "other than called"),
+    (recursive, "recursive", recursive, "calls itself"),
+    (shadows, "reads_x", reads_x, "a local of shadows"),
 ])
 def test_splice_refuses_what_it_cannot_paste(template, name, callee, message):
     with pytest.raises(SpliceError, match=message):
@@ -112,6 +242,7 @@ def test_splice_refuses_a_global_bound_to_another_object():
     ns = dict(globals(), SCALE=4.0)
     with pytest.raises(SpliceError, match="SCALE"):
         splice_calls(caller, {"step": step}, ns)
+    splice_calls(caller, {"step": step}, ns, rebound=("SCALE",))     # unless allowed
 
 
 def _ir_inlined(template, callees, namespace):

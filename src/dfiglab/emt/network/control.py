@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import sys
 import types as _pytypes
 from dataclasses import dataclass
 
@@ -21,7 +22,7 @@ from dfiglab.emt.drive_steps import (
     torque_reference,
 )
 from dfiglab.emt.gsc_steps import gsc_control, gsc_frame, hold_through_delay, machine_currents
-from dfiglab.emt.jit import inline_copy, jit
+from dfiglab.emt.jit import SpliceError, inline_copy, jit, splice_calls
 from dfiglab.emt.layout import (
     C_EA_D,
     C_EA_Q,
@@ -209,8 +210,13 @@ compiled in this order into the namespace of one set of PLL types."""
 
 _INLINED = (machine_currents, wrap_angle, solve_factored, pi_constants, rsc_control,
             gsc_control, slip_with_speed, drive_train_rhs, rotor_flux_rhs, stator_flux_rhs,
-            record_row,            bound_at_sample, bound_after_step, stop)
-"""The step functions of other modules the templates call, as inlined copies."""
+            record_row, bound_at_sample, stop)
+"""The step functions of other modules the templates call, pasted into the sample loop
+(:func:`dfiglab.emt.jit.splice_calls`)."""
+
+_IR_INLINED = (bound_after_step,)
+"""The steps :func:`~dfiglab.emt.jit.splice_calls` cannot paste (a return inside a loop,
+its result assigned): inlined by numba (:func:`~dfiglab.emt.jit.inline_copy`)."""
 
 _CALLED = (gsc_frame, hold_through_delay, pll_frame_gains, torque_reference, outer_references,
            feed_forward, electrical_torque, outer_measurements, tustin_lowpass, tustin_pi)
@@ -229,11 +235,38 @@ def _fingerprint(fns) -> str:
     return h.hexdigest()[:12]
 
 
+def _pll_names(steps) -> dict:
+    return {name: fn for k, (rhs, sample) in enumerate(steps)
+            for name, fn in ((f"PLL_RHS_{k}", rhs), (f"PLL_SAMPLE_{k}", sample))}
+
+
+def _build(name: str, templates: dict, steps, ns: dict, tag: str):
+    """The template ``name`` with the other templates, the steps of :data:`_INLINED` and
+    the PLL steps pasted in (:func:`~dfiglab.emt.jit.splice_calls`); a PLL type whose
+    steps cannot be pasted is inlined by numba instead."""
+    callees = {n: t for n, t in templates.items() if n != "_run_samples"}
+    callees.update({fn.__name__: fn for fn in _INLINED})
+    plls = _pll_names(steps)
+    try:
+        fn = splice_calls(templates[name], {**callees, **plls}, ns, strict=False)
+    except SpliceError:
+        for slot, step in plls.items():
+            ns[slot] = inline_copy(step)
+        fn = splice_calls(templates[name], callees, ns, strict=False, rebound=tuple(plls))
+    fn.__qualname__ = f"network{name}__{tag}"
+    fn.__module__ = __name__
+    return jit()(fn)
+
+
 def network_kernels_for(steps: tuple) -> NetworkKernels:
     """The network kernels with the PLL steps ``steps`` = ((rhs, sample), ...) in the slots
     0, 1, 2 (at most :data:`~dfiglab.emt.network.layout.N_PLL_SLOTS`; unused slots repeat
-    the last pair). Built once per process and tuple; cached on disk under a name that
-    changes with the code of every step it calls."""
+    the last pair). Built once per process and tuple: the sample loop and the right-hand
+    side alone (for tests and benchmarks), each with the templates and steps it calls
+    pasted in at the source level (a call between separately compiled functions with
+    array arguments costs ~70 ns, numba's IR inlining of the dozens per right-hand side
+    cost N % of the loop, docs/networks.md "Speed"); cached on disk under a name that
+    changes with the code of every step it calls and of the splice."""
     from dfiglab.emt.network.layout import N_PLL_SLOTS
     steps = tuple(steps)
     if not 1 <= len(steps) <= N_PLL_SLOTS:
@@ -241,30 +274,18 @@ def network_kernels_for(steps: tuple) -> NetworkKernels:
     steps = steps + (steps[-1],) * (N_PLL_SLOTS - len(steps))
     if steps not in _KERNELS:
         g, gp = globals(), vars(plant)
-        templates = [gp[name] for name in plant.TEMPLATES] + [g[name] for name in _TEMPLATES]
-        callees = [f for pair in steps for f in pair] + list(_INLINED) + list(_CALLED)
-        tag = _fingerprint(callees + templates)
+        templates = {name: gp[name] for name in plant.TEMPLATES}
+        templates.update({name: g[name] for name in _TEMPLATES})
+        splicer = sys.modules[splice_calls.__module__]
+        machinery = [f for f in vars(splicer).values() if isinstance(f, _pytypes.FunctionType)
+                     and f.__module__ == splicer.__name__]
+        tag = _fingerprint([f for pair in steps for f in pair] + list(_INLINED)
+                           + list(_IR_INLINED) + list(_CALLED) + list(templates.values())
+                           + [splice_calls] + machinery)
         ns = {**gp, **g}
-        # the steps of other modules as inlined copies: a call between separately compiled
-        # (and disk-cached) functions with array arguments costs ~70 ns and the plant
-        # makes dozens per right-hand side
-        for k, (rhs, sample) in enumerate(steps):
-            ns[f"PLL_RHS_{k}"], ns[f"PLL_SAMPLE_{k}"] = inline_copy(rhs), inline_copy(sample)
-        for fn in _INLINED:
+        for fn in _IR_INLINED:
             ns[fn.__name__] = inline_copy(fn)
-        for tmpl in templates:
-            name = tmpl.__name__
-            fn = _pytypes.FunctionType(tmpl.__code__, ns, tmpl.__name__, tmpl.__defaults__)
-            fn.__qualname__ = f"network{name}__{tag}i"
-            fn.__doc__ = tmpl.__doc__
-            fn.__module__ = __name__
-            # the sample loop is compiled (and cached) with every other template inlined;
-            # the right-hand side is also compiled alone (for tests and benchmarks)
-            ns[name] = jit()(fn) if name == "_run_samples" else inline_copy(fn)
-            if name == "_network_rhs":
-                alone = _pytypes.FunctionType(tmpl.__code__, ns, name, tmpl.__defaults__)
-                alone.__qualname__ = f"network_rhs_alone__{tag}i"
-                alone.__module__ = __name__
-                rhs_alone = jit()(alone)
-        _KERNELS[steps] = NetworkKernels(rhs_alone, ns["_run_samples"])
+        run = _build("_run_samples", templates, steps, ns, tag)
+        rhs_alone = _build("_network_rhs", templates, steps, ns, tag)
+        _KERNELS[steps] = NetworkKernels(rhs_alone, run)
     return _KERNELS[steps]
