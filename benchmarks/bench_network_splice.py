@@ -67,9 +67,10 @@ def main() -> None:
     if a.compile:
         nsys = farm(1)
         C.splice_calls = BUILDS["spliced" if a.compile == "spliced" else "IR-inlined"]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         simulate_network(nsys, 0.002)
-        print(f"{a.compile}: first run (compile or cache load) {time.perf_counter() - t0:.1f} s")
+        print(f"{a.compile}: first run (compile or cache load) {time.perf_counter() - t0:.1f} s "
+              f"wall, {time.process_time() - c0:.1f} s cpu")
         return
     systems = {n: farm(n) for n in a.farms}
     tables = {name: _table(build, systems[a.farms[0]]) for name, build in BUILDS.items()}

@@ -9,8 +9,10 @@ import tomllib
 import numpy as np
 import pytest
 
+from dfiglab.emt import layout as K
 from dfiglab.emt.jit import inline_calls
 from dfiglab.emt.network import control as C
+from dfiglab.emt.network import kernel as plant
 from dfiglab.emt.network.assembly import assemble
 from dfiglab.emt.network.simulate import Channels, simulate_network
 from dfiglab.network.events import resolve_events
@@ -31,14 +33,15 @@ def _one_turbine():
 
 def _mixed_farm():
     """One string of three turbines, three PLL types: T1_1 the GSC with its own PLL
-    (symmetrical PLL), T1_2 the outer loops (voltage control) and the drive train (speed
-    PI, sampled PLL), T1_3 the drive train (MPPT) and the decoupling feed-forward
-    (continuous PLL)."""
+    (symmetrical PLL), T1_2 the outer loops (voltage control), the drive train (speed PI)
+    and the decoupling feed-forward (continuous PLL), T1_3 the reshaping branch G_z1
+    (sampled PLL, which the case allows with none of those)."""
     data = tomllib.loads(farm_template(1, 3, 0.3))
     sets = [{"gsc.enabled": True, "gsc.pll": "own", "pll.discretization": "symmetrical"},
             {"outer.enabled": True, "outer.q_control": "voltage", "drive_train.enabled": True,
-             "drive_train.torque_control": "speed_pi", "pll.discretization": "sampled"},
-            {"drive_train.enabled": True, "current_control.decoupling": "feed_forward"}]
+             "drive_train.torque_control": "speed_pi",
+             "current_control.decoupling": "feed_forward"},
+            {"pll.discretization": "sampled", "reshaping.mode": "gz1"}]
     for tb, s, f in zip(data["turbine"], sets, (47.0, 50.0, 53.0), strict=True):
         tb["set"] = {**tb.get("set", {}), **s, "machine.rotor_frequency_hz": f}
     return build_network_system(network_from_dict(data), RS)
@@ -53,10 +56,8 @@ def _run(nsys):
                                                     r.totals.values]
 
 
-@pytest.mark.parametrize("build, n_pll", [
-    (_one_turbine, 1),
-    pytest.param(_mixed_farm, 3, marks=pytest.mark.slow),   # two more cold compiles
-])
+@pytest.mark.slow                      # each build is a cold compile (~70 s cpu) of its own
+@pytest.mark.parametrize("build, n_pll", [(_one_turbine, 1), (_mixed_farm, 3)])
 def test_spliced_network_kernel_is_the_ir_inlined_kernel_bit_for_bit(monkeypatch, build,
                                                                       n_pll):
     """A 1 deg grid phase step: every recorded column of every turbine, bus and branch
@@ -70,3 +71,40 @@ def test_spliced_network_kernel_is_the_ir_inlined_kernel_bit_for_bit(monkeypatch
     for a, b in zip(spliced, inlined, strict=True):
         np.testing.assert_array_equal(a, b)
     assert np.ptp(spliced[0][:, 1:], axis=0).max() > 1e-3     # the step moved the run
+
+
+def _loop_arguments(nsys, n_samples):
+    arr = assemble(nsys)
+    ts = arr.cases[0].converter.sample_time_s
+    n_rec = arr.Y.shape[0]
+    out_t = np.zeros((n_samples, n_rec, K.N_REC_DRIVE))
+    out_b = np.zeros((n_samples, arr.bus_f.shape[0], 2))
+    out_br = np.zeros((n_samples, arr.br_i.shape[0], 2))
+    every = np.arange
+    return arr, [np.array([[0.0, 45.0, 0.01, 0.0, 0.0]]), arr.xn, arr.Y, arr.CTRL, arr.BUF,
+                 arr.P, arr.tb_i, arr.tb_scale, arr.br_i, arr.br_f, arr.emf, arr.bus_f,
+                 arr.bus_alg, *arr.fac, arr.w1, ts, arr.substeps, 10.0, 0, n_samples, 1,
+                 every(n_rec), every(arr.bus_f.shape[0]), every(arr.br_i.shape[0]), out_t,
+                 out_b, out_br, np.zeros(6, np.int64)]
+
+
+def test_spliced_network_loop_is_the_templates_with_calls_in_plain_python():
+    """The sample loop as ``splice_calls`` writes it (every template and step pasted),
+    run as plain Python, equals the templates with their calls (plain Python, the
+    steps numba-compiled) on every state and record, bit for bit: 30 samples of a one-
+    turbine network with a 45 Hz tone injected at the grid source. Fast: no network
+    kernel is compiled."""
+    from dfiglab.emt.network.kernel import PLL_RHS_0, PLL_SAMPLE_0
+    nsys = _one_turbine()
+    arr, args = _loop_arguments(nsys, 30)
+    assert set(arr.steps) == {(PLL_RHS_0, PLL_SAMPLE_0)}    # the templates' own slots
+    steps = (arr.steps[0],) * 3
+    spliced = C._spliced("_run_samples", steps, {**vars(plant), **vars(C)})
+    assert "_network_rhs" not in spliced.__code__.co_names   # pasted, no call left
+    assert "rsc_control" not in spliced.__code__.co_names
+    copies = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
+    assert spliced(*copies) == C._run_samples(*args) == K.ST_OK
+    for a, b in zip(copies, args, strict=True):
+        if isinstance(a, np.ndarray):
+            np.testing.assert_array_equal(a, b)
+    assert np.ptp(args[-4][:, 0, :], axis=0).max() > 1e-6       # the tone moved the run

@@ -204,8 +204,8 @@ class NetworkKernels:
 
 _KERNELS: dict[tuple, NetworkKernels] = {}
 _TEMPLATES = ("_rsc_sample", "_fail", "_run_samples")
-"""The templates of this module (after :data:`dfiglab.emt.network.kernel.TEMPLATES`),
-compiled in this order into the namespace of one set of PLL types."""
+"""The templates of this module (with :data:`dfiglab.emt.network.kernel.TEMPLATES`):
+``_run_samples`` is compiled with the others pasted in, per set of PLL types."""
 
 
 _INLINED = (machine_currents, wrap_angle, solve_factored, pi_constants, rsc_control,
@@ -240,19 +240,32 @@ def _pll_names(steps) -> dict:
             for name, fn in ((f"PLL_RHS_{k}", rhs), (f"PLL_SAMPLE_{k}", sample))}
 
 
-def _build(name: str, templates: dict, steps, ns: dict, tag: str):
-    """The template ``name`` with the other templates, the steps of :data:`_INLINED` and
-    the PLL steps pasted in (:func:`~dfiglab.emt.jit.splice_calls`); a PLL type whose
-    steps cannot be pasted is inlined by numba instead."""
+def _templates() -> dict:
+    gp = vars(plant)
+    out = {name: gp[name] for name in plant.TEMPLATES}
+    out.update({name: globals()[name] for name in _TEMPLATES})
+    return out
+
+
+def _spliced(name: str, steps, ns: dict):
+    """The plain function: the template ``name`` with the other templates, the steps of
+    :data:`_INLINED` and the PLL steps ``steps`` (one pair per slot) pasted in
+    (:func:`~dfiglab.emt.jit.splice_calls`, globals ``ns``); a PLL type whose steps cannot
+    be pasted is inlined by numba instead."""
+    templates = _templates()
     callees = {n: t for n, t in templates.items() if n != "_run_samples"}
     callees.update({fn.__name__: fn for fn in _INLINED})
     plls = _pll_names(steps)
     try:
-        fn = splice_calls(templates[name], {**callees, **plls}, ns, strict=False)
+        return splice_calls(templates[name], {**callees, **plls}, ns, strict=False)
     except SpliceError:
         for slot, step in plls.items():
             ns[slot] = inline_copy(step)
-        fn = splice_calls(templates[name], callees, ns, strict=False, rebound=tuple(plls))
+        return splice_calls(templates[name], callees, ns, strict=False, rebound=tuple(plls))
+
+
+def _build(name: str, steps, ns: dict, tag: str):
+    fn = _spliced(name, steps, ns)
     fn.__qualname__ = f"network{name}__{tag}"
     fn.__module__ = __name__
     return jit()(fn)
@@ -264,8 +277,8 @@ def network_kernels_for(steps: tuple) -> NetworkKernels:
     the last pair). Built once per process and tuple: the sample loop and the right-hand
     side alone (for tests and benchmarks), each with the templates and steps it calls
     pasted in at the source level (a call between separately compiled functions with
-    array arguments costs ~70 ns, numba's IR inlining of the dozens per right-hand side
-    cost N % of the loop, docs/networks.md "Speed"); cached on disk under a name that
+    array arguments costs ~70 ns; numba's IR inlining of the dozens per right-hand side
+    made the loop 1.7-2.2x slower, docs/networks.md "Speed"); cached on disk under a name that
     changes with the code of every step it calls and of the splice."""
     from dfiglab.emt.network.layout import N_PLL_SLOTS
     steps = tuple(steps)
@@ -273,19 +286,17 @@ def network_kernels_for(steps: tuple) -> NetworkKernels:
         raise ValueError(f"network kernel: {len(steps)} PLL types, 1 to {N_PLL_SLOTS} allowed")
     steps = steps + (steps[-1],) * (N_PLL_SLOTS - len(steps))
     if steps not in _KERNELS:
-        g, gp = globals(), vars(plant)
-        templates = {name: gp[name] for name in plant.TEMPLATES}
-        templates.update({name: g[name] for name in _TEMPLATES})
+        templates = _templates()
         splicer = sys.modules[splice_calls.__module__]
         machinery = [f for f in vars(splicer).values() if isinstance(f, _pytypes.FunctionType)
                      and f.__module__ == splicer.__name__]
         tag = _fingerprint([f for pair in steps for f in pair] + list(_INLINED)
                            + list(_IR_INLINED) + list(_CALLED) + list(templates.values())
                            + [splice_calls] + machinery)
-        ns = {**gp, **g}
+        ns = {**vars(plant), **globals()}
         for fn in _IR_INLINED:
             ns[fn.__name__] = inline_copy(fn)
-        run = _build("_run_samples", templates, steps, ns, tag)
-        rhs_alone = _build("_network_rhs", templates, steps, ns, tag)
+        run = _build("_run_samples", steps, ns, tag)
+        rhs_alone = _build("_network_rhs", steps, ns, tag)
         _KERNELS[steps] = NetworkKernels(rhs_alone, run)
     return _KERNELS[steps]

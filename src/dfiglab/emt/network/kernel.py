@@ -31,7 +31,7 @@ The control step per turbine is that of the single-turbine kernel (the same orde
 operations): measurement at t_k, PLL frame, reshaping branch, Tustin PI, the delay through
 :func:`~dfiglab.emt.gsc_steps.hold_through_delay`, the PLL's sample step. The PLL types are
 dispatched per turbine by a slot number (``TI_PLL``); the slots ``PLL_RHS_k`` /
-``PLL_SAMPLE_k`` are rebound per set of PLL types by
+``PLL_SAMPLE_k`` take the steps of one set of PLL types (pasted in) in
 :func:`dfiglab.emt.network.control.network_kernels_for` (numba compiles each set once and
 caches it on disk); the control step and the sample loop are in that module.
 """
@@ -105,7 +105,9 @@ TEMPLATES = ("_pll_rhs", "_pll_sample", "_slip", "_known_voltages", "_across", "
              "_turbine_derivatives", "_network_rhs",
              "_stage", "_accumulate", "_rk4")
 """The plant's templates: plain functions that :func:`dfiglab.emt.network.control.
-network_kernels_for` compiles per set of PLL types (with the ``PLL_*_k`` slots bound)."""
+network_kernels_for` pastes into the sample loop (and into ``_network_rhs`` compiled alone)
+per set of PLL types, the ``PLL_*_k`` slots' steps pasted in their place
+(:func:`dfiglab.emt.jit.splice_calls`)."""
 
 # --- the PLL slots (rebound per set of PLL types by network_kernels_for) -------------------
 PLL_RHS_0 = PLL_RHS_1 = PLL_RHS_2 = srf_continuous_rhs
