@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dfiglab.emt import SimEvent, SimOptions, simulate_case
 from dfiglab.emt import kernels as K
@@ -169,6 +171,24 @@ def test_spliced_early_returns_equal_the_call_on_random_inputs():
     spliced = splice_calls(uses_early, {"early": early}, dict(globals()))
     for x in rng.normal(0.0, 2.0, 50):
         assert spliced(x) == uses_early(x)
+
+
+_SPLICED_SHAPES = splice_calls(uses_shapes, SHAPES, dict(globals()))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-4.0, 4.0), min_size=0, max_size=8),
+       st.lists(st.floats(-3.0, 3.0), min_size=4, max_size=4))
+def test_spliced_shapes_equal_the_calls_on_any_input(xs, buf):
+    """Every branch of the early returns, the loop return and the mutations of ``buf``:
+    the same results as the calls, for any inputs."""
+    want, got = [], []
+    b1, b2 = np.array(buf), np.array(buf)
+    assert _SPLICED_SHAPES(b1, np.array(xs), got) == uses_shapes(b2, np.array(xs), want)
+    np.testing.assert_array_equal(b1, b2)
+    for g, w in zip(got, want, strict=True):
+        assert g[:4] == w[:4]
+        np.testing.assert_array_equal(g[4], w[4])
 
 
 def assigned_first_over(buf):
