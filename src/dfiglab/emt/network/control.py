@@ -278,7 +278,7 @@ def network_kernels_for(steps: tuple) -> NetworkKernels:
     side alone (for tests and benchmarks), each with the templates and steps it calls
     pasted in at the source level (a call between separately compiled functions with
     array arguments costs ~70 ns; numba's IR inlining of the dozens per right-hand side
-    made the loop 1.7-2.2x slower, docs/networks.md "Speed"); cached on disk under a name that
+    made the loop 1.4-2.5x slower, docs/networks.md "Speed"); cached on disk under a name that
     changes with the code of every step it calls and of the splice."""
     from dfiglab.emt.network.layout import N_PLL_SLOTS
     steps = tuple(steps)
