@@ -361,7 +361,7 @@ def _injection_run(aug, options, plan: _Plan, task: tuple) -> tuple:
     f_1 - f, k: the injecting bus's position) -> (g, which, k, fitted (n, 2) [A, conj B]
     per bus voltage, per injected current, and of the side's current). Module-level with
     picklable arguments (any executor)."""
-    from dfiglab.emt.network.scan import _fit, _window_s
+    from dfiglab.emt.network.scan import fit_tones, fit_window_s
     from dfiglab.emt.network.simulate import Channels, simulate_network
     g, group, which, k = task
     sources, buses, side = plan.sources, plan.buses, plan.side
@@ -369,7 +369,7 @@ def _injection_run(aug, options, plan: _Plan, task: tuple) -> tuple:
     pu = aug.pu
     f1 = pu.f1_hz
     t0 = 0.01
-    dur = t0 + settle_s + _window_s(group, periods)
+    dur = t0 + settle_s + fit_window_s(group, periods)
     tones = tuple((sources[k], f1 + fk if which == 0 else f1 - fk, emf_pu[k], t0)
                   for fk in group)
     aux = [pu.source_emf[s][0] for s in sources]
@@ -389,7 +389,7 @@ def _injection_run(aug, options, plan: _Plan, task: tuple) -> tuple:
         return ts.column(f"{name}.{q}_d")[m] + 1j * ts.column(f"{name}.{q}_q")[m]
 
     def fit(x):
-        c = _fit(t, x, group, f1)
+        c = fit_tones(t, x, group, f1)
         c[:, 1] = np.conj(c[:, 1])
         return c
 

@@ -6,7 +6,7 @@ Per dq frequency f (> 0), two runs inject a small tone into the source's EMF, on
 stationary frequency f_1 + f and one at f_1 - f; in each, the bus voltage v and the current
 the source delivers into the network i (= minus its branch current) are fitted over a window
 of whole periods as x(t) = A e^{j 2 pi f t} + B e^{-j 2 pi f t} + slow terms in the common
-frame (:func:`_fit`).
+frame (:func:`fit_tones`).
 The sequence vectors are [A, conj(B)] (the channels of nodal.py: stationary f_1 + f and the
 conjugate of f_1 - f), and the 2 x 2 admittance is Y = [i_1 i_2] [v_1 v_2]^-1.
 """
@@ -20,7 +20,7 @@ import numpy as np
 from dfiglab.params import ParameterError
 
 __all__ = ["NetworkScan", "scan_at_source", "rest_admittance", "plan_tone_groups",
-           "MAX_SCAN_FREQUENCIES"]
+           "fit_tones", "fit_window_s", "MAX_SCAN_FREQUENCIES"]
 
 MAX_SCAN_FREQUENCIES = 200
 
@@ -36,7 +36,7 @@ class NetworkScan:
     source: str
 
 
-def _fit(t: np.ndarray, x: np.ndarray, f, f1: float, slow_order: int = 2) -> np.ndarray:
+def fit_tones(t: np.ndarray, x: np.ndarray, f, f1: float, slow_order: int = 2) -> np.ndarray:
     """(n, 2) amplitudes (A_k, B_k) of x = sum_k A_k e^{j w_k t} + B_k e^{-j w_k t} + slow
     terms, by least squares over the tones ``f`` [Hz]: a polynomial of degree
     ``slow_order`` in t at 0 Hz (the operating point and its slow drift) and at -f_1 (the
@@ -52,7 +52,7 @@ def _fit(t: np.ndarray, x: np.ndarray, f, f1: float, slow_order: int = 2) -> np.
     return c[:2 * w.size].reshape(w.size, 2)
 
 
-def _window_s(group, periods: int) -> float:
+def fit_window_s(group, periods: int) -> float:
     """Fit window of a group of tones [s]: ``periods`` periods of its lowest frequency, at
     least 0.1 s, and 4 / (the closest spacing of its lines) so that the least squares
     separates them."""
@@ -111,7 +111,7 @@ def _scan_run(nsys, options, source_index: int, amplitude_pu: float, settle_s: f
     bus = pu.bus_names[br.a]
     f1 = pu.f1_hz
     t0 = 0.01
-    dur = t0 + settle_s + _window_s(group, periods)
+    dur = t0 + settle_s + fit_window_s(group, periods)
     tones = tuple((source_index, f1 + fk if which == 0 else f1 - fk, amplitude_pu, t0)
                   for fk in group)
     r = simulate_network(nsys, dur, options=options,
@@ -125,7 +125,7 @@ def _scan_run(nsys, options, source_index: int, amplitude_pu: float, settle_s: f
     v = r.buses.column(f"{bus}.v_d")[m] + 1j * r.buses.column(f"{bus}.v_q")[m]
     i = -(r.branches.column(f"source.{br.name}.i_d")[m]
           + 1j * r.branches.column(f"source.{br.name}.i_q")[m])
-    cv, ci = _fit(t, v, group, f1), _fit(t, i, group, f1)
+    cv, ci = fit_tones(t, v, group, f1), fit_tones(t, i, group, f1)
     cv[:, 1] = np.conj(cv[:, 1])
     ci[:, 1] = np.conj(ci[:, 1])
     return g, which, cv, ci
