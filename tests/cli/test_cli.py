@@ -19,6 +19,26 @@ def test_analyze_json_fields(capsys):
     assert d["operating_point"]["v_sd0"] == pytest.approx(0.7071, abs=1e-4)
 
 
+def test_analyze_json_gives_the_gnc_growth_and_its_near_axis_poles(capsys):
+    """The unstable case's growth rates pair with its oscillation frequencies and agree in
+    sign with the located RHP poles; with R_s the stator-flux pole (dq -0.41 +- j w_1 1/s,
+    the state space's) is the near-axis pole the GNC refined around, at alpha-beta
+    f_1 +- (f_1 - 0.22 Hz), i.e. 0.22 and 99.78 Hz."""
+    assert main(["analyze", "--set", "pll.kp_pu=2.57", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    g = d["gnc"]
+    assert len(g["growth_per_s"]) == len(g["oscillation_hz"]) == 2
+    assert all(r > 0 for r in g["growth_per_s"])
+    assert g["near_axis_poles"] == [] and g["near_axis_poles_left_out"] == 0
+    assert main(["analyze", "--set", "model.include_stator_resistance=true", "--json"]) == 0
+    g = json.loads(capsys.readouterr().out)["gnc"]
+    poles = sorted(g["near_axis_poles"], key=lambda p: p["alphabeta_hz"])
+    assert len(poles) == 2
+    assert all(-1.0 < p["real_per_s"] < -0.1 for p in poles)
+    assert poles[0]["alphabeta_hz"] + poles[1]["alphabeta_hz"] == pytest.approx(100.0, abs=1e-6)
+    assert 0.1 < poles[0]["alphabeta_hz"] < 0.4
+
+
 def test_analyze_reshaping_text(capsys):
     assert main(["analyze", "--set", "pll.kp_pu=2.57", "--reshaping", "gz1"]) == 0
     out = capsys.readouterr().out

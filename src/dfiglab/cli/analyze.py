@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from dfiglab.cli.common import add_case_arguments, case_from_args, count_arg, fail, print_json
 from dfiglab.core.constants import RESHAPING_MODES
@@ -81,7 +82,11 @@ def analysis_dict(case, reshaping: str | None, n_poles: int = 6) -> dict:
                 "open_loop_rhp_poles": a.gnc.open_loop_rhp_poles,
                 "closed_loop_rhp_poles": a.gnc.closed_loop_rhp_poles,
                 "oscillation_hz": list(a.gnc.oscillation_hz),
+                "growth_per_s": list(a.gnc.growth_per_s),
                 "crossings": [c.as_dict() for c in a.gnc.crossings],
+                "near_axis_poles": [{"real_per_s": p.real, "alphabeta_hz": p.imag / (2 * math.pi)}
+                                    for p in a.gnc.near_axis_poles_ab],
+                "near_axis_poles_left_out": a.gnc.near_axis_poles_left_out,
                 "closest_approach_hz": list(a.gnc.closest_hz),
                 "closest_distance": list(a.gnc.closest_distance)},
         "intersections": [it.as_dict() for it in a.intersections],   # principal, oscillation
