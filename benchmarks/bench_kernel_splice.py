@@ -1,6 +1,6 @@
 """Price of sharing the rotor-side controller step (``emt/rsc_steps.py``) with the network
 kernel, on the single-turbine loop: the Fig. 9 scenario (4 s simulated) with the kernel
-built as it is (the step's source pasted into the sample loop, ``emt.jit.splice_calls``)
+built as it is (the step's source pasted into the sample loop, ``emt.splice.splice_calls``)
 against the same kernel with numba's IR inlining of the step (``emt.jit.inline_copy``, the
 way it was built before), in the same run, alternating, best of ``--repeat`` runs per round.
 
@@ -19,8 +19,9 @@ import argparse
 
 from dfiglab.emt import SimOptions, simulate_scenario
 from dfiglab.emt import kernels as K
-from dfiglab.emt.jit import inline_copy, splice_calls
+from dfiglab.emt.jit import inline_copy
 from dfiglab.emt.scenarios import load_scenario
+from dfiglab.emt.splice import splice_calls
 
 
 def _ir_inlined(template, callees, namespace):

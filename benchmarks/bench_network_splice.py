@@ -1,6 +1,6 @@
 """Speed of the network EMT kernel with its templates and steps pasted in at the source level
-(``emt.jit.splice_calls``, as it is built) against the same kernel with numba's IR inlining
-of them (``emt.jit.inline_calls``, the way it was built before), in the same process:
+(``emt.splice.splice_calls``, as it is built) against the same kernel with numba's IR inlining
+of them (``emt.splice.inline_calls``, the way it was built before), in the same process:
 the farms of ``bench_network_emt.py`` (5 strings on 33 kV cables, park transformer, export
 line, k = 0) simulated for ``--duration`` seconds, alternating, best of ``--repeat`` runs per
 round. Prints the kernel times (``wall_s``) per farm and round and the ratio IR-inlined /
@@ -20,9 +20,9 @@ import argparse
 import time
 import tomllib
 
-from dfiglab.emt.jit import inline_calls, splice_calls
 from dfiglab.emt.network import control as C
 from dfiglab.emt.network.simulate import simulate_network
+from dfiglab.emt.splice import inline_calls, splice_calls
 from dfiglab.network.netfile import network_from_dict
 from dfiglab.network.nodal import build_network_system
 from dfiglab.network.templates import farm_template

@@ -1,4 +1,4 @@
-"""Source-level inlining of a shared step into a kernel (``dfiglab.emt.jit.splice_calls``):
+"""Source-level inlining of a shared step into a kernel (``dfiglab.emt.splice.splice_calls``):
 the same results as the call on plain functions (mutated arrays, rebound parameters,
 arguments that are expressions, tuple returns), refusals of the shapes it cannot paste,
 and the single-turbine kernel built with it equal bit for bit to the one built with
@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 
 from dfiglab.emt import SimEvent, SimOptions, simulate_case
 from dfiglab.emt import kernels as K
-from dfiglab.emt.jit import SpliceError, inline_copy, splice_calls
+from dfiglab.emt.jit import inline_copy
+from dfiglab.emt.splice import SpliceError, splice_calls
 from dfiglab.params import PAPER_CASE, with_overrides
 
 SCALE = 3.0

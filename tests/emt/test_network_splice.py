@@ -1,7 +1,7 @@
 """The network EMT kernel built with its templates and steps pasted in at the source level
-(``emt.jit.splice_calls``, as :func:`dfiglab.emt.network.control.network_kernels_for`
+(``emt.splice.splice_calls``, as :func:`dfiglab.emt.network.control.network_kernels_for`
 builds it) gives the waveforms of the same kernel built with numba's IR inlining
-(``emt.jit.inline_calls``, the way it was built before) bit for bit: the same
+(``emt.splice.inline_calls``, the way it was built before) bit for bit: the same
 floating-point operations in the same order, only the calls are gone."""
 
 import tomllib
@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from dfiglab.emt import layout as K
-from dfiglab.emt.jit import inline_calls
 from dfiglab.emt.network import control as C
 from dfiglab.emt.network import kernel as plant
 from dfiglab.emt.network.assembly import assemble
 from dfiglab.emt.network.simulate import Channels, simulate_network
+from dfiglab.emt.splice import inline_calls
 from dfiglab.network.events import resolve_events
 from dfiglab.network.netfile import network_from_dict
 from dfiglab.network.nodal import build_network_system

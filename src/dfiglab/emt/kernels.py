@@ -47,7 +47,7 @@ from dfiglab.emt.gsc_steps import (
     hold_through_delay,
     machine_currents,
 )
-from dfiglab.emt.jit import JIT_FLAGS, jit, splice_calls
+from dfiglab.emt.jit import JIT_FLAGS, jit
 from dfiglab.emt.layout import *  # noqa: F403  (the layout constants, re-exported)
 from dfiglab.emt.layout import (
     C_EA_D,
@@ -104,6 +104,7 @@ from dfiglab.emt.outer_steps import (
 from dfiglab.emt.pll_steps import wrap_angle
 from dfiglab.emt.records import record_row, stationary_row
 from dfiglab.emt.rsc_steps import pi_constants, pll_frame_gains, rsc_control
+from dfiglab.emt.splice import splice_calls
 
 __all__ = ["JIT_FLAGS", "grid_source", "plant_rhs", "run_samples",
            "Kernels", "KINDS", "kernels_for", "row_kinds", "pll_frame_gains"]

@@ -22,7 +22,7 @@ from dfiglab.emt.drive_steps import (
     torque_reference,
 )
 from dfiglab.emt.gsc_steps import gsc_control, gsc_frame, hold_through_delay, machine_currents
-from dfiglab.emt.jit import SpliceError, inline_copy, jit, splice_calls
+from dfiglab.emt.jit import inline_copy, jit
 from dfiglab.emt.layout import (
     C_EA_D,
     C_EA_Q,
@@ -66,6 +66,7 @@ from dfiglab.emt.outer_steps import (
 from dfiglab.emt.pll_steps import wrap_angle
 from dfiglab.emt.records import record_row
 from dfiglab.emt.rsc_steps import pi_constants, pll_frame_gains, rsc_control
+from dfiglab.emt.splice import SpliceError, splice_calls
 
 __all__ = ["NetworkKernels", "network_kernels_for"]
 
@@ -212,10 +213,10 @@ _INLINED = (machine_currents, wrap_angle, solve_factored, pi_constants, rsc_cont
             gsc_control, slip_with_speed, drive_train_rhs, rotor_flux_rhs, stator_flux_rhs,
             record_row, bound_at_sample, stop)
 """The step functions of other modules the templates call, pasted into the sample loop
-(:func:`dfiglab.emt.jit.splice_calls`)."""
+(:func:`dfiglab.emt.splice.splice_calls`)."""
 
 _IR_INLINED = (bound_after_step,)
-"""The steps :func:`~dfiglab.emt.jit.splice_calls` cannot paste (a return inside a loop,
+"""The steps :func:`~dfiglab.emt.splice.splice_calls` cannot paste (a return inside a loop,
 its result assigned): inlined by numba (:func:`~dfiglab.emt.jit.inline_copy`)."""
 
 _CALLED = (gsc_frame, hold_through_delay, pll_frame_gains, torque_reference, outer_references,
@@ -250,7 +251,7 @@ def _templates() -> dict:
 def _spliced(name: str, steps, ns: dict):
     """The plain function: the template ``name`` with the other templates, the steps of
     :data:`_INLINED` and the PLL steps ``steps`` (one pair per slot) pasted in
-    (:func:`~dfiglab.emt.jit.splice_calls`, globals ``ns``); a PLL type whose steps cannot
+    (:func:`~dfiglab.emt.splice.splice_calls`, globals ``ns``); a PLL type whose steps cannot
     be pasted is inlined by numba instead."""
     templates = _templates()
     callees = {n: t for n, t in templates.items() if n != "_run_samples"}

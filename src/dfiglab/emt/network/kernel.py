@@ -107,7 +107,7 @@ TEMPLATES = ("_pll_rhs", "_pll_sample", "_slip", "_known_voltages", "_across", "
 """The plant's templates: plain functions that :func:`dfiglab.emt.network.control.
 network_kernels_for` pastes into the sample loop (and into ``_network_rhs`` compiled alone)
 per set of PLL types, the ``PLL_*_k`` slots' steps pasted in their place
-(:func:`dfiglab.emt.jit.splice_calls`)."""
+(:func:`dfiglab.emt.splice.splice_calls`)."""
 
 # --- the PLL slots (rebound per set of PLL types by network_kernels_for) -------------------
 PLL_RHS_0 = PLL_RHS_1 = PLL_RHS_2 = srf_continuous_rhs
