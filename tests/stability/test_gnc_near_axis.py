@@ -163,3 +163,29 @@ def test_the_bound_on_poles_per_call_is_reported():
     assert g.near_axis_poles_left_out == 40 - MAX_NEAR_AXIS_POLES
     assert max(abs(p.real) for p in g.near_axis_poles_ab) <= 0.1 + 1e-3 * 16 + 1e-12
     assert g.closed_loop_rhp_poles == rhp_zero_count(fit, grid)
+
+
+def test_modes_far_from_near_axis_poles_keep_the_crossings_estimates(monkeypatch):
+    """The paper case with R_s at K_pPLL 2.57: its near-axis pole is the stator flux's (alpha-
+    beta 0.22 / 99.78 Hz), its two unstable modes lie tens of Hz away and each makes its
+    clockwise crossing, so the zeros are not located on the model (that search costs ~20 ms
+    a call): the verdict and the modes are the crossings', within 0.1 Hz of the
+    eigenvalues."""
+    import dfiglab.stability.nyquist as nyq
+
+    sy = build_system(with_overrides(PAPER_CASE, {"pll.kp_pu": 2.57,
+                                                  "model.include_stator_resistance": True}))
+
+    def refuse(*args):
+        raise AssertionError("the near-axis zeros were located")
+
+    monkeypatch.setattr(nyq, "_near_axis_modes", refuse)
+    g = generalized_nyquist(sy.device, sy.grid)
+    assert not g.stable and g.closed_loop_rhp_poles == 2 and len(g.oscillation_hz) == 2
+    assert len(g.near_axis_poles_ab) == 2
+    assert all(abs(f - p.imag / (2 * np.pi)) > nyq.BESIDE_POLE_HZ
+               for f in g.oscillation_hz for p in g.near_axis_poles_ab)
+    lam = np.linalg.eigvals(closed_loop_model(sy.case).a)
+    rhp = lam[lam.real > 0]
+    f_ab = np.sort(sy.device.f1_hz + rhp.imag / (2 * np.pi))
+    assert np.allclose(np.sort(g.oscillation_hz), f_ab, atol=0.1)   # the crossings' 0.1 Hz

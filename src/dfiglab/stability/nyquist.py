@@ -77,6 +77,9 @@ LOCAL_GROWTH = 1.5
 MIN_LOCAL_STEP_HZ = 1e-6
 """Smallest step of a local grid [Hz] (the refinement's smallest, too): a pole closer than
 2 pi LOCAL_STEPS_PER_WIDTH MIN_LOCAL_STEP_HZ ~ 5e-5 1/s to the axis is resolved no better."""
+BESIDE_POLE_HZ = 1.0
+"""A mode a crossing names within this distance [Hz] of a near-axis open-loop pole is
+located on the model (:func:`_near_axis_modes`) in place of the crossing's estimate."""
 
 
 def default_axis_hz(f_min_hz: float = 0.05, f_max_hz: float = F_MAX_HZ,
@@ -453,7 +456,11 @@ def generalized_nyquist(device, grid, f_hz: np.ndarray | None = None,
     unstable = (n_cw + p_ol) != 0
     modes = [(c.mode_hz, c.mode_growth_per_s) for c in cross if c.clockwise
              and not c.near_axis_pole and np.isfinite(c.mode_hz)] if unstable else []
-    if unstable and near:    # located zeros replace the crossings' estimates of them
+    beside = any(abs(m[0] - p.imag / (2 * np.pi)) < BESIDE_POLE_HZ for m in modes for p in near)
+    if unstable and near and (len(modes) < n_cw + p_ol or beside):
+        # fewer crossings than RHP zeros (beside a near-axis pole a mode need not encircle),
+        # or a crossing's estimate beside such a pole: the located zeros replace the
+        # crossings' estimates of the same modes (elsewhere not run: ~20 ms of model calls)
         located = _near_axis_modes(device, grid, f, det)
         modes = located + [m for m in modes if all(   # within the mode's width: the same
             abs(m[0] - q[0]) > max(NEAR_POLE_HZ, q[1] / (2 * np.pi)) for q in located)]
