@@ -5,6 +5,7 @@ import json
 import pytest
 
 from dfiglab.cli import main
+from dfiglab.params import PAPER_CASE, with_overrides
 
 
 def test_analyze_json_fields(capsys):
@@ -20,10 +21,15 @@ def test_analyze_json_fields(capsys):
 
 
 def test_analyze_json_gives_the_gnc_growth_and_its_near_axis_poles(capsys):
-    """The unstable case's growth rates pair with its oscillation frequencies and agree in
-    sign with the located RHP poles; with R_s the stator-flux pole (dq -0.41 +- j w_1 1/s,
-    the state space's) is the near-axis pole the GNC refined around, at alpha-beta
-    f_1 +- (f_1 - 0.22 Hz), i.e. 0.22 and 99.78 Hz."""
+    """The unstable case's growth rates pair with its oscillation frequencies, positive as
+    its located RHP poles; with R_s the near-axis poles the GNC refined around are the
+    device's open-loop eigenvalues within 10 1/s of the axis (the state space, an
+    independent method: the stator-flux mode, dq -+ j w_1), shifted to alpha-beta."""
+    import numpy as np
+
+    from dfiglab.devices.system import build_system
+    from dfiglab.modal.statespace import device_model
+
     assert main(["analyze", "--set", "pll.kp_pu=2.57", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     g = d["gnc"]
@@ -32,11 +38,15 @@ def test_analyze_json_gives_the_gnc_growth_and_its_near_axis_poles(capsys):
     assert g["near_axis_poles"] == [] and g["near_axis_poles_left_out"] == 0
     assert main(["analyze", "--set", "model.include_stator_resistance=true", "--json"]) == 0
     g = json.loads(capsys.readouterr().out)["gnc"]
-    poles = sorted(g["near_axis_poles"], key=lambda p: p["alphabeta_hz"])
-    assert len(poles) == 2
-    assert all(-1.0 < p["real_per_s"] < -0.1 for p in poles)
-    assert poles[0]["alphabeta_hz"] + poles[1]["alphabeta_hz"] == pytest.approx(100.0, abs=1e-6)
-    assert 0.1 < poles[0]["alphabeta_hz"] < 0.4
+    got = [complex(p["real_per_s"], 2 * np.pi * (p["alphabeta_hz"] - 50.0))
+           for p in g["near_axis_poles"]]
+    case = build_system(with_overrides(PAPER_CASE, {"model.include_stator_resistance": True})).case
+    lam = np.linalg.eigvals(device_model(case).a)
+    got.sort(key=lambda z: z.imag)
+    assert len(got) == 2 and abs(got[0] - got[1].conjugate()) <= 1e-9 * abs(got[0])
+    for p in got:
+        assert abs(p.real) <= 10.0
+        assert np.min(np.abs(lam - p)) <= 1e-6 * abs(p), (p, lam[np.argmin(np.abs(lam - p))])
 
 
 def test_analyze_reshaping_text(capsys):
