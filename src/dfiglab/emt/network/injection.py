@@ -361,37 +361,23 @@ def _injection_run(aug, options, plan: _Plan, task: tuple) -> tuple:
     f_1 - f, k: the injecting bus's position) -> (g, which, k, fitted (n, 2) [A, conj B]
     per bus voltage, per injected current, and of the side's current). Module-level with
     picklable arguments (any executor)."""
-    from dfiglab.emt.network.scan import fit_tones, fit_window_s
-    from dfiglab.emt.network.simulate import Channels, simulate_network
+    from dfiglab.emt.network.scan import fit_lines, injection_run
+    from dfiglab.emt.network.simulate import Channels
     g, group, which, k = task
     sources, buses, side = plan.sources, plan.buses, plan.side
-    emf_pu, settle_s, periods = plan.emf_pu, plan.settle_s, plan.periods
     pu = aug.pu
-    f1 = pu.f1_hz
-    t0 = 0.01
-    dur = t0 + settle_s + fit_window_s(group, periods)
-    tones = tuple((sources[k], f1 + fk if which == 0 else f1 - fk, emf_pu[k], t0)
-                  for fk in group)
     aux = [pu.source_emf[s][0] for s in sources]
     brs = sorted({*aux, *(j for j, _ in side)})
     names = [f"{pu.branches[j].kind}.{pu.branches[j].name}" for j in brs]
-    r = simulate_network(aug, dur, options=options,
-                         channels=Channels((), tuple(pu.bus_names[b] for b in buses),
-                                           tuple(names)),
-                         injection=tones)
-    if r.diverged:
-        raise ParameterError(f"scan at {group} Hz: the run diverged ({r.message}); the scan "
-                             "needs a stable network")
-    m = r.t_s >= t0 + settle_s
-    t = r.t_s[m]
+    channels = Channels((), tuple(pu.bus_names[b] for b in buses), tuple(names))
+    r, t, m = injection_run(aug, options, channels, group, which, sources[k], plan.emf_pu[k],
+                            plan.settle_s, plan.periods)
 
     def col(ts, name, q):
         return ts.column(f"{name}.{q}_d")[m] + 1j * ts.column(f"{name}.{q}_q")[m]
 
     def fit(x):
-        c = fit_tones(t, x, group, f1)
-        c[:, 1] = np.conj(c[:, 1])
-        return c
+        return fit_lines(t, x, group, pu.f1_hz)
 
     cur = {j: col(r.branches, nm, "i") for j, nm in zip(brs, names, strict=True)}
     cv = [fit(col(r.buses, pu.bus_names[b], "v")) for b in buses]

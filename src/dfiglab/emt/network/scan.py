@@ -20,7 +20,7 @@ import numpy as np
 from dfiglab.params import ParameterError
 
 __all__ = ["NetworkScan", "scan_at_source", "rest_admittance", "plan_tone_groups",
-           "fit_tones", "fit_window_s", "MAX_SCAN_FREQUENCIES"]
+           "fit_tones", "fit_lines", "fit_window_s", "injection_run", "MAX_SCAN_FREQUENCIES"]
 
 MAX_SCAN_FREQUENCIES = 200
 
@@ -97,38 +97,56 @@ def _compatible(group, f1: float, res: float) -> bool:
     return True
 
 
+def injection_run(nsys, options, channels, group, which: int, source_index: int,
+                  amplitude_pu: float, settle_s: float, periods: int):
+    """Simulate one injection run: the tones of ``group`` (dq frequencies [Hz]) at f_1 + f
+    (``which`` 0) or f_1 - f (1) from the source ``source_index`` with ``amplitude_pu``,
+    from t0 = 0.01 s, for the settle time and the fit window (:func:`fit_window_s`), writing
+    ``channels``. Returns (the run, its fit window's time [s], the mask of that window).
+
+    Raises
+    ------
+    ParameterError : the run diverged (a scan needs a stable network).
+    """
+    from dfiglab.emt.network.simulate import simulate_network
+    f1 = nsys.pu.f1_hz
+    t0 = 0.01
+    dur = t0 + settle_s + fit_window_s(group, periods)
+    tones = tuple((source_index, f1 + fk if which == 0 else f1 - fk, amplitude_pu, t0)
+                  for fk in group)
+    r = simulate_network(nsys, dur, options=options, channels=channels, injection=tones)
+    if r.diverged:
+        raise ParameterError(f"scan at {group} Hz: the run diverged ({r.message}); the scan "
+                             "needs a stable network")
+    m = r.t_s >= t0 + settle_s
+    return r, r.t_s[m], m
+
+
+def fit_lines(t: np.ndarray, x: np.ndarray, group, f1: float) -> np.ndarray:
+    """(n, 2) [A_k, conj B_k] of :func:`fit_tones` (the second column conjugated, as the
+    admittance's columns take it)."""
+    c = fit_tones(t, x, group, f1)
+    c[:, 1] = np.conj(c[:, 1])
+    return c
+
+
 def _scan_run(nsys, options, source_index: int, amplitude_pu: float, settle_s: float,
               periods: int, task: tuple) -> tuple:
     """One injection run of a scan: ``task`` = (group g, its dq frequencies [Hz], which
     0/1: the tones at f_1 + f or at f_1 - f) -> (g, which, (n, 2) [A_v, conj B_v],
     (n, 2) [A_i, conj B_i]). A module-level function of picklable arguments, so that any
     executor can run it."""
-    from dfiglab.emt.network.simulate import Channels, simulate_network
+    from dfiglab.emt.network.simulate import Channels
     g, group, which = task
     pu = nsys.pu
-    j = pu.source_emf[source_index][0]
-    br = pu.branches[j]
+    br = pu.branches[pu.source_emf[source_index][0]]
     bus = pu.bus_names[br.a]
-    f1 = pu.f1_hz
-    t0 = 0.01
-    dur = t0 + settle_s + fit_window_s(group, periods)
-    tones = tuple((source_index, f1 + fk if which == 0 else f1 - fk, amplitude_pu, t0)
-                  for fk in group)
-    r = simulate_network(nsys, dur, options=options,
-                         channels=Channels((), (bus,), (f"source.{br.name}",)),
-                         injection=tones)
-    if r.diverged:
-        raise ParameterError(f"scan at {group} Hz: the run diverged ({r.message}); the scan "
-                             "needs a stable network")
-    m = r.t_s >= t0 + settle_s
-    t = r.t_s[m]
+    r, t, m = injection_run(nsys, options, Channels((), (bus,), (f"source.{br.name}",)),
+                            group, which, source_index, amplitude_pu, settle_s, periods)
     v = r.buses.column(f"{bus}.v_d")[m] + 1j * r.buses.column(f"{bus}.v_q")[m]
     i = -(r.branches.column(f"source.{br.name}.i_d")[m]
           + 1j * r.branches.column(f"source.{br.name}.i_q")[m])
-    cv, ci = fit_tones(t, v, group, f1), fit_tones(t, i, group, f1)
-    cv[:, 1] = np.conj(cv[:, 1])
-    ci[:, 1] = np.conj(ci[:, 1])
-    return g, which, cv, ci
+    return g, which, fit_lines(t, v, group, pu.f1_hz), fit_lines(t, i, group, pu.f1_hz)
 
 
 def scan_at_source(nsys, source: str, f_hz, amplitude_pu: float = 0.01,
